@@ -1,0 +1,72 @@
+"""Labelled zarr stores: atomic writes, validated reads."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import xarray as xr
+
+from ..errors import InputError
+from .atomic import atomic_path
+
+COMPLETE_ATTR = "spectropol_complete"
+
+
+def write_zarr(
+    obj: xr.Dataset | xr.DataArray,
+    path: str | Path,
+    chunks: dict[str, int] | None = None,
+    name: str = "data",
+) -> None:
+    """Write a Dataset (or named DataArray) to a zarr store atomically, zstd-compressed.
+
+    ``chunks`` maps dim names to chunk sizes (default: whole array). The store is marked
+    complete in its attrs only after every variable is written.
+    """
+    ds = obj.to_dataset(name=obj.name or name) if isinstance(obj, xr.DataArray) else obj
+    ds = ds.copy()
+    for coord in ds.coords:
+        if ds[coord].dtype.kind == "U":  # store labels as object/str, not fixed width
+            ds[coord] = ds[coord].astype(object)
+    from zarr.codecs import BloscCodec
+
+    encoding = {}
+    for var in ds.data_vars:
+        enc: dict = {"compressors": (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)}
+        if chunks:
+            enc["chunks"] = tuple(
+                min(chunks.get(d, ds[var].sizes[d]), ds[var].sizes[d]) for d in ds[var].dims
+            )
+        encoding[var] = enc
+    ds.attrs[COMPLETE_ATTR] = True
+    with atomic_path(path) as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=UserWarning)
+        ds.to_zarr(tmp, mode="w", encoding=encoding, consolidated=True, zarr_format=3)
+
+
+def validate_zarr(path: str | Path, variables: tuple[str, ...] = ()) -> None:
+    """Raise InputError unless ``path`` is a complete store holding ``variables``."""
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError("zarr store is missing", path=path, fix="rerun the rule that makes it")
+    try:
+        ds = xr.open_zarr(path, consolidated=None)
+    except Exception as exc:
+        raise InputError(
+            f"zarr store cannot be opened ({type(exc).__name__}: {exc})",
+            path=path,
+            fix="delete it and rerun the rule that makes it",
+        ) from None
+    if not ds.attrs.get(COMPLETE_ATTR):
+        raise InputError("zarr store is incomplete", path=path, fix="delete it and rerun")
+    missing = [v for v in variables if v not in ds]
+    if missing:
+        raise InputError(f"zarr store lacks variables {missing}", path=path)
+
+
+def read_zarr(path: str | Path, variables: tuple[str, ...] = (), load: bool = True) -> xr.Dataset:
+    """Open a complete store written by ``write_zarr`` (validated), loaded into memory by default."""
+    validate_zarr(path, variables)
+    ds = xr.open_zarr(Path(path), consolidated=None)
+    return ds.load() if load else ds

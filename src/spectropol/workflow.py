@@ -1,0 +1,114 @@
+"""What the Snakemake workflow builds, resolved from its config (used by common.smk).
+
+Kept in the package so that it is tested and so that notebooks can ask the same questions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .constants import CAMERAS
+from .errors import InputError
+from .io.session import load_rig, scan_session
+from .synth.plan import session_plan
+
+SYNTHETIC_RAW = "results/synthetic/raw"
+SYNTHETIC_TRUTH = "results/synthetic/truth"
+SYNTHETIC_RIG = {
+    "bit_depth": 12,
+    "layout": "IMX250MYR",
+    "checkerboard": {"columns": 9, "rows": 6, "square_mm": 25.0},
+}
+
+
+@dataclass
+class Plan:
+    """The captures and rig facts of one workflow run."""
+
+    source: str
+    raw_dir: Path
+    rig: dict[str, Any]
+    dark: dict[str, list[str]] = field(default_factory=dict)
+    white: dict[str, list[str]] = field(default_factory=dict)
+    checkerboard: list[str] = field(default_factory=list)
+    charts: list[str] = field(default_factory=list)
+    scenes: list[str] = field(default_factory=list)
+
+    def frame(self, kind: str, name: str, camera: str) -> str:
+        """Raw frame path of capture ``kind/name`` (kind: checkerboard, charts, scenes)."""
+        if kind == "checkerboard":
+            return str(self.raw_dir / "checkerboard" / camera / f"{name}.tif")
+        return str(self.raw_dir / kind / name / f"{camera}.tif")
+
+    def reference(self, chart: str) -> str:
+        """Path of a chart's reference reflectance table."""
+        return str(self.raw_dir / "charts" / chart / "reference.csv")
+
+    def patches(self, chart: str) -> str:
+        """Path of a chart's optional patch-centre table."""
+        return str(self.raw_dir / "charts" / chart / "patches.csv")
+
+    def raw_frames(self) -> list[str]:
+        """Every raw frame of the session."""
+        out = []
+        for cam in CAMERAS:
+            out += self.dark[cam] + self.white[cam]
+            out += [self.frame("checkerboard", v, cam) for v in self.checkerboard]
+            out += [self.frame("charts", c, cam) for c in self.charts]
+            out += [self.frame("scenes", s, cam) for s in self.scenes]
+        return out
+
+
+def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
+    syn = config.get("synthetic", {})
+    sp = session_plan(syn)
+    rig = dict(SYNTHETIC_RIG, left=syn.get("left", "bg"))
+    rig.update({k: v for k, v in (config.get("rig") or {}).items() if v is not None})
+    rig["right"] = next(c for c in CAMERAS if c != rig["left"])
+    raw = Path(SYNTHETIC_RAW)
+    plan = Plan("synthetic", raw, rig, checkerboard=sp["checkerboard"], charts=sp["charts"],
+                scenes=sp["scenes"])
+    for cam in CAMERAS:
+        plan.dark[cam] = [str(raw / "dark" / cam / f"d{i:02d}.tif") for i in range(sp["n_dark"])]
+        plan.white[cam] = [str(raw / "white" / cam / f"w{i:02d}.tif") for i in range(sp["n_white"])]
+    return plan
+
+
+def _raw_plan(config: Mapping[str, Any]) -> Plan:
+    raw_dir = config.get("raw_dir")
+    if not raw_dir:
+        raise InputError("config 'raw_dir' is not set", fix="pass --config raw_dir=/path/to/session")
+    spectral = config.get("spectral", {})
+    charts = (spectral.get("train_chart", "train"), spectral.get("test_chart", "test"))
+    session = scan_session(raw_dir, required_charts=charts)
+    rig = load_rig(raw_dir, config.get("rig"))
+    plan = Plan("raw", Path(raw_dir), rig, checkerboard=session.checkerboard,
+                charts=session.charts, scenes=session.scenes)
+    for cam in CAMERAS:
+        plan.dark[cam] = [str(p) for p in session.dark[cam]]
+        plan.white[cam] = [str(p) for p in session.white[cam]]
+    return plan
+
+
+def resolve_plan(config: Mapping[str, Any]) -> Plan:
+    """Resolve config into a Plan; InputError for a bad source or session."""
+    source = config.get("source", "synthetic")
+    if source == "synthetic":
+        return _synthetic_plan(config)
+    if source == "raw":
+        return _raw_plan(config)
+    if source == "published":
+        from .io.published import discover_scenes  # noqa: PLC0415 - published mode only
+
+        published_dir = config.get("published_dir")
+        if not published_dir:
+            raise InputError("config 'published_dir' is not set",
+                             fix="pass --config published_dir=/path/to/database")
+        rig = {"left": (config.get("rig") or {}).get("left") or "y"}
+        rig["right"] = next(c for c in CAMERAS if c != rig["left"])
+        return Plan("published", Path(published_dir), rig,
+                    scenes=discover_scenes(published_dir))
+    raise InputError(f"config 'source' is {source!r}", fix="use synthetic, raw or published")
