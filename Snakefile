@@ -7,9 +7,23 @@ configfile: "config/config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
+include: "workflow/rules/preprocess.smk"
+include: "workflow/rules/stereo.smk"
+include: "workflow/rules/spectral.smk"
+include: "workflow/rules/products.smk"
 
 
 rule all:
     default_target: True
     input:
         all_targets(),
+
+
+rule calibrate:
+    input:
+        CALIBRATE_TARGETS,
+
+
+rule products:
+    input:
+        PRODUCT_TARGETS,

@@ -23,9 +23,11 @@ def raw_frame(wildcards):
     return PLAN.frame(wildcards.kind, wildcards.name, wildcards.camera)
 
 
+# Stage files append the outputs their targets build.
+CALIBRATE_TARGETS = []
+PRODUCT_TARGETS = []
+
+
 def all_targets():
     """Everything the default target builds, growing as stages land."""
-    targets = []
-    if PLAN.source == "synthetic":
-        targets += rules.simulate.input
-    return targets
+    return CALIBRATE_TARGETS + PRODUCT_TARGETS

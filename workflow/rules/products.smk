@@ -1,0 +1,1 @@
+# products stage: rules land with their issue.

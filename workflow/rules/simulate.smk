@@ -1,0 +1,1 @@
+# simulate stage: rules land with their issue.

@@ -1,0 +1,1 @@
+# spectral stage: rules land with their issue.
