@@ -69,8 +69,14 @@ def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
     rig.update({k: v for k, v in (config.get("rig") or {}).items() if v is not None})
     rig["right"] = next(c for c in CAMERAS if c != rig["left"])
     raw = Path(SYNTHETIC_RAW)
-    plan = Plan("synthetic", raw, rig, checkerboard=sp["checkerboard"], charts=sp["charts"],
-                scenes=sp["scenes"])
+    plan = Plan(
+        "synthetic",
+        raw,
+        rig,
+        checkerboard=sp["checkerboard"],
+        charts=sp["charts"],
+        scenes=sp["scenes"],
+    )
     for cam in CAMERAS:
         plan.dark[cam] = [str(raw / "dark" / cam / f"d{i:02d}.tif") for i in range(sp["n_dark"])]
         plan.white[cam] = [str(raw / "white" / cam / f"w{i:02d}.tif") for i in range(sp["n_white"])]
@@ -80,13 +86,21 @@ def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
 def _raw_plan(config: Mapping[str, Any]) -> Plan:
     raw_dir = config.get("raw_dir")
     if not raw_dir:
-        raise InputError("config 'raw_dir' is not set", fix="pass --config raw_dir=/path/to/session")
+        raise InputError(
+            "config 'raw_dir' is not set", fix="pass --config raw_dir=/path/to/session"
+        )
     spectral = config.get("spectral", {})
     charts = (spectral.get("train_chart", "train"), spectral.get("test_chart", "test"))
     session = scan_session(raw_dir, required_charts=charts)
     rig = load_rig(raw_dir, config.get("rig"))
-    plan = Plan("raw", Path(raw_dir), rig, checkerboard=session.checkerboard,
-                charts=session.charts, scenes=session.scenes)
+    plan = Plan(
+        "raw",
+        Path(raw_dir),
+        rig,
+        checkerboard=session.checkerboard,
+        charts=session.charts,
+        scenes=session.scenes,
+    )
     for cam in CAMERAS:
         plan.dark[cam] = [str(p) for p in session.dark[cam]]
         plan.white[cam] = [str(p) for p in session.white[cam]]
@@ -105,10 +119,11 @@ def resolve_plan(config: Mapping[str, Any]) -> Plan:
 
         published_dir = config.get("published_dir")
         if not published_dir:
-            raise InputError("config 'published_dir' is not set",
-                             fix="pass --config published_dir=/path/to/database")
+            raise InputError(
+                "config 'published_dir' is not set",
+                fix="pass --config published_dir=/path/to/database",
+            )
         rig = {"left": (config.get("rig") or {}).get("left") or "y"}
         rig["right"] = next(c for c in CAMERAS if c != rig["left"])
-        return Plan("published", Path(published_dir), rig,
-                    scenes=discover_scenes(published_dir))
+        return Plan("published", Path(published_dir), rig, scenes=discover_scenes(published_dir))
     raise InputError(f"config 'source' is {source!r}", fix="use synthetic, raw or published")

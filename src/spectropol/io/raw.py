@@ -25,6 +25,12 @@ def read_raw_frame(
     try:
         with tifffile.TiffFile(path) as tif:
             n_pages = len(tif.pages)
+            if n_pages == 0:
+                raise InputError(
+                    "cannot read TIFF: it holds no image page",
+                    path=path,
+                    fix="the file is truncated or corrupt; copy it again from the camera",
+                )
             if n_pages != 1:
                 raise InputError(
                     f"raw frame has {n_pages} pages, expected exactly one",

@@ -66,7 +66,7 @@ def validate_zarr(path: str | Path, variables: tuple[str, ...] = ()) -> None:
 
 
 def read_zarr(path: str | Path, variables: tuple[str, ...] = (), load: bool = True) -> xr.Dataset:
-    """Open a complete store written by ``write_zarr`` (validated), loaded into memory by default."""
+    """Open a complete store written by ``write_zarr`` (validated); loaded by default."""
     validate_zarr(path, variables)
     ds = xr.open_zarr(Path(path), consolidated=None)
     return ds.load() if load else ds

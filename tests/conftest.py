@@ -1,0 +1,35 @@
+"""Shared fixtures: paths of the repository and of the shared reference data."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("SPECTROPOL_SHARED", REPO.parent / "shared"))
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    """The repository root."""
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def sample_session() -> Path:
+    """The independent simulator's raw session in ../shared (skips when absent)."""
+    path = SHARED / "sample-session"
+    if not path.is_dir():
+        pytest.skip(f"{path} is absent")
+    return path
+
+
+@pytest.fixture(scope="session")
+def published_misc() -> Path:
+    """The real published Misc folder in ../shared (skips when absent)."""
+    path = SHARED / "published-database" / "Misc"
+    if not path.is_dir():
+        pytest.skip(f"{path} is absent")
+    return path
