@@ -2,7 +2,7 @@
 # Default: a full-size synthetic session.  See README.md and config/README.md.
 
 
-configfile: "config/config.yaml"
+configfile: f"{workflow.basedir}/config/config.yaml"
 
 
 include: "workflow/rules/common.smk"
