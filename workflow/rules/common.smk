@@ -3,7 +3,6 @@ from snakemake.utils import validate
 
 from spectropol.workflow import SYNTHETIC_RAW, SYNTHETIC_TRUTH, resolve_plan
 
-
 validate(config, "../schemas/config.schema.yaml")
 
 PLAN = resolve_plan(config)
