@@ -1,0 +1,210 @@
+"""Release folder: products, calibration, a checksummed catalog, provenance, and an export of
+the database in the published layout (Data/{bg,y}_<scene>.tif, Misc/M_s.mat,
+Misc/norm_factors.mat, Misc/ciexyz31.csv) so that tools written for the published database
+read ours.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import shutil
+import subprocess
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy.io
+import tifffile
+import xarray as xr
+
+from . import __version__
+from .constants import CAMERAS, CHANNELS, COLOURS
+from .io.atomic import atomic_path, write_csv, write_text
+from .io.zarrio import read_zarr
+
+CITATION = (
+    "Snapshot spectropolarimetric imaging with two colour-polarization filter array cameras "
+    "behind Schott BG39 and GG475 filters (the method and its published 28-scene database); "
+    "demosaicking after Morimatsu, Monno, Tanaka and Okutomi, ICIP 2020 / IEEE Sensors J. 2021."
+)
+
+
+def sha256_file(path: str | Path) -> str:
+    """Hex sha256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def sha256_array(values: np.ndarray) -> str:
+    """Hex sha256 of an array's decoded values (C order), independent of the store's codecs."""
+    return hashlib.sha256(np.ascontiguousarray(values).tobytes()).hexdigest()
+
+
+def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
+    """One row per product (zarr variables and image files) of each scene in a release.
+
+    Columns: scene, product, path (relative to the release), shape, dtype, sha256 (of the
+    decoded values for zarr variables, of the file bytes for images).
+    """
+    import cv2
+
+    root = Path(release_dir)
+    rows: list[dict[str, Any]] = []
+    for scene in scenes:
+        folder = root / "products" / scene
+        for item in sorted(folder.iterdir()):
+            rel = item.relative_to(root).as_posix()
+            if item.suffix == ".zarr":
+                ds = read_zarr(item)
+                for var in sorted(ds.data_vars):
+                    values = ds[var].values
+                    rows.append(
+                        dict(
+                            scene=scene,
+                            product=f"{item.stem}/{var}",
+                            path=rel,
+                            shape="x".join(map(str, values.shape)),
+                            dtype=str(values.dtype),
+                            sha256=sha256_array(values),
+                        )
+                    )
+            elif item.suffix == ".png":
+                image = cv2.imread(str(item), cv2.IMREAD_UNCHANGED)
+                rows.append(
+                    dict(
+                        scene=scene,
+                        product=item.stem,
+                        path=rel,
+                        shape="x".join(map(str, image.shape)),
+                        dtype=str(image.dtype),
+                        sha256=sha256_file(item),
+                    )
+                )
+    return pd.DataFrame(rows, columns=["scene", "product", "path", "shape", "dtype", "sha256"])
+
+
+def git_revision(repo: str | Path) -> str | None:
+    """The checked-out git commit of ``repo``, or None outside a git checkout."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """sha256 of the config as canonical JSON (sorted keys)."""
+    text = json.dumps(config, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def provenance(config: Mapping[str, Any], repo: str | Path) -> dict[str, Any]:
+    """Package version, git revision, config hash and date (UTC) of a build."""
+    return {
+        "package": "spectropol",
+        "version": __version__,
+        "git_revision": git_revision(repo),
+        "config_sha256": config_hash(config),
+        "date_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+
+
+def cmf_table() -> np.ndarray:
+    """CIE 1931 2-degree CMFs, 360..830 nm step 5, rows (wavelength, x, y, z) (colour-science)."""
+    import colour
+
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    wl = np.arange(360, 831, 5)
+    return np.column_stack([wl, cmfs[wl]])
+
+
+def export_published_layout(
+    fused: Mapping[str, str | Path], matrix: xr.DataArray, left: str, out_dir: str | Path
+) -> None:
+    """Write fused cubes and M in the published database layout.
+
+    Data/<camera>_<scene>.tif: 4 pages (0, 45, 90, 135 deg), each float32 RGB (H, W, 3) of that
+    camera's channels, registered to the left camera; pixels that are not ``valid`` are 0.
+    Misc/M_s.mat: ``M_s`` (36 x 6, channel order R_bg..B_y); Misc/norm_factors.mat: ones (1 x 6),
+    as our cubes are already flat-field normalised; Misc/ciexyz31.csv: the CMF table.
+    """
+    out = Path(out_dir)
+    for scene, path in fused.items():
+        ds = read_zarr(path, ("intensity", "valid"))
+        valid = ds["valid"].values
+        for cam in CAMERAS:
+            labels = [f"{c}_{cam}" for c in COLOURS]
+            cube = ds["intensity"].sel(channel=labels).transpose("angle", "y", "x", "channel")
+            pages = np.where(valid[None, :, :, None], cube.values, 0).astype(np.float32)
+            with atomic_path(out / "Data" / f"{cam}_{scene}.tif") as tmp:
+                tifffile.imwrite(
+                    tmp,
+                    pages,
+                    photometric="rgb",
+                    planarconfig="contig",
+                    metadata={"left_camera": left, "pages_deg": [0, 45, 90, 135]},
+                )
+    m = matrix.transpose("wavelength", "channel").sel(channel=list(CHANNELS)).values
+    with atomic_path(out / "Misc" / "M_s.mat") as tmp:
+        scipy.io.savemat(tmp, {"M_s": m.astype(np.float64)})
+    with atomic_path(out / "Misc" / "norm_factors.mat") as tmp:
+        scipy.io.savemat(tmp, {"norm_factors": np.ones((1, len(CHANNELS)))})
+    with atomic_path(out / "Misc" / "ciexyz31.csv") as tmp:
+        np.savetxt(tmp, cmf_table(), delimiter=",", fmt=["%d", "%.6e", "%.6e", "%.6e"])
+
+
+def copy_tree(src: str | Path, dst: str | Path) -> None:
+    """Copy a file or directory into the release atomically."""
+    src, dst = Path(src), Path(dst)
+    with atomic_path(dst) as tmp:
+        if src.is_dir():
+            shutil.copytree(src, tmp)
+        else:
+            shutil.copy2(src, tmp)
+
+
+def release_readme(prov: Mapping[str, Any], scenes: Iterable[str]) -> str:
+    """Text of the release README: contents, provenance and citation."""
+    scene_list = ", ".join(scenes)
+    lines = [
+        "# spectropol release",
+        "",
+        "Products of a spectropol build (see catalog.csv for every file with shape, dtype and",
+        "sha256; zarr variables are hashed over their decoded values).",
+        "",
+        "- `products/<scene>/`: stokes.zarr, reflectance.zarr, sRGB and polarization previews",
+        "- `calibration/`: flat-field masters, stereo.json, spectral matrix and metrics",
+        "- `published_layout/`: the same database in the published layout (Data/, Misc/)",
+        "",
+        f"Scenes: {scene_list}",
+        "",
+        "## Provenance",
+        *[f"- {k}: {v}" for k, v in prov.items()],
+        "",
+        "## Citation",
+        CITATION,
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_release_readme(path: str | Path, prov: Mapping[str, Any], scenes: list[str]) -> None:
+    """Write the release README and a machine-readable provenance.json beside it."""
+    write_text(path, release_readme(prov, scenes))
+    write_text(Path(path).with_name("provenance.json"), json.dumps(dict(prov), indent=2) + "\n")
+
+
+def write_catalog(release_dir: str | Path, scenes: list[str]) -> pd.DataFrame:
+    """Build and write ``catalog.csv`` of a release; returns it."""
+    table = catalog(release_dir, scenes)
+    write_csv(Path(release_dir) / "catalog.csv", table, index=False)
+    return table
