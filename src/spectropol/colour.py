@@ -1,0 +1,139 @@
+"""Colour from reflectance: XYZ with the CIE 1931 2-degree observer, then 8-bit sRGB.
+
+Every recipe is linear up to the transfer curve, so it is carried as matrices:
+
+* ``XYZ = weights.T @ r`` for a reflectance r (36 samples, 380..730 nm step 10), so with the
+  reconstruction matrix M (36 x 6) the XYZ of an intensity vector I is ``(weights.T @ M) @ I``;
+* ``rgb_linear = gain * to_rgb @ (XYZ / scale)`` where ``scale`` is 1 or the image-wide maximum
+  of XYZ (all three components, ``normalise_by_max``);
+* ``sRGB = OETF(rgb_linear)`` (IEC 61966-2-1), clipped to [0, 1] and rounded to 8 bits.
+
+Two recipes:
+
+``standard``
+    Reflectance under an illuminant from colour-science's ``SDS_ILLUMINANTS`` (D65 default) with
+    ``MSDS_CMFS['CIE 1931 2 Degree Standard Observer']``: ``weights = cmf * S / sum(ybar * S)``, so
+    a perfect white reflector has Y = 1 (exposure fixed by the reference white, the same for the
+    total and the unpolarized image). XYZ -> linear sRGB by Bradford adaptation from the
+    illuminant's white to D65 and the sRGB matrix (what ``colour.XYZ_to_sRGB`` does).
+
+``published``
+    The published database's recipe: C = the CMF table at 380..730 nm step 10 (every other row
+    of the 5-nm ``ciexyz31.csv``), ``XYZ = C.T r * 100 / sum(C_y)``, XYZ divided by its maximum
+    over the whole image, Bradford E -> D65, sRGB matrix, times 2, sRGB OETF, clip.
+
+Matrices (Bradford, sRGB) and the transfer curve come from colour-science; the 8-bit encoding
+indexes a 65536-entry look-up table of colour-science's sRGB OETF (within one 8-bit step of
+the exact curve).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import colour
+import numpy as np
+
+from .constants import WAVELENGTHS_NM
+
+OBSERVER = "CIE 1931 2 Degree Standard Observer"
+RECIPES: tuple[str, ...] = ("standard", "published")
+_LUT_SIZE = 1 << 16
+
+
+@dataclass(frozen=True)
+class ColourRecipe:
+    """Reflectance -> 8-bit sRGB as matrices (see module docstring); float64 parameters."""
+
+    name: str
+    weights: np.ndarray  # (36, 3): XYZ = weights.T @ r
+    to_rgb: np.ndarray  # (3, 3): linear sRGB = to_rgb @ XYZ
+    gain: float = 1.0
+    normalise_by_max: bool = False
+
+    def xyz_from_intensity(self, matrix: np.ndarray) -> np.ndarray:
+        """(3, 6) float32 matrix taking intensities straight to XYZ through ``matrix`` (36 x 6)."""
+        return (self.weights.T @ np.asarray(matrix, dtype=np.float64)).astype(np.float32)
+
+    def scale(self, xyz: np.ndarray) -> float:
+        """Divisor of XYZ: its finite maximum over the image, or 1 (standard recipe)."""
+        if not self.normalise_by_max:
+            return 1.0
+        finite = xyz[np.isfinite(xyz)]
+        peak = float(finite.max()) if finite.size else np.nan
+        if not peak > 0:
+            raise ValueError(f"XYZ maximum is {peak}; the image has no positive colour signal")
+        return peak
+
+    def to_srgb8(self, xyz: np.ndarray, scale: float | None = None) -> np.ndarray:
+        """8-bit sRGB (..., 3) uint8 from XYZ (3, ...); NaN pixels become black."""
+        if scale is None:
+            scale = self.scale(xyz)
+        m = (self.to_rgb * (self.gain / scale)).astype(np.float32)
+        lin = np.tensordot(m, np.asarray(xyz, dtype=np.float32), axes=(1, 0))
+        return encode_srgb8(np.moveaxis(lin, 0, -1))
+
+
+def cmfs(wavelengths: np.ndarray = WAVELENGTHS_NM) -> np.ndarray:
+    """CIE 1931 2-degree colour matching functions (n, 3) at ``wavelengths`` (nm)."""
+    return np.asarray(colour.MSDS_CMFS[OBSERVER][np.asarray(wavelengths, dtype=np.float64)])
+
+
+def illuminant_spd(name: str, wavelengths: np.ndarray = WAVELENGTHS_NM) -> np.ndarray:
+    """Relative spectral power of a colour-science illuminant (``SDS_ILLUMINANTS``) at nm."""
+    if name not in colour.SDS_ILLUMINANTS:
+        raise ValueError(f"unknown illuminant {name!r}; use a key of colour.SDS_ILLUMINANTS")
+    return np.asarray(colour.SDS_ILLUMINANTS[name][np.asarray(wavelengths, dtype=np.float64)])
+
+
+def xyz_to_srgb_matrix(white_xyz: np.ndarray) -> np.ndarray:
+    """Linear sRGB from XYZ whose white is ``white_xyz``: Bradford to D65, then sRGB (3, 3)."""
+    srgb = colour.RGB_COLOURSPACES["sRGB"]
+    d65 = colour.xy_to_XYZ(srgb.whitepoint)
+    cat = colour.adaptation.matrix_chromatic_adaptation_VonKries(
+        np.asarray(white_xyz, dtype=np.float64), d65, transform="Bradford"
+    )
+    return np.asarray(srgb.matrix_XYZ_to_RGB) @ cat
+
+
+def standard_recipe(illuminant: str = "D65") -> ColourRecipe:
+    """Reflectance under ``illuminant``; perfect white has Y = 1, XYZ -> sRGB via Bradford."""
+    weighted = cmfs() * illuminant_spd(illuminant)[:, None]
+    weights = weighted / weighted[:, 1].sum()
+    white = weights.sum(axis=0)  # XYZ of a perfect reflector, Y = 1
+    return ColourRecipe(f"standard:{illuminant}", weights, xyz_to_srgb_matrix(white))
+
+
+def published_cmfs(table: np.ndarray, wavelengths: np.ndarray = WAVELENGTHS_NM) -> np.ndarray:
+    """Rows of a (n, 4) CMF table [nm, x, y, z] at ``wavelengths`` (the 5-nm table's every other
+    row from 380 nm); ValueError when a wavelength is missing."""
+    table = np.asarray(table, dtype=np.float64)
+    rows = np.searchsorted(table[:, 0], wavelengths)
+    rows = np.minimum(rows, len(table) - 1)
+    if not np.allclose(table[rows, 0], wavelengths):
+        missing = sorted(set(np.asarray(wavelengths).tolist()) - set(table[:, 0].tolist()))
+        raise ValueError(f"CMF table lacks wavelengths {missing[:5]} nm")
+    return table[rows, 1:4]
+
+
+def published_recipe(cmf_table: np.ndarray) -> ColourRecipe:
+    """The published recipe from the database's ``ciexyz31.csv`` table (n, 4)."""
+    c = published_cmfs(cmf_table)
+    weights = c * (100.0 / c[:, 1].sum())
+    return ColourRecipe("published", weights, xyz_to_srgb_matrix(np.ones(3)), 2.0, True)
+
+
+@lru_cache(maxsize=1)
+def _srgb8_lut() -> np.ndarray:
+    x = np.linspace(0.0, 1.0, _LUT_SIZE)
+    return np.round(255.0 * colour.models.eotf_inverse_sRGB(x)).astype(np.uint8)
+
+
+def encode_srgb8(linear: np.ndarray) -> np.ndarray:
+    """8-bit sRGB from linear sRGB (any shape): clip to [0, 1], OETF, round; NaN -> 0."""
+    idx = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
+    idx *= np.float32(_LUT_SIZE - 1)
+    idx += np.float32(0.5)
+    idx[np.isnan(idx)] = 0.0
+    return _srgb8_lut()[idx.astype(np.uint16)]
