@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Start a single-node SLURM on localhost for the cluster test (idempotent).
 #
-# Installs slurm-wlm and munge with apt-get when they are missing (needs root), writes a
-# slurm.conf into the state directory, starts munged, slurmctld and slurmd (node "localhost")
-# with PID files in the state directory, and waits until `sinfo` reports the node idle.
-# Daemons that already answer are reused. Clients find the cluster through SLURM_CONF.
+# Installs slurm-wlm and munge with apt-get when they are missing (needs root), writes
+# /etc/slurm/slurm.conf (refusing to overwrite one it did not write), starts munged, slurmctld
+# and slurmd (node "localhost") with PID files in the state directory, and waits until `sinfo`
+# reports the node idle. A cluster this script started earlier that still answers is reused.
 #
 # Usage: .ci/slurm_up.sh            (state dir: $SPECTROPOL_SLURM_DIR or /tmp/spectropol-slurm)
 # Stdout (machine readable, one KEY=VALUE a line): SLURM_CONF=<path>, STARTED=<0|1>.
@@ -13,7 +13,10 @@
 set -euo pipefail
 
 STATE="${SPECTROPOL_SLURM_DIR:-/tmp/spectropol-slurm}"
-CONF="$STATE/slurm.conf"
+# The compiled-in default path: the executor's job step strips SLURM_CONF from the nested srun's
+# environment, so the config must be where srun looks without it.
+CONF="${SPECTROPOL_SLURM_CONF:-/etc/slurm/slurm.conf}"
+MARK="# Written by .ci/slurm_up.sh"
 WAIT_S="${SPECTROPOL_SLURM_WAIT_S:-60}"
 export SLURM_CONF="$CONF"
 
@@ -22,7 +25,9 @@ fail() { log "cannot start SLURM: $*"; exit 2; }
 now() { date +%s.%N; }
 elapsed() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
 
-node_idle() { timeout 5 sinfo -h -N -n localhost -o %T 2>/dev/null | grep -qx 'idle'; }
+node_state() { timeout 5 sinfo -h -N -n localhost -o %T 2>/dev/null; }
+node_idle() { node_state | grep -qx 'idle'; }
+node_up() { node_state | grep -qxE 'idle|mixed|allocated|completing'; }
 
 report() {
     echo "SLURM_CONF=$CONF"
@@ -32,7 +37,7 @@ report() {
 
 alive() { [[ -f "$1" ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
-if [[ -f "$CONF" ]] && alive "$STATE/slurmctld.pid" && alive "$STATE/slurmd.pid" && node_idle; then
+if [[ -f "$CONF" ]] && alive "$STATE/slurmctld.pid" && alive "$STATE/slurmd.pid" && node_up; then
     log "reusing the running cluster ($CONF)"
     report 0
     exit 0
@@ -56,11 +61,15 @@ fi
 
 # --- configuration -------------------------------------------------------------------------
 t0=$(now)
-mkdir -p "$STATE"
+if [[ -f "$CONF" ]] && ! grep -qxF "$MARK" "$CONF"; then
+    fail "$CONF exists and was not written by this script (a site SLURM?); not overwriting"
+fi
+mkdir -p "$STATE" "$(dirname "$CONF")"
 rm -rf "$STATE/ctld" "$STATE/spool"
 mkdir -p "$STATE/ctld" "$STATE/spool"
 cat >"$CONF" <<EOF
-# Written by .ci/slurm_up.sh: one node on localhost, no accounting, no cgroups.
+$MARK
+# One node on localhost, no accounting, no cgroups; state and logs in $STATE.
 ClusterName=spectropol
 SlurmctldHost=localhost
 SlurmUser=root
