@@ -1,0 +1,140 @@
+"""One chart capture -> a patch table (positions, pixel counts, six channel means).
+
+``measure_chart`` opens the capture (a fused cube, or the two per-camera cubes while the fused
+cube is not available), locates the patches (``positions.locate_patches``) and measures them
+(``patches.measure_capture``).  The table has one row per reference patch, columns
+``PATCH_COLUMNS``: ``row``/``col`` are the window centre in the capture grid (per-camera input:
+the left camera's), ``u``/``v`` the raw left-camera centre when patches.csv gave it.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ..constants import CHANNELS
+from ..errors import InputError
+from .patches import Capture, measure_capture, open_capture
+from .positions import is_fused, locate_patches
+from .reference import read_patch_centres
+
+LOG = logging.getLogger(__name__)
+PATCH_COLUMNS: tuple[str, ...] = ("name", "row", "col", "u", "v", "source", "n_pixels", *CHANNELS)
+
+
+def _measure_one(
+    capture: Capture,
+    names: list[str],
+    reference: np.ndarray,
+    settings: Mapping,
+    patches_csv: str | Path | None,
+    stereo_json: str | Path | None,
+    truth_csv: str | Path | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    window = int(settings.get("window_px", 10))
+    centres, source = locate_patches(
+        capture,
+        names,
+        str(settings.get("patches", "auto")),
+        patches_csv,
+        stereo_json,
+        truth_csv,
+        reference,
+        window,
+    )
+    means, counts = measure_capture(
+        capture, centres, window, str(settings.get("intensity", "half_sum")), names
+    )
+    return centres, means, counts, source
+
+
+def measure_chart(
+    captures: str | Path | Sequence[str | Path],
+    reference: xr.DataArray,
+    settings: Mapping | None = None,
+    patches_csv: str | Path | None = None,
+    stereo_json: str | Path | None = None,
+    truth: Mapping[str, str | Path] | None = None,
+) -> pd.DataFrame:
+    """Patch table of a chart: measure every patch of ``reference`` in the capture.
+
+    ``captures``: the fused cube path, or ``[left, right]`` per-camera cube paths (named
+    ``<camera>.zarr``); ``settings``: config ``spectral`` (window_px, intensity, patches);
+    ``truth``: synthetic truth centre tables per camera name (or ``"fused"``).
+    """
+    settings = settings or {}
+    paths = [Path(captures)] if isinstance(captures, str | Path) else [Path(p) for p in captures]
+    names = [str(n) for n in reference["patch"].values]
+    refl = np.asarray(reference)
+    truth = truth or {}
+    parts = []
+    for k, path in enumerate(paths):
+        capture = open_capture(path, camera=None if len(paths) == 1 else path.stem)
+        fused = is_fused(capture)
+        key = "fused" if fused else path.stem
+        # raw left-camera centres apply to the fused cube or to the left per-camera cube
+        csv = patches_csv if (fused or k == 0) else None
+        centres, means, counts, source = _measure_one(
+            capture, names, refl, settings, csv, stereo_json, truth.get(key)
+        )
+        parts.append((capture.channels, centres, means, counts, source))
+    labels = [c for p in parts for c in p[0]]
+    means = np.vstack([p[2] for p in parts])
+    missing = [c for c in CHANNELS if c not in labels]
+    if missing:
+        raise InputError(
+            f"captures {[str(p) for p in paths]} lack channels {missing}",
+            fix="give the fused cube or both per-camera cubes",
+        )
+    means = means[[labels.index(c) for c in CHANNELS]]
+    counts = np.min(np.vstack([p[3] for p in parts]), axis=0)
+    table = pd.DataFrame({"name": names, "row": parts[0][1][:, 0], "col": parts[0][1][:, 1]})
+    table["u"], table["v"] = np.nan, np.nan
+    if patches_csv is not None and Path(patches_csv).is_file():
+        uv = read_patch_centres(patches_csv, names)
+        table["u"], table["v"] = uv["u"].to_numpy(), uv["v"].to_numpy()
+    table["source"] = "+".join(dict.fromkeys(p[4] for p in parts))
+    table["n_pixels"] = counts
+    for i, ch in enumerate(CHANNELS):
+        table[ch] = means[i]
+    bad = table.loc[table["n_pixels"] == 0, "name"].tolist()
+    if bad:
+        LOG.warning("patches without a usable pixel (saturated/masked): %s", bad)
+    return table[list(PATCH_COLUMNS)]
+
+
+def read_patch_table(path: str | Path) -> pd.DataFrame:
+    """A patch table written by the calibration rule (``patches_<chart>.csv``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("patch table is missing", path=path, fix="rerun spectral_calibration")
+    table = pd.read_csv(path)
+    missing = [c for c in PATCH_COLUMNS if c not in table.columns]
+    if missing:
+        raise InputError(f"patch table lacks columns {missing}", path=path)
+    table["name"] = table["name"].astype(str)
+    return table
+
+
+def usable(
+    table: pd.DataFrame, reference: xr.DataArray, channels: Sequence[str] = CHANNELS
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Intensities (K, N), reflectances (36, N) and names of the patches measured (finite)."""
+    ok = np.all(np.isfinite(table[list(channels)].to_numpy()), axis=1)
+    names = table.loc[ok, "name"].tolist()
+    missing = [n for n in names if n not in set(reference["patch"].values)]
+    if missing:
+        raise InputError(f"patches {missing} are not in the reference")
+    if len(names) < len(channels) + 2:
+        raise InputError(
+            f"only {len(names)} patches were measured",
+            fix="check the patch positions and saturation of the chart capture",
+        )
+    intens = table.loc[ok, list(channels)].to_numpy(dtype=np.float64).T
+    refl = np.asarray(reference.sel(patch=names), dtype=np.float64)
+    return intens, refl, names

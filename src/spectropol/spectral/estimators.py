@@ -1,0 +1,277 @@
+"""Estimators of the reconstruction matrix M (reflectance = M @ intensities).
+
+Training data: intensities ``I`` (K, N) -- K channels (6: R_bg G_bg B_bg R_y G_y B_y, flat-field
+normalised so a white patch reads ~1) of N chart patches -- and their reference reflectances
+``R`` (36, N) on 380..730 nm step 10, 0..1.  Every method returns a linear map M (36, K):
+
+``pinv``
+    The method's estimator, exactly ``M = R pinv(I)`` (minimum-norm least squares).
+``ridge``
+    Tikhonov regression ``M = R I^T (I I^T + lambda E)^-1``.  lambda is chosen on a log grid
+    (relative to ``trace(I I^T) / K``) by minimising the leave-one-out reflectance error of the
+    training patches, computed in closed form from the hat matrix
+    ``H = I^T (I I^T + lambda E)^-1 I``: LOO residual_i = residual_i / (1 - H_ii).
+``wiener``
+    Wiener estimation ``M = K_r S^T (S K_r S^T + sigma^2 E)^-1``.  The system matrix S (K, 36),
+    i.e. the rig's effective spectral sensitivities, is fitted to the training chart with a
+    second-difference smoothness penalty (its weight by closed-form LOO on the intensities);
+    the prior second-moment matrix K_r blends the training reflectances with a first-order
+    Markov (smooth-spectrum) prior, ``K_r = (1 - beta) R R^T / N + beta Q``; beta and the noise
+    level sigma^2 are chosen by leave-one-out reflectance error on the training patches.
+
+``fit_matrix`` / ``reconstruct`` are the public entry points; ``loo_predict`` gives honest
+leave-one-out predictions (hyper-parameters re-selected inside every fold).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from ..constants import CHANNELS, WAVELENGTHS_NM
+from ..errors import InputError
+
+METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener")
+"""Estimators selectable as ``spectral.method``."""
+
+DEFAULT_METHOD = "ridge"
+"""The project default (chosen by measurement on the synthetic rig, see docs/spectral.md)."""
+
+RIDGE_GRID = np.logspace(-8, 0, 49)
+"""Ridge lambda candidates, relative to trace(I I^T) / K."""
+
+WIENER_BETAS = np.array([0.0, 0.01, 0.03, 0.1, 0.3, 0.6, 0.9])
+WIENER_NOISE = np.logspace(-8, -1, 29)
+SMOOTH_GRID = np.logspace(-6, 2, 33)
+MARKOV_RHO = 0.98
+
+
+@dataclass
+class Estimate:
+    """A fitted matrix M (wavelength, channel) and the hyper-parameters the method chose."""
+
+    matrix: np.ndarray
+    method: str
+    params: dict[str, float] = field(default_factory=dict)
+
+
+def _check(intensities: np.ndarray, reflectances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    i_arr = np.asarray(intensities, dtype=np.float64)
+    r_arr = np.asarray(reflectances, dtype=np.float64)
+    if i_arr.ndim != 2 or r_arr.ndim != 2 or i_arr.shape[1] != r_arr.shape[1]:
+        raise InputError(
+            f"intensities {i_arr.shape} and reflectances {r_arr.shape} must be (K, N) and (36, N)",
+            fix="give channels x patches and wavelengths x patches with the same N",
+        )
+    if r_arr.shape[0] != WAVELENGTHS_NM.size:
+        raise InputError(
+            f"reflectances have {r_arr.shape[0]} wavelengths, expected 36",
+            fix="resample to 380..730 nm step 10 (spectral.reference)",
+        )
+    if not (np.all(np.isfinite(i_arr)) and np.all(np.isfinite(r_arr))):
+        raise InputError(
+            "intensities or reflectances hold NaN/inf", fix="drop patches whose measurement failed"
+        )
+    return i_arr, r_arr
+
+
+def fit_pinv(i_arr: np.ndarray, r_arr: np.ndarray) -> Estimate:
+    """The method's estimator: M = R pinv(I)."""
+    return Estimate(r_arr @ np.linalg.pinv(i_arr), "pinv")
+
+
+def ridge_loo_errors(i_arr: np.ndarray, r_arr: np.ndarray, lambdas: np.ndarray) -> np.ndarray:
+    """Mean squared leave-one-out reflectance error for each absolute lambda (closed form)."""
+    x = i_arr.T  # (N, K) design, one regression per wavelength sharing it
+    y = r_arr.T  # (N, 36)
+    u, s, vt = np.linalg.svd(x, full_matrices=False)
+    uy = u.T @ y
+    out = np.empty(lambdas.size)
+    for j, lam in enumerate(lambdas):
+        shrink = s**2 / (s**2 + lam)
+        fitted = u @ (shrink[:, None] * uy)
+        hat_diag = np.einsum("nk,k,nk->n", u, shrink, u)
+        loo = (y - fitted) / np.maximum(1.0 - hat_diag, 1e-12)[:, None]
+        out[j] = np.mean(loo**2)
+    return out
+
+
+def fit_ridge(i_arr: np.ndarray, r_arr: np.ndarray, lam: float | None = None) -> Estimate:
+    """Tikhonov estimator; lambda (absolute) by closed-form LOO unless given."""
+    k = i_arr.shape[0]
+    scale = np.trace(i_arr @ i_arr.T) / k
+    if lam is None:
+        lambdas = RIDGE_GRID * scale
+        lam = float(lambdas[np.argmin(ridge_loo_errors(i_arr, r_arr, lambdas))])
+    gram = i_arr @ i_arr.T + lam * np.eye(k)
+    m = np.linalg.solve(gram, i_arr @ r_arr.T).T
+    return Estimate(m, "ridge", {"lambda": lam, "lambda_rel": lam / scale})
+
+
+def _second_difference(n: int) -> np.ndarray:
+    d = np.zeros((n - 2, n))
+    idx = np.arange(n - 2)
+    d[idx, idx], d[idx, idx + 1], d[idx, idx + 2] = 1.0, -2.0, 1.0
+    return d
+
+
+def fit_sensitivities(i_arr: np.ndarray, r_arr: np.ndarray) -> tuple[np.ndarray, float]:
+    """Smooth system matrix S (K, 36) with I ~ S R, and its smoothness weight alpha (LOO)."""
+    dtd = _second_difference(r_arr.shape[0])
+    dtd = dtd.T @ dtd
+    rrt = r_arr @ r_arr.T
+    scale = np.trace(rrt) / r_arr.shape[0]
+    best = (np.inf, 0.0, None)
+    for alpha in SMOOTH_GRID * scale:
+        a_inv = np.linalg.inv(rrt + alpha * dtd)
+        hat = r_arr.T @ a_inv @ r_arr  # (N, N)
+        resid = i_arr - i_arr @ hat  # hat is symmetric
+        loo = resid / np.maximum(1.0 - np.diag(hat), 1e-12)[None, :]
+        err = float(np.mean(loo**2))
+        if err < best[0]:
+            best = (err, float(alpha), a_inv)
+    _, alpha, a_inv = best
+    return i_arr @ r_arr.T @ a_inv, alpha
+
+
+def _markov_prior(n: int, rho: float = MARKOV_RHO) -> np.ndarray:
+    idx = np.arange(n)
+    return rho ** np.abs(idx[:, None] - idx[None, :])
+
+
+def _wiener_matrix(s_mat: np.ndarray, k_r: np.ndarray, noise: float) -> np.ndarray:
+    sk = s_mat @ k_r  # (K, 36)
+    gram = sk @ s_mat.T + noise * np.eye(s_mat.shape[0])
+    return np.linalg.solve(gram, sk).T
+
+
+def _wiener_priors(r_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Training second moment and a Markov prior scaled to the same trace and mean level."""
+    train = r_arr @ r_arr.T / r_arr.shape[1]
+    mean = r_arr.mean(axis=1)
+    var = max(float(np.mean(r_arr.var(axis=1))), 1e-6)
+    smooth = var * _markov_prior(r_arr.shape[0]) + np.outer(mean, mean)
+    return train, smooth
+
+
+def fit_wiener(
+    i_arr: np.ndarray,
+    r_arr: np.ndarray,
+    beta: float | None = None,
+    noise: float | None = None,
+) -> Estimate:
+    """Wiener estimator; beta and noise by LOO on the training patches unless both given."""
+    s_mat, alpha = fit_sensitivities(i_arr, r_arr)
+    train, smooth = _wiener_priors(r_arr)
+    level = float(np.mean(i_arr**2))
+    if beta is None or noise is None:
+        betas = WIENER_BETAS if beta is None else np.array([beta])
+        noises = WIENER_NOISE * level if noise is None else np.array([noise])
+        errs = np.zeros((betas.size, noises.size))
+        n = r_arr.shape[1]
+        for i in range(n):
+            keep = np.arange(n) != i
+            s_i, _ = fit_sensitivities(i_arr[:, keep], r_arr[:, keep])
+            tr_i, sm_i = _wiener_priors(r_arr[:, keep])
+            for b, bb in enumerate(betas):
+                k_r = (1 - bb) * tr_i + bb * sm_i
+                for j, nn in enumerate(noises):
+                    pred = _wiener_matrix(s_i, k_r, nn) @ i_arr[:, i]
+                    errs[b, j] += np.mean((pred - r_arr[:, i]) ** 2)
+        b, j = np.unravel_index(np.argmin(errs), errs.shape)
+        beta, noise = float(betas[b]), float(noises[j])
+    k_r = (1 - beta) * train + beta * smooth
+    m = _wiener_matrix(s_mat, k_r, noise)
+    return Estimate(
+        m,
+        "wiener",
+        {"beta": beta, "noise": noise, "noise_rel": noise / level, "smooth_alpha": alpha},
+    )
+
+
+FITTERS: dict[str, Callable[[np.ndarray, np.ndarray], Estimate]] = {
+    "pinv": fit_pinv,
+    "ridge": fit_ridge,
+    "wiener": fit_wiener,
+}
+
+
+def resolve_method(method: str | None) -> str:
+    """``None`` -> the project default; InputError for an unknown name."""
+    name = DEFAULT_METHOD if method is None else str(method)
+    if name not in FITTERS:
+        raise InputError(
+            f"unknown spectral method {name!r}",
+            fix=f"set spectral.method to one of {METHODS} (or null)",
+        )
+    return name
+
+
+def estimate(
+    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None
+) -> Estimate:
+    """Fit M with ``method`` (plain arrays, see module docstring); returns an Estimate."""
+    i_arr, r_arr = _check(intensities, reflectances)
+    return FITTERS[resolve_method(method)](i_arr, r_arr)
+
+
+def fit_matrix(
+    intensities: np.ndarray,
+    reflectances: np.ndarray,
+    method: str | None = None,
+    channels: Sequence[str] | None = None,
+) -> xr.DataArray:
+    """Reconstruction matrix M (wavelength: 36, channel: K) from training patches.
+
+    ``intensities`` (K, N): flat-field normalised channel means (white ~ 1), channel order
+    R_bg G_bg B_bg R_y G_y B_y for K = 6 (or the first K of ``channels``); ``reflectances``
+    (36, N): reference reflectance 0..1 at 380..730 nm step 10; ``method``: one of METHODS,
+    None = DEFAULT_METHOD.  Hyper-parameters are in ``M.attrs``.
+    """
+    est = estimate(intensities, reflectances, method)
+    k = est.matrix.shape[1]
+    labels = list(channels) if channels is not None else list(CHANNELS[:k])
+    if len(labels) != k:
+        raise InputError(f"{len(labels)} channel labels for {k} channels")
+    attrs: dict[str, object] = {
+        "method": est.method,
+        "units": "reflectance per unit intensity",
+        "long_name": "reconstruction matrix M",
+    }
+    attrs.update(est.params)
+    return xr.DataArray(
+        est.matrix.astype(np.float64),
+        dims=("wavelength", "channel"),
+        coords={"wavelength": WAVELENGTHS_NM, "channel": np.array(labels, dtype=object)},
+        attrs=attrs,
+        name="M",
+    )
+
+
+def reconstruct(matrix: np.ndarray | xr.DataArray, intensities: np.ndarray) -> np.ndarray:
+    """Reflectance (36, N) = M (36, K) @ intensities (K, N); a (K,) vector gives (36,)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    i_arr = np.asarray(intensities, dtype=np.float64)
+    if m.ndim != 2 or i_arr.shape[0] != m.shape[1]:
+        raise InputError(
+            f"M {m.shape} does not match intensities {i_arr.shape}",
+            fix="intensities must be (K, N) with K = M's channel count",
+        )
+    return m @ i_arr
+
+
+def loo_predict(
+    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None
+) -> np.ndarray:
+    """Leave-one-out reconstructions (36, N): patch i predicted by M fitted on the others."""
+    i_arr, r_arr = _check(intensities, reflectances)
+    fitter = FITTERS[resolve_method(method)]
+    n = i_arr.shape[1]
+    out = np.empty_like(r_arr)
+    for i in range(n):
+        keep = np.arange(n) != i
+        out[:, i] = fitter(i_arr[:, keep], r_arr[:, keep]).matrix @ i_arr[:, i]
+    return out

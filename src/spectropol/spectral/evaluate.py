@@ -1,0 +1,97 @@
+"""Honest evaluation of every estimator: on the independent test chart and by leave-one-out.
+
+For each method in ``estimators.METHODS`` and each channel set (6 channels; the 3 channels
+R_bg G_bg B_bg of the BG39 camera alone, the method's comparison), M is fitted on the training
+chart and applied to the test chart (``evaluation = test``); ``loo`` predicts each training
+patch from an M fitted on the other patches (hyper-parameters re-chosen in every fold).
+The long table has per-patch rows (``kind = patch``) and mean / median / p95 rows
+(``kind = aggregate``) of the metrics in ``metrics.METRICS``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ..constants import CHANNELS
+from .chart import usable
+from .estimators import METHODS, estimate, loo_predict
+from .metrics import METRICS, aggregate, patch_metrics
+
+CHANNEL_SETS: dict[int, tuple[str, ...]] = {6: CHANNELS, 3: CHANNELS[:3]}
+"""Channel sets compared: all six, and the BG39 camera's R G B."""
+
+METRIC_COLUMNS: tuple[str, ...] = ("evaluation", "method", "channels", "kind", "patch", *METRICS)
+
+
+@dataclass
+class Prediction:
+    """Reference and estimated reflectance (36, N) of one evaluation."""
+
+    names: list[str]
+    reference: np.ndarray
+    estimate: np.ndarray
+
+
+def _rows(pm: pd.DataFrame, evaluation: str, method: str, k: int) -> pd.DataFrame:
+    parts = []
+    for kind, frame in (("patch", pm), ("aggregate", aggregate(pm))):
+        frame = frame.reset_index()
+        frame.insert(0, "kind", kind)
+        parts.append(frame)
+    out = pd.concat(parts, ignore_index=True)
+    out.insert(0, "channels", k)
+    out.insert(0, "method", method)
+    out.insert(0, "evaluation", evaluation)
+    return out[list(METRIC_COLUMNS)]
+
+
+def evaluate(
+    train: pd.DataFrame,
+    test: pd.DataFrame,
+    ref_train: xr.DataArray,
+    ref_test: xr.DataArray,
+    methods: Sequence[str] = METHODS,
+    channel_sets: dict[int, tuple[str, ...]] | None = None,
+) -> tuple[pd.DataFrame, dict[tuple[str, str, int], Prediction]]:
+    """Metrics table (METRIC_COLUMNS) and predictions keyed by (evaluation, method, channels)."""
+    channel_sets = CHANNEL_SETS if channel_sets is None else channel_sets
+    tables, preds = [], {}
+    for k, chans in channel_sets.items():
+        i_tr, r_tr, n_tr = usable(train, ref_train, chans)
+        i_te, r_te, n_te = usable(test, ref_test, chans)
+        for method in methods:
+            m = estimate(i_tr, r_tr, method).matrix
+            runs = {
+                "test": Prediction(n_te, r_te, m @ i_te),
+                "loo": Prediction(n_tr, r_tr, loo_predict(i_tr, r_tr, method)),
+            }
+            for evaluation, pred in runs.items():
+                preds[(evaluation, method, k)] = pred
+                pm = patch_metrics(pred.reference, pred.estimate, pred.names)
+                tables.append(_rows(pm, evaluation, method, k))
+    return pd.concat(tables, ignore_index=True), preds
+
+
+def summary(metrics: pd.DataFrame, statistic: str = "mean") -> pd.DataFrame:
+    """One row per (evaluation, channels, method) with the ``statistic`` of every metric."""
+    agg = metrics[(metrics["kind"] == "aggregate") & (metrics["patch"] == statistic)]
+    return agg.set_index(["evaluation", "channels", "method"])[list(METRICS)].sort_index()
+
+
+def improvement(
+    metrics: pd.DataFrame,
+    method: str,
+    baseline: str = "pinv",
+    evaluation: str = "test",
+    channels: int = 6,
+) -> float:
+    """Relative reduction of mean RMSE of ``method`` versus ``baseline`` (0.3 = 30 % lower)."""
+    table = summary(metrics)
+    base = float(table.loc[(evaluation, channels, baseline), "rmse"])
+    value = float(table.loc[(evaluation, channels, method), "rmse"])
+    return float(np.nan) if base == 0 else 1.0 - value / base

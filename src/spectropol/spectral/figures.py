@@ -1,0 +1,106 @@
+"""Figures of the spectral evaluation (matplotlib, Agg backend), written as PNG atomically.
+
+* ``spectra_figure``: one panel per patch (chart grid layout), reference and estimated
+  reflectance (0..1) against wavelength (nm) for a few methods.
+* ``metrics_figure``: per-patch RMSE and CIEDE2000 bars, one colour per method.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from ..constants import WAVELENGTHS_NM  # noqa: E402
+from ..io import write_png  # noqa: E402
+from .evaluate import Prediction  # noqa: E402
+from .positions import grid_shape  # noqa: E402
+
+COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
+
+
+def _save(fig: plt.Figure, path: str | Path) -> None:
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    plt.close(fig)
+    write_png(path, np.ascontiguousarray(rgba[..., :3]))
+
+
+def spectra_figure(preds: Mapping[str, Prediction], path: str | Path, title: str) -> None:
+    """Grid of per-patch spectra: reference (black) and each method's estimate."""
+    first = next(iter(preds.values()))
+    n = len(first.names)
+    rows, cols = grid_shape(n)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(2.2 * cols, 1.8 * rows),
+        sharex=True,
+        sharey=True,
+        squeeze=False,
+        dpi=90,
+    )
+    for k, ax in enumerate(axes.ravel()):
+        if k >= n:
+            ax.axis("off")
+            continue
+        ax.plot(WAVELENGTHS_NM, first.reference[:, k], "k-", lw=1.6, label="reference")
+        for c, (method, pred) in enumerate(preds.items()):
+            ax.plot(
+                WAVELENGTHS_NM,
+                pred.estimate[:, k],
+                "--",
+                color=COLOURS[c % len(COLOURS)],
+                lw=1.0,
+                label=method,
+            )
+        ax.set_title(first.names[k][:22], fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.set_ylim(-0.05, 1.05)
+    axes[0, 0].legend(fontsize=6, loc="upper left")
+    fig.supxlabel("wavelength (nm)", fontsize=8)
+    fig.supylabel("reflectance (0..1)", fontsize=8)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def metrics_figure(
+    metrics: pd.DataFrame, evaluation: str, path: str | Path, channels: int = 6
+) -> None:
+    """Per-patch RMSE and CIEDE2000 of every method for one evaluation (test or loo)."""
+    sel = metrics[
+        (metrics["evaluation"] == evaluation)
+        & (metrics["kind"] == "patch")
+        & (metrics["channels"] == channels)
+    ]
+    methods = list(dict.fromkeys(sel["method"]))
+    names = list(dict.fromkeys(sel["patch"]))
+    x = np.arange(len(names))
+    width = 0.8 / max(len(methods), 1)
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.35 * len(names)), 6), sharex=True, dpi=90)
+    for ax, metric, label in zip(
+        axes, ("rmse", "de2000"), ("RMSE (reflectance 0..1)", "CIEDE2000"), strict=True
+    ):
+        for c, method in enumerate(methods):
+            values = sel[sel["method"] == method].set_index("patch").loc[names, metric]
+            ax.bar(
+                x + (c - (len(methods) - 1) / 2) * width,
+                values,
+                width,
+                color=COLOURS[c % len(COLOURS)],
+                label=method,
+            )
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=7)
+    axes[1].set_xticks(x, [n[:18] for n in names], rotation=70, fontsize=6)
+    fig.suptitle(f"per-patch metrics, {evaluation}, {channels} channels", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)

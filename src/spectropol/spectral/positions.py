@@ -1,0 +1,173 @@
+"""Patch centres of a chart capture, in the capture's pixel grid, as (row, col).
+
+Sources (config ``spectral.patches``):
+
+* ``csv``: the chart's ``patches.csv`` (``u`` = column, ``v`` = row, LEFT camera raw pixels).
+  For a per-camera cube of the left camera these are used as they are; for a fused cube they
+  are mapped into rectified-left pixels (undistort with K1 D1, rotate by R1, project with P1,
+  as ``cv2.undistortPoints``) minus the cube's ``crop_origin`` (``spectropol.stereo.raw_to_fused``
+  is used instead when the stereo stage provides it).
+* ``truth``: centres given by the synthetic rig's ground truth (a table like patches.csv in
+  the capture's own grid).
+* ``detect``: ``detect.detect_grid`` on the capture; the labeling (180 deg / 90 deg ambiguity)
+  is chosen by the rank correlation of measured brightness with the reference's mean
+  reflectance when a reference is given.
+* ``auto``: csv if the file exists, else truth if given, else detect.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from .detect import DetectionError, detect_grid
+from .patches import Capture, grey_image, measure_capture
+from .reference import read_patch_centres
+
+LOG = logging.getLogger(__name__)
+SOURCES: tuple[str, ...] = ("auto", "csv", "truth", "detect")
+
+
+def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[int]) -> np.ndarray:
+    """Left-camera raw pixels (N, 2) as (u=col, v=row) -> fused-cube (row, col)."""
+    try:
+        from ..stereo import raw_to_fused as stereo_map  # type: ignore[attr-defined]
+    except ImportError:
+        stereo_map = None
+    if stereo_map is not None:
+        return np.asarray(stereo_map(uv, stereo_json, crop_origin), dtype=np.float64)
+    from ..stereo.params import load_params
+
+    params = load_params(stereo_json)
+    pts = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
+    rect = cv2.undistortPoints(pts, params.K1, params.D1, R=params.R1, P=params.P1)
+    rect = rect.reshape(-1, 2)
+    return np.column_stack([rect[:, 1] - crop_origin[0], rect[:, 0] - crop_origin[1]])
+
+
+def is_fused(capture: Capture) -> bool:
+    """True for a fused (six-channel) cube, False for a per-camera cube."""
+    return len(capture.channels) == 6
+
+
+def csv_centres(
+    capture: Capture,
+    patches_csv: str | Path,
+    names: list[str],
+    stereo_json: str | Path | None = None,
+) -> np.ndarray:
+    """Centres (N, 2) (row, col) from patches.csv, mapped into the capture's grid."""
+    table = read_patch_centres(patches_csv, names)
+    uv = table[["u", "v"]].to_numpy()
+    if not is_fused(capture):
+        return uv[:, ::-1].copy()
+    if stereo_json is None:
+        raise InputError(
+            "patches.csv is in raw left-camera pixels but no stereo calibration "
+            "was given to map it into the fused cube",
+            path=patches_csv,
+            fix="pass results/calibration/stereo.json",
+        )
+    return raw_to_fused(uv, stereo_json, capture.crop_origin)
+
+
+def truth_centres(truth_csv: str | Path, names: list[str]) -> np.ndarray:
+    """Centres (N, 2) (row, col) from a truth table (name,u,v in the capture's grid)."""
+    table = read_patch_centres(truth_csv, names)
+    return table[["v", "u"]].to_numpy()
+
+
+def grid_shape(n: int) -> tuple[int, int]:
+    """(rows, cols) of an n-patch chart: 24 -> 4 x 6; otherwise the most square factor pair."""
+    if n == 24:
+        return 4, 6
+    rows = max(r for r in range(1, int(np.sqrt(n)) + 1) if n % r == 0)
+    return rows, n // rows
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    ra = pd.Series(a).rank().to_numpy()
+    rb = pd.Series(b).rank().to_numpy()
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def detect_centres(
+    capture: Capture, names: list[str], reference: np.ndarray | None = None, window: int = 10
+) -> np.ndarray:
+    """Centres (N, 2) located by grid detection; DetectionError (with path) if it fails."""
+    rows, cols = grid_shape(len(names))
+    height, width = capture.shape
+    step = max(1, int(max(height, width) // 1600))
+    stack = grey_image(capture, step=step)
+    try:
+        found = detect_grid(stack, rows, cols)
+    except DetectionError as exc:
+        raise DetectionError(exc.what, path=capture.path, fix=exc.fix) from None
+    labelings = [lab * step for lab in found.labelings]
+    choice = 0
+    if reference is not None and len(labelings) > 1:
+        brightness = np.asarray(reference).mean(axis=0)
+        scores = []
+        for lab in labelings:
+            means, _ = measure_capture(capture, lab, window)
+            scores.append(_spearman(np.nanmean(means, axis=0), brightness))
+        choice = int(np.argmax(scores))
+        LOG.info(
+            "detected grid labelings: rank correlation with reference %s, chose %d",
+            np.round(scores, 3).tolist(),
+            choice,
+        )
+    LOG.info(
+        "detected %d of %d patches (pitch %.1f px, fit rms %.2f px) in %s",
+        found.n_found,
+        rows * cols,
+        found.pitch_px,
+        found.rms_px,
+        capture.path,
+    )
+    return labelings[choice]
+
+
+def locate_patches(
+    capture: Capture,
+    names: list[str],
+    mode: str = "auto",
+    patches_csv: str | Path | None = None,
+    stereo_json: str | Path | None = None,
+    truth_csv: str | Path | None = None,
+    reference: np.ndarray | None = None,
+    window: int = 10,
+) -> tuple[np.ndarray, str]:
+    """Centres (N, 2) (row, col) in the capture grid and the source used (csv/truth/detect)."""
+    if mode not in SOURCES:
+        raise InputError(
+            f"unknown patch source {mode!r}", fix=f"set spectral.patches to one of {SOURCES}"
+        )
+    if mode == "auto":
+        if patches_csv is not None and Path(patches_csv).is_file():
+            mode = "csv"
+        elif truth_csv is not None and Path(truth_csv).is_file():
+            mode = "truth"
+        else:
+            mode = "detect"
+    if mode == "csv":
+        if patches_csv is None:
+            raise InputError(
+                "spectral.patches is csv but no patches.csv was given",
+                fix="add charts/<chart>/patches.csv or use detect",
+            )
+        return csv_centres(capture, patches_csv, names, stereo_json), "csv"
+    if mode == "truth":
+        if truth_csv is None:
+            raise InputError(
+                "spectral.patches is truth but there is no synthetic truth",
+                fix="use csv or detect for a real session",
+            )
+        return truth_centres(truth_csv, names), "truth"
+    return detect_centres(capture, names, reference, window), "detect"

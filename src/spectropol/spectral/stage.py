@@ -1,0 +1,138 @@
+"""The two workflow steps, callable without Snakemake.
+
+``calibrate_chart``: measure the training chart, fit M with ``spectral.method`` (None = the
+project default), write ``M.csv`` (rows wavelength_nm, columns channels), ``M.zarr`` (labelled
+DataArray ``M``) and ``patches_<chart>.csv``.
+
+``evaluate_charts``: measure the test chart, evaluate every estimator with 6 and 3 channels on
+it and by leave-one-out on the training patches, write ``metrics.csv``, ``patches_<chart>.csv``
+and the PNG figures (spectra per patch of the train LOO and test predictions, per-patch metrics).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ..constants import CHANNELS, WAVELENGTHS_NM
+from ..errors import InputError
+from ..io import read_zarr, write_csv, write_zarr
+from .chart import measure_chart, read_patch_table, usable
+from .estimators import DEFAULT_METHOD, fit_matrix, resolve_method
+from .evaluate import evaluate, summary
+from .figures import metrics_figure, spectra_figure
+from .reference import read_reference
+
+LOG = logging.getLogger(__name__)
+
+
+def write_matrix(matrix: xr.DataArray, csv_path: str | Path, zarr_path: str | Path) -> None:
+    """M as CSV (index wavelength_nm, one column per channel) and as a zarr DataArray."""
+    frame = pd.DataFrame(
+        np.asarray(matrix),
+        index=pd.Index(WAVELENGTHS_NM, name="wavelength_nm"),
+        columns=[str(c) for c in matrix["channel"].values],
+    )
+    write_csv(csv_path, frame, float_format="%.9g")
+    attrs = {
+        k: (float(v) if isinstance(v, int | float | np.floating) else str(v))
+        for k, v in matrix.attrs.items()
+    }
+    write_zarr(matrix.assign_attrs(attrs).rename("M"), zarr_path)
+
+
+def read_matrix(path: str | Path) -> xr.DataArray:
+    """M (wavelength, channel) from ``M.zarr`` or ``M.csv``."""
+    path = Path(path)
+    if path.suffix == ".zarr":
+        return read_zarr(path, ("M",))["M"]
+    if not path.is_file():
+        raise InputError(
+            "reconstruction matrix is missing", path=path, fix="run the spectral_calibration rule"
+        )
+    frame = pd.read_csv(path, index_col=0)
+    if frame.shape != (WAVELENGTHS_NM.size, len(CHANNELS)) or list(frame.columns) != list(CHANNELS):
+        raise InputError(
+            f"M.csv has shape {frame.shape} and columns {list(frame.columns)}",
+            path=path,
+            fix="36 wavelength rows and columns R_bg..B_y",
+        )
+    return xr.DataArray(
+        frame.to_numpy(),
+        dims=("wavelength", "channel"),
+        coords={"wavelength": WAVELENGTHS_NM, "channel": np.array(CHANNELS, dtype=object)},
+        name="M",
+    )
+
+
+def calibrate_chart(
+    captures: str | Path | list[str | Path],
+    reference_csv: str | Path,
+    settings: Mapping | None,
+    out_csv: str | Path,
+    out_zarr: str | Path,
+    out_patches: str | Path,
+    patches_csv: str | Path | None = None,
+    stereo_json: str | Path | None = None,
+    truth: Mapping[str, str | Path] | None = None,
+) -> xr.DataArray:
+    """Measure the training chart, fit M, write M.csv, M.zarr and the patch table."""
+    settings = dict(settings or {})
+    method = resolve_method(settings.get("method"))
+    reference = read_reference(reference_csv)
+    table = measure_chart(captures, reference, settings, patches_csv, stereo_json, truth)
+    intens, refl, names = usable(table, reference)
+    matrix = fit_matrix(intens, refl, method)
+    matrix.attrs.update(
+        n_patches=len(names),
+        default_method=DEFAULT_METHOD,
+        intensity=str(settings.get("intensity", "half_sum")),
+        window_px=int(settings.get("window_px", 10)),
+        patch_source=str(table["source"].iloc[0]),
+    )
+    LOG.info("fitted M with %s on %d patches: %s", method, len(names), dict(matrix.attrs))
+    write_csv(out_patches, table, index=False, float_format="%.7g")
+    write_matrix(matrix, out_csv, out_zarr)
+    return matrix
+
+
+def evaluate_charts(
+    train_patches: str | Path,
+    test_captures: str | Path | list[str | Path],
+    ref_train_csv: str | Path,
+    ref_test_csv: str | Path,
+    settings: Mapping | None,
+    outputs: Mapping[str, str | Path],
+    patches_csv: str | Path | None = None,
+    stereo_json: str | Path | None = None,
+    truth: Mapping[str, str | Path] | None = None,
+) -> pd.DataFrame:
+    """Evaluate every estimator; ``outputs`` keys: metrics, patches, spectra_train,
+    spectra_test, metrics_train, metrics_test (paths).  Returns the metrics table."""
+    settings = dict(settings or {})
+    ref_train, ref_test = read_reference(ref_train_csv), read_reference(ref_test_csv)
+    train = read_patch_table(train_patches)
+    test = measure_chart(test_captures, ref_test, settings, patches_csv, stereo_json, truth)
+    metrics, preds = evaluate(train, test, ref_train, ref_test)
+    write_csv(outputs["patches"], test, index=False, float_format="%.7g")
+    write_csv(outputs["metrics"], metrics, index=False, float_format="%.6g")
+    chosen = resolve_method(settings.get("method"))
+    shown = list(dict.fromkeys(["pinv", chosen]))
+    for evaluation, key, label in (
+        ("loo", "spectra_train", "training chart, leave-one-out"),
+        ("test", "spectra_test", "test chart"),
+    ):
+        spectra_figure(
+            {m: preds[(evaluation, m, 6)] for m in shown},
+            outputs[key],
+            f"estimated vs reference reflectance, {label}, 6 channels",
+        )
+    metrics_figure(metrics, "loo", outputs["metrics_train"])
+    metrics_figure(metrics, "test", outputs["metrics_test"])
+    LOG.info("mean metrics:\n%s", summary(metrics).to_string())
+    return metrics
