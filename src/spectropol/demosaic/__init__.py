@@ -1,0 +1,88 @@
+"""Demosaicking of the colour-polarization (CPFA) mosaic into labelled 12-channel cubes.
+
+``demosaic(raw)`` turns one raw 2-D mosaic into a float32 DataArray with dims
+``(y, x, colour, angle)`` in units of full scale (1.0 = 2^bit_depth - 1).  Methods:
+
+* ``eari`` (default) - edge-aware residual interpolation with an intensity guide and a
+  polarization-aware Stokes step; see :mod:`spectropol.demosaic.eari` for the algorithm.
+* ``bilinear`` - per-channel bilinear interpolation (the baseline).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import xarray as xr
+
+from ..constants import ANGLES_DEG, COLOURS
+from ..errors import InputError
+from ..layouts import Layout, get_layout
+from .bilinear import bilinear
+from .eari import eari
+
+DEFAULT_METHOD = "eari"
+METHODS: dict[str, Callable[[np.ndarray, Layout], np.ndarray]] = {
+    "eari": eari,
+    "bilinear": bilinear,
+}
+
+
+def demosaic_array(
+    raw: np.ndarray,
+    method: str | None = None,
+    layout: str | Mapping | Layout = "IMX250MYR",
+    bit_depth: int = 12,
+) -> np.ndarray:
+    """Demosaic ``raw`` (H, W) in DN into a plain float32 array (H, W, 3, 4), full-scale units."""
+    name = method or DEFAULT_METHOD
+    if name not in METHODS:
+        raise InputError(
+            f"unknown demosaic method {name!r}",
+            fix=f"use one of {sorted(METHODS)} (config demosaic.method)",
+        )
+    lay = get_layout(layout)
+    raw = np.asarray(raw)
+    if raw.ndim != 2:
+        raise InputError(f"raw mosaic must be 2-D, got shape {raw.shape}")
+    if raw.shape[0] % 4 or raw.shape[1] % 4 or min(raw.shape) < 8:
+        raise InputError(
+            f"raw mosaic size {raw.shape} is not a multiple of the 4x4 super-pixel (>= 8)",
+            fix="crop to multiples of 4",
+        )
+    scaled = raw.astype(np.float32) * np.float32(1.0 / ((1 << int(bit_depth)) - 1))
+    return METHODS[name](scaled, lay)
+
+
+def demosaic(
+    raw: np.ndarray,
+    method: str | None = None,
+    layout: str | Mapping | Layout = "IMX250MYR",
+    bit_depth: int = 12,
+) -> xr.DataArray:
+    """Demosaic a raw mosaic (H, W) in DN into a labelled cube.
+
+    Returns float32 dims ``(y, x, colour, angle)``, colour coords R G B, angle coords
+    0 45 90 135 (deg); 1.0 = 2^bit_depth - 1; attrs ``units``, ``method``, ``layout``,
+    ``bit_depth``.  ``method`` None means the default (``eari``).
+    """
+    lay = get_layout(layout)
+    cube = demosaic_array(raw, method, lay, bit_depth)
+    return xr.DataArray(
+        cube,
+        dims=("y", "x", "colour", "angle"),
+        coords={
+            "colour": np.array(COLOURS, dtype=object),
+            "angle": np.array(ANGLES_DEG, dtype=np.int64),
+        },
+        name="intensity",
+        attrs={
+            "units": f"full scale (1.0 = 2^{int(bit_depth)} - 1 DN)",
+            "method": method or DEFAULT_METHOD,
+            "layout": lay.name,
+            "bit_depth": int(bit_depth),
+        },
+    )
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "demosaic", "demosaic_array"]
