@@ -1,0 +1,191 @@
+"""The small workflow on a real single-node SLURM gives the same products as a local run.
+
+A session fixture starts SLURM on localhost through `.ci/slurm_up.sh` (installing slurm-wlm
+and munge when missing) and stops what it started through `.ci/slurm_down.sh`. The workflow
+then runs twice into fresh working directories (`--directory`, so the checkout's results/ is
+untouched): with `--profile profiles/slurm` (every job submitted with sbatch) and, at the same
+time, with `--profile profiles/local`. Products are compared by content: arrays of zarr stores,
+pixels of PNG/TIFF pages, parsed CSV/JSON, bytes of anything else; logs and benchmarks are
+excluded. Without SLURM the test skips, unless CI_REQUIRE_SLURM=1, where it fails.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+import tifffile
+import xarray as xr
+
+REPO = Path(__file__).resolve().parents[1]
+# What both runs build; switch to ("all",) once every stage has landed.
+TARGETS: tuple[str, ...] = ("simulate_session",)
+CONFIG = REPO / "config" / "small.yaml"
+RUN_TIMEOUT_S = 900
+# Path parts whose files are run records, not products.
+VOLATILE_PARTS = {"logs", "benchmarks", ".snakemake"}
+
+
+# --- product comparison --------------------------------------------------------------------
+
+
+def product_files(root: Path) -> set[str]:
+    """Relative paths of the products under ``root``: files, and zarr stores as one entry."""
+    out: set[str] = set()
+    for path in root.rglob("*"):
+        rel = path.relative_to(root)
+        if VOLATILE_PARTS & set(rel.parts) or path.suffix == ".log":
+            continue
+        if any(p.endswith(".zarr") for p in rel.parts[:-1]):
+            continue  # inside a store: compared through the store
+        if path.suffix == ".zarr" or path.is_file():
+            out.add(rel.as_posix())
+    return out
+
+
+def _tiff_pages(path: Path) -> list[np.ndarray]:
+    with tifffile.TiffFile(path) as tif:
+        return [page.asarray() for page in tif.pages]
+
+
+def assert_same_product(a: Path, b: Path) -> None:
+    """Assert two products hold the same content (arrays, pixels, tables), not the same bytes."""
+    suffix = a.suffix.lower()
+    if suffix == ".zarr":
+        with xr.open_zarr(a) as da, xr.open_zarr(b) as db:
+            xr.testing.assert_equal(da.load(), db.load())
+    elif suffix == ".png":
+        pa, pb = (cv2.imread(str(p), cv2.IMREAD_UNCHANGED) for p in (a, b))
+        assert pa is not None and pb is not None, f"unreadable PNG {a} or {b}"
+        np.testing.assert_array_equal(pa, pb, err_msg=str(a))
+    elif suffix in {".tif", ".tiff"}:
+        pages_a, pages_b = _tiff_pages(a), _tiff_pages(b)
+        assert len(pages_a) == len(pages_b), f"{a}: page count differs"
+        for pa, pb in zip(pages_a, pages_b, strict=True):
+            np.testing.assert_array_equal(pa, pb, err_msg=str(a))
+    elif suffix == ".csv":
+        pd.testing.assert_frame_equal(pd.read_csv(a), pd.read_csv(b))
+    elif suffix == ".json":
+        assert json.loads(a.read_text()) == json.loads(b.read_text()), str(a)
+    else:
+        assert a.read_bytes() == b.read_bytes(), str(a)
+
+
+def assert_same_products(root_a: Path, root_b: Path) -> int:
+    """Assert both trees hold the same products with the same content; return their count."""
+    files_a, files_b = product_files(root_a), product_files(root_b)
+    assert files_a == files_b, (
+        f"only in {root_a}: {files_a - files_b}; only in {root_b}: {files_b - files_a}"
+    )
+    assert files_a, f"no products under {root_a}"
+    for rel in sorted(files_a):
+        assert_same_product(root_a / rel, root_b / rel)
+    return len(files_a)
+
+
+def test_comparison_detects_a_changed_pixel_and_array(tmp_path):
+    """The comparison passes on copies and fails on one changed pixel or array element."""
+    for name in ("a", "b"):
+        root = tmp_path / name
+        (root / "scene").mkdir(parents=True)
+        img = np.arange(48, dtype=np.uint8).reshape(4, 4, 3)
+        data = np.linspace(0, 1, 12, dtype=np.float32).reshape(3, 4)
+        if name == "b":
+            img[1, 2, 0] += 1
+            data[2, 3] = np.nextafter(data[2, 3], np.float32(2))
+        cv2.imwrite(str(root / "scene" / "srgb.png"), img)
+        xr.Dataset({"v": (("y", "x"), data)}).to_zarr(root / "scene" / "s.zarr")
+        (root / "logs").mkdir()
+        (root / "logs" / "x.log").write_text(name)  # differs, but is not a product
+    assert product_files(tmp_path / "a") == {"scene/srgb.png", "scene/s.zarr"}
+    for rel in ("scene/srgb.png", "scene/s.zarr"):
+        assert_same_product(tmp_path / "a" / rel, tmp_path / "a" / rel)
+        with pytest.raises(AssertionError):
+            assert_same_product(tmp_path / "a" / rel, tmp_path / "b" / rel)
+
+
+# --- the cluster ---------------------------------------------------------------------------
+
+
+def _unavailable(reason: str) -> None:
+    if os.environ.get("CI_REQUIRE_SLURM") == "1":
+        pytest.fail(f"SLURM is required (CI_REQUIRE_SLURM=1) but unavailable: {reason}")
+    pytest.skip(f"SLURM unavailable: {reason}")
+
+
+@pytest.fixture(scope="session")
+def slurm_cluster():
+    """A running single-node SLURM on localhost; stopped afterwards if this fixture started it."""
+    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
+        _unavailable("snakemake-executor-plugin-slurm is not installed (pip install -e '.[test]')")
+    up = subprocess.run(
+        ["bash", str(REPO / ".ci" / "slurm_up.sh")], capture_output=True, text=True, timeout=600
+    )
+    facts = dict(line.split("=", 1) for line in up.stdout.splitlines() if "=" in line)
+    if up.returncode != 0:
+        subprocess.run(["bash", str(REPO / ".ci" / "slurm_down.sh")], capture_output=True)
+        _unavailable(up.stderr.strip().splitlines()[-1] if up.stderr.strip() else "slurm_up failed")
+    print(up.stderr, file=sys.stderr)
+    yield facts
+    if facts.get("STARTED") == "1":
+        subprocess.run(["bash", str(REPO / ".ci" / "slurm_down.sh")], check=True, timeout=60)
+
+
+def _snakemake(workdir: Path, profile: str, *extra: str) -> list[str]:
+    return [
+        sys.executable, "-m", "snakemake",
+        "-s", str(REPO / "Snakefile"),
+        "--directory", str(workdir),
+        "--configfile", str(CONFIG),
+        "--profile", str(REPO / "profiles" / profile),
+        *extra, *TARGETS,
+    ]  # fmt: skip
+
+
+def _results_state(repo: Path) -> dict[str, float]:
+    results = repo / "results"
+    return {str(p): p.stat().st_mtime for p in results.rglob("*")} if results.exists() else {}
+
+
+@pytest.mark.slurm
+@pytest.mark.workflow
+def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
+    """Every job goes through sbatch, and the products equal those of a local run."""
+    env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    before = _results_state(REPO)
+    local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
+    local = subprocess.Popen(
+        _snakemake(local_dir, "local"), env=env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        cluster = subprocess.run(
+            _snakemake(slurm_dir, "slurm", "--slurm-keep-successful-logs"),
+            env=env, capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
+        )  # fmt: skip
+        local_out, _ = local.communicate(timeout=RUN_TIMEOUT_S)
+    finally:
+        local.kill()
+    assert local.returncode == 0, local_out[-5000:]
+    assert cluster.returncode == 0, (cluster.stdout + cluster.stderr)[-5000:]
+
+    # each non-local job ran as its own SLURM job, with a SLURM log of a successful snakemake
+    log = cluster.stdout + cluster.stderr
+    n_remote = sum(line.startswith("rule ") for line in log.splitlines())
+    slurm_logs = sorted((slurm_dir / ".snakemake" / "slurm_logs").rglob("*.log"))
+    assert n_remote >= 1 and len(slurm_logs) == n_remote, log[-5000:]
+    for path in slurm_logs:
+        assert "1 of 1 steps (100%) done" in path.read_text(), path
+
+    n = assert_same_products(slurm_dir / "results", local_dir / "results")
+    print(f"{n} products equal", file=sys.stderr)
+    assert _results_state(REPO) == before, "the checkout's results/ changed"
