@@ -11,12 +11,25 @@ Built in:
 
 Declare another with a mapping ``{"name": ..., "angles": [[a, b], [c, d]],
 "colours": [["R", "G"], ["G", "B"]]}`` passed wherever a layout name is accepted.
+
+``check_layout`` tests a declared layout on a frame of a uniform target from the 16 mean
+values of the 4x4 super-pixel (one per position, so local texture does not matter):
+
+* polarizer pairing: within each colour cell the two declared orthogonal pairs must agree,
+  I0 + I90 = I45 + I135 (Malus), on any target;
+* angle order: on a target of known AoLP (a linear polarizer sheet) the AoLP measured with the
+  declared layout must match, which separates e.g. IMX250MYR from its 0/90-swapped variant;
+* colour cells: on a white (or any grey, unpolarized) target the two declared G cells must
+  read alike and differ less than any other pairing of cells; optionally the brighter of R
+  and B is known (behind the BG39 it is B, behind the GG475 it is R).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from itertools import permutations
+from pathlib import Path
 
 import numpy as np
 
@@ -66,9 +79,7 @@ class Layout:
     def index_maps(self, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """Per-pixel colour index (into COLOURS) and angle index (into ANGLES_DEG), int8."""
         h, w = shape
-        cell_c = np.array(
-            [[COLOURS.index(c) for c in row] for row in self.colours], dtype=np.int8
-        )
+        cell_c = np.array([[COLOURS.index(c) for c in row] for row in self.colours], dtype=np.int8)
         cell_a = np.array(
             [[ANGLES_DEG.index(a) for a in row] for row in self.angles], dtype=np.int8
         )
@@ -131,3 +142,149 @@ def mosaic(cube: np.ndarray, layout: str | Mapping | Layout = "IMX250MYR") -> np
     colour_idx, angle_idx = lay.index_maps(cube.shape[:2])
     yy, xx = np.indices(cube.shape[:2])
     return cube[yy, xx, colour_idx, angle_idx]
+
+
+def _cell_means(raw: np.ndarray) -> np.ndarray:
+    """Mean raw value (4, 4) of each position of the 4x4 super-pixel."""
+    h, w = raw.shape
+    return raw.reshape(h // 4, 4, w // 4, 4).astype(np.float64).mean(axis=(0, 2))
+
+
+def _angle_values(means: np.ndarray, lay: Layout) -> dict[str, dict[int, float]]:
+    """Super-pixel means grouped by declared colour and angle (G cells averaged)."""
+    out: dict[str, dict[int, float]] = {}
+    for colour in COLOURS:
+        out[colour] = {
+            a: float(np.mean([means[o] for o in lay.offsets(colour, a)])) for a in ANGLES_DEG
+        }
+    return out
+
+
+def _aolp_deg(vals: dict[str, dict[int, float]]) -> tuple[float, float]:
+    """AoLP (deg, 0..180) and DoLP of the colour-summed super-pixel means."""
+    i = {a: sum(vals[c][a] for c in COLOURS) for a in ANGLES_DEG}
+    s0 = 0.5 * sum(i.values())
+    s1, s2 = i[0] - i[90], i[45] - i[135]
+    return float(np.degrees(0.5 * np.arctan2(s2, s1)) % 180.0), float(np.hypot(s1, s2) / s0)
+
+
+def _angle_diff(a: float, b: float) -> float:
+    return abs((a - b + 90.0) % 180.0 - 90.0)
+
+
+def check_layout(
+    raw: np.ndarray,
+    layout: str | Mapping | Layout = "IMX250MYR",
+    *,
+    aolp_deg: float | None = None,
+    expect_brighter: str | None = None,
+    tol_deg: float = 10.0,
+    path: str | Path | None = None,
+) -> dict:
+    """Check a declared layout on a raw frame (H, W) of a uniform target.
+
+    ``aolp_deg``: known AoLP of a polarized target (deg, image x axis, counter-clockwise as the
+    cube's angles); ``expect_brighter``: "R" or "B" if known on a white target.  Returns the
+    measured facts; raises InputError naming the frame and a better layout when wrong.
+    """
+    lay = get_layout(layout)
+    raw = np.asarray(raw)
+    if raw.ndim != 2 or raw.shape[0] % 4 or raw.shape[1] % 4:
+        raise InputError(
+            f"layout check needs a 2-D mosaic of 4x4 cells, got {raw.shape}", path=path
+        )
+    means = _cell_means(raw)
+    vals = _angle_values(means, lay)
+    problems: list[str] = []
+    # 1. Malus pairing inside each colour cell
+    sums = [vals[c][0] + vals[c][90] - vals[c][45] - vals[c][135] for c in COLOURS]
+    level = [sum(vals[c].values()) / 2 for c in COLOURS]
+    pairing = max(abs(s) / max(lv, 1e-12) for s, lv in zip(sums, level, strict=True))
+    aolp, dolp = _aolp_deg(vals)
+    report = {"layout": lay.name, "pairing_error": pairing, "aolp_deg": aolp, "dolp": dolp}
+    if pairing > 0.1 and dolp > 0.05:
+        problems.append(
+            f"I0 + I90 differs from I45 + I135 by {100 * pairing:.0f}% of S0: the declared "
+            "orthogonal polarizer pairs are not orthogonal"
+        )
+    # 2. angle order against a known AoLP
+    if aolp_deg is not None:
+        if dolp < 0.05:
+            raise InputError(
+                f"target DoLP is {dolp:.3f}; too weak to check the angle order",
+                path=path,
+                fix="image a linear polarizer sheet (DoLP near 1) or omit aolp_deg",
+            )
+        err = _angle_diff(aolp, aolp_deg)
+        report["aolp_error_deg"] = err
+        if err > tol_deg:
+            better = _best_angles(means, lay, aolp_deg)
+            problems.append(
+                f"measured AoLP {aolp:.1f} deg differs from the target's {aolp_deg:.1f} deg by "
+                f"{err:.1f} deg; the data fit angle cell {better}"
+            )
+    # 3. colour cells on a white target
+    cells = np.array(
+        [
+            [means[2 * cy : 2 * cy + 2, 2 * cx : 2 * cx + 2].sum() for cx in range(2)]
+            for cy in range(2)
+        ]
+    )
+    g_pos = [(cy, cx) for cy in range(2) for cx in range(2) if lay.colours[cy][cx] == "G"]
+    if len(g_pos) == 2:
+        pairs = [
+            ((0, 0), (1, 1)),
+            ((0, 1), (1, 0)),
+            ((0, 0), (0, 1)),
+            ((1, 0), (1, 1)),
+            ((0, 0), (1, 0)),
+            ((0, 1), (1, 1)),
+        ]
+        spread = {p: abs(cells[p[0]] - cells[p[1]]) / cells.mean() for p in pairs}
+        declared = tuple(sorted(g_pos))
+        best = min(spread, key=spread.get)
+        report["g_spread"] = spread[declared]
+        if tuple(sorted(best)) != declared and spread[declared] > 2 * spread[best] + 0.01:
+            problems.append(
+                f"the declared G cells {declared} read {100 * spread[declared]:.0f}% apart while "
+                f"cells {best} agree within {100 * spread[best]:.0f}%: the colour pattern is "
+                "shifted"
+            )
+    if expect_brighter is not None:
+        if expect_brighter not in ("R", "B"):
+            raise InputError(f"expect_brighter is {expect_brighter!r}", fix="use 'R' or 'B'")
+        r, b = sum(vals["R"].values()), sum(vals["B"].values())
+        report["r_over_b"] = r / max(b, 1e-12)
+        if (r > b) != (expect_brighter == "R"):
+            problems.append(
+                f"R reads {r / max(b, 1e-12):.2f}x B but {expect_brighter} should be brighter: "
+                "R and B cells are exchanged"
+            )
+    if problems:
+        raise InputError(
+            f"mosaic layout {lay.name!r} does not fit this frame: " + "; ".join(problems),
+            path=path,
+            fix="set rig.layout (rig.yaml or config) to the sensor's true layout",
+        )
+    return report
+
+
+def _best_angles(means: np.ndarray, lay: Layout, aolp_deg: float) -> str:
+    """The 2x2 angle cell whose AoLP best fits ``aolp_deg`` (Malus-consistent ones first)."""
+    best, best_err = None, np.inf
+    for perm in permutations(ANGLES_DEG):
+        cand = Layout("candidate", ((perm[0], perm[1]), (perm[2], perm[3])), lay.colours)
+        vals = _angle_values(means, cand)
+        aolp, _ = _aolp_deg(vals)
+        pair = max(
+            abs(vals[c][0] + vals[c][90] - vals[c][45] - vals[c][135])
+            / max(sum(vals[c].values()) / 2, 1e-12)
+            for c in COLOURS
+        )
+        err = _angle_diff(aolp, aolp_deg) + 100.0 * pair
+        if err < best_err:
+            best, best_err = cand, err
+    assert best is not None
+    named = [n for n, v in LAYOUTS.items() if v.angles == best.angles]
+    cell = str([list(r) for r in best.angles])
+    return f"{cell} (layout {named[0]})" if named else cell

@@ -1,0 +1,177 @@
+"""Dark/white flat-field of demosaicked cubes (the method's Eq. 1).
+
+Masters are built from the *averaged* raw dark and white frames of one camera, demosaicked with
+the same method and layout as the captures.  A capture cube ``rho`` is corrected per pixel and
+channel (colour, angle) as
+
+    rho' = (mean(w) - mean(d)) * (rho - d) / (w - d),
+
+where ``d`` and ``w`` are the master dark and white and the means run over all valid pixels of
+that channel, so a corrected white reads ``mean(w) - mean(d)`` everywhere (vignetting and
+pixel-gain differences removed, overall level kept).  A pixel is invalid - NaN in every channel
+and ``valid`` False, never inf - where ``w - d <= 0`` in any channel, or where the white is
+saturated: any demosaicked channel, or any raw white sample in its 3x3 neighbourhood, at or
+above ``white_saturation`` (fraction of full scale).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+
+import cv2
+import numpy as np
+import xarray as xr
+
+from .demosaic import demosaic
+from .errors import InputError
+from .layouts import Layout
+
+log = logging.getLogger(__name__)
+
+ROW_BLOCK = 512
+"""Rows corrected per block (bounds the temporaries on 5-MP frames)."""
+
+
+def average_frames(frames: np.ndarray, path: str | None = None) -> np.ndarray:
+    """Mean (H, W) float32 of a stack (N, H, W) of raw frames, in DN."""
+    frames = np.asarray(frames)
+    if frames.ndim != 3 or frames.shape[0] == 0:
+        raise InputError(f"expected a stack (N, H, W) of frames, got {frames.shape}", path=path)
+    acc = np.zeros(frames.shape[1:], dtype=np.float64)
+    for frame in frames:
+        acc += frame
+    return (acc / frames.shape[0]).astype(np.float32)
+
+
+def master_dark(
+    frames: np.ndarray,
+    method: str | None = None,
+    layout: str | Mapping | Layout = "IMX250MYR",
+    bit_depth: int = 12,
+) -> xr.DataArray:
+    """Master dark: the averaged dark frames (N, H, W) in DN, demosaicked; full-scale units."""
+    dark = demosaic(average_frames(frames), method, layout, bit_depth)
+    dark.name = "dark"
+    dark.attrs["n_frames"] = int(len(frames))
+    return dark
+
+
+def _saturated(raw_mean: np.ndarray, white: np.ndarray, level: float, full: float) -> np.ndarray:
+    raw_sat = (raw_mean >= level * full).astype(np.uint8)
+    raw_sat = cv2.dilate(raw_sat, np.ones((3, 3), np.uint8)).astype(bool)
+    return raw_sat | (white >= level).any(axis=(2, 3))
+
+
+def master_white(
+    frames: np.ndarray,
+    dark: xr.DataArray,
+    white_saturation: float = 0.98,
+    path: str | None = None,
+) -> xr.Dataset:
+    """Flat-field master from white frames (N, H, W) in DN and a master dark.
+
+    Demosaicked with the dark's method, layout and bit depth.  Returns a Dataset with ``dark``
+    and ``white`` (y, x, colour, angle), ``valid`` (y, x) and the per-channel means
+    ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked pixels.
+    InputError (naming ``path``) when no pixel is usable.
+    """
+    if not 0 < white_saturation <= 1:
+        raise InputError(
+            f"flatfield.white_saturation is {white_saturation}",
+            fix="give a fraction of full scale in (0, 1]",
+        )
+    attrs = dark.attrs
+    raw_mean = average_frames(frames, path)
+    if raw_mean.shape != dark.shape[:2]:
+        raise InputError(
+            f"white frames are {raw_mean.shape}, master dark is {dark.shape[:2]}",
+            path=path,
+            fix="use dark and white frames of the same camera and size",
+        )
+    white = demosaic(raw_mean, attrs["method"], attrs["layout"], attrs["bit_depth"])
+    w, d = white.values, dark.values
+    full = float((1 << int(attrs["bit_depth"])) - 1)
+    nonpositive = ((w - d) <= 0).any(axis=(2, 3))
+    saturated = _saturated(raw_mean, w, white_saturation, full)
+    valid = ~(nonpositive | saturated)
+    n_valid = int(valid.sum())
+    if n_valid == 0:
+        if saturated.all():
+            what, fix = "every white pixel is saturated", "lower the exposure of the white frames"
+        elif nonpositive.mean() >= saturated.mean():
+            what = "the white frames are no brighter than the dark frames (white - dark <= 0)"
+            fix = "check the white frames were taken with light and the dark with the cap on"
+        else:
+            what, fix = "no white pixel is both lit and unsaturated", "retake the white frames"
+        raise InputError(what, path=path, fix=fix)
+    if n_valid < 0.5 * valid.size:
+        log.warning("%s: only %.1f%% of white pixels are usable", path, 100 * n_valid / valid.size)
+    d_mean = d[valid].mean(axis=0, dtype=np.float64).astype(np.float32)
+    w_mean = w[valid].mean(axis=0, dtype=np.float64).astype(np.float32)
+    labels = {"colour": white.colour, "angle": white.angle}
+    ds = xr.Dataset(
+        {
+            "dark": dark.rename("dark"),
+            "white": white.rename("white"),
+            "valid": (("y", "x"), valid),
+            "dark_mean": (("colour", "angle"), d_mean),
+            "white_mean": (("colour", "angle"), w_mean),
+        },
+        coords=labels,
+    )
+    ds.attrs.update(
+        {
+            "units": attrs["units"],
+            "method": attrs["method"],
+            "layout": attrs["layout"],
+            "bit_depth": int(attrs["bit_depth"]),
+            "white_saturation": float(white_saturation),
+            "n_white_frames": int(len(frames)),
+            "n_dark_frames": int(attrs.get("n_frames", 0)),
+            "n_masked": int(valid.size - n_valid),
+            "n_masked_nonpositive": int(nonpositive.sum()),
+            "n_masked_saturated": int(saturated.sum()),
+        }
+    )
+    return ds
+
+
+def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
+    """Flat-field a demosaicked cube (y, x, colour, angle) with a master from ``master_white``.
+
+    Returns a Dataset with ``intensity`` (float32, NaN where invalid) and ``valid`` (y, x);
+    attrs are the cube's plus ``n_masked``.  The cube must be demosaicked like the master.
+    """
+    for key in ("method", "layout", "bit_depth"):
+        if str(cube.attrs.get(key)) != str(master.attrs.get(key)):
+            raise InputError(
+                f"cube {key} {cube.attrs.get(key)!r} differs from the flat-field master's "
+                f"{master.attrs.get(key)!r}",
+                fix="demosaic captures and dark/white frames the same way (config demosaic)",
+            )
+    if cube.shape != master["white"].shape:
+        raise InputError(
+            f"cube shape {cube.shape} differs from the flat-field master's {master['white'].shape}",
+            fix="use the master of the same camera",
+        )
+    scale = (master["white_mean"].values - master["dark_mean"].values).astype(np.float32)
+    rho, d, w = cube.values, master["dark"].values, master["white"].values
+    valid = master["valid"].values & np.isfinite(rho).all(axis=(2, 3))
+    out = np.empty(rho.shape, dtype=np.float32)
+    for r0 in range(0, rho.shape[0], ROW_BLOCK):
+        rows = slice(r0, r0 + ROW_BLOCK)
+        ok = valid[rows][..., None, None]
+        den = np.where(ok, w[rows] - d[rows], np.float32(1))
+        out[rows] = np.where(ok, scale * (rho[rows] - d[rows]) / den, np.float32(np.nan))
+    attrs = dict(cube.attrs)
+    attrs["flatfield"] = "rho' = (mean(w) - mean(d)) (rho - d) / (w - d)"
+    attrs["n_masked"] = int(valid.size - valid.sum())
+    return xr.Dataset(
+        {
+            "intensity": (cube.dims, out, {"units": cube.attrs.get("units", "")}),
+            "valid": (("y", "x"), valid),
+        },
+        coords={"colour": cube.colour, "angle": cube.angle},
+        attrs=attrs,
+    )
