@@ -1,0 +1,144 @@
+"""Checkerboard geometry and corner detection with a camera-independent corner order.
+
+The board has ``columns x rows`` inner corners spaced ``square_mm``; object point ``k`` is
+``(k % columns, k // columns, 0) * square_mm``.  Detection runs OpenCV's sector-based detector
+(``findChessboardCornersSB``, accurate to a small fraction of a pixel) on an 8-bit stretch of a
+grey image (falling back to the classic detector), then refined by ``cornerSubPix`` on the
+slightly blurred float image.
+
+A detector may return the grid starting from either end, or mirrored.  Both cameras must label
+the same physical corner with the same index, so the order is made canonical from the image:
+
+1. handedness: the column step times the row step (2-D cross product) must be positive in image
+   coordinates, otherwise the row order is reversed;
+2. colour: the outer board square diagonally beyond corner 0 must be darker than its neighbour
+   beyond corner 1's side, otherwise the whole order is reversed (a 180 deg turn of the grid).
+
+Rule 2 is unambiguous whenever one board dimension is odd and the other even (e.g. 9 x 6), which
+:func:`board_from_rig` requires.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+
+REFINE_SIGMA_PX = 1.5
+"""Gaussian blur (px) applied before the final sub-pixel corner refinement."""
+
+
+@dataclass(frozen=True)
+class Board:
+    """A planar checkerboard: inner-corner counts and square size (mm)."""
+
+    columns: int
+    rows: int
+    square_mm: float
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """OpenCV pattern size (columns, rows)."""
+        return (self.columns, self.rows)
+
+    def object_points(self) -> np.ndarray:
+        """Corner positions on the board plane, (N, 3) float32, mm."""
+        grid = np.mgrid[0 : self.columns, 0 : self.rows].T.reshape(-1, 2)
+        pts = np.zeros((self.columns * self.rows, 3), np.float32)
+        pts[:, :2] = grid * self.square_mm
+        return pts
+
+
+def board_from_rig(rig: Mapping[str, Any]) -> Board:
+    """The rig's board (``rig['checkerboard']``); InputError if its order would be ambiguous."""
+    spec = rig.get("checkerboard") or {}
+    try:
+        board = Board(int(spec["columns"]), int(spec["rows"]), float(spec["square_mm"]))
+    except (KeyError, TypeError, ValueError):
+        raise InputError(
+            f"rig 'checkerboard' is {spec!r}",
+            fix="give {columns: <inner corners>, rows: <inner corners>, square_mm: <size>}",
+        ) from None
+    if (board.columns + board.rows) % 2 == 0 or min(board.size) < 3 or board.square_mm <= 0:
+        raise InputError(
+            f"checkerboard {board.columns}x{board.rows} inner corners cannot be oriented",
+            fix="use a board with one odd and one even inner-corner count (e.g. 9 x 6)",
+        )
+    return board
+
+
+def _stretch(image: np.ndarray) -> np.ndarray:
+    """Robust stretch of a grey image to 0..255 float32 (1st..99th percentile); NaN -> 0."""
+    img = np.nan_to_num(np.asarray(image, np.float32), nan=0.0)
+    lo, hi = np.percentile(
+        img[:: max(1, img.shape[0] // 256), :: max(1, img.shape[1] // 256)], (1, 99)
+    )
+    scale = 255.0 / max(float(hi - lo), 1e-12)
+    return np.clip((img - lo) * scale, 0, 255)
+
+
+def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``img`` at (N, 2) points (x, y), clamped to the image."""
+    h, w = img.shape
+    x = np.clip(pts[:, 0], 0, w - 1).astype(np.float32)[None]
+    y = np.clip(pts[:, 1], 0, h - 1).astype(np.float32)[None]
+    return cv2.remap(img.astype(np.float32), x, y, cv2.INTER_LINEAR).ravel()
+
+
+def canonical_order(corners: np.ndarray, image: np.ndarray, board: Board) -> np.ndarray:
+    """Reorder detected corners (N, 2) into the camera-independent order (see module doc)."""
+    grid = corners.reshape(board.rows, board.columns, 2).astype(np.float64)
+    col_step = grid[0, 1] - grid[0, 0]
+    row_step = grid[1, 0] - grid[0, 0]
+    if col_step[0] * row_step[1] - col_step[1] * row_step[0] < 0:
+        grid = grid[::-1]
+    c0, c1, r1 = grid[0, 0], grid[0, 1], grid[1, 0]
+    outer = c0 - 0.5 * (c1 - c0) - 0.5 * (r1 - c0)  # square diagonally beyond corner 0
+    beside = outer + (c1 - c0)  # its neighbour along the first row (opposite colour)
+    blurred = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 2.0)
+    dark, light = _sample(blurred, np.stack([outer, beside]))
+    if dark > light:
+        grid = grid[::-1, ::-1]
+    return np.ascontiguousarray(grid.reshape(-1, 2), dtype=np.float32)
+
+
+def refine_corners(image: np.ndarray, corners: np.ndarray, board: Board) -> np.ndarray:
+    """Sub-pixel refinement (``cornerSubPix``) on a slightly blurred float image.
+
+    The blur (sigma ``REFINE_SIGMA_PX``) removes the pull of sharp edges towards pixel centres;
+    the search half-window is a quarter of the smallest corner spacing (3..11 px).
+    """
+    grid = corners.reshape(board.rows, board.columns, 2)
+    spacing = min(
+        float(np.linalg.norm(np.diff(grid, axis=0), axis=-1).min()),
+        float(np.linalg.norm(np.diff(grid, axis=1), axis=-1).min()),
+    )
+    win = int(np.clip(0.25 * spacing, 3, 11))
+    blurred = cv2.GaussianBlur(np.nan_to_num(image.astype(np.float32)), (0, 0), REFINE_SIGMA_PX)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
+    out = cv2.cornerSubPix(
+        blurred, corners.reshape(-1, 1, 2).copy(), (win, win), (-1, -1), criteria
+    )
+    return out.reshape(-1, 2)
+
+
+def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
+    """Sub-pixel inner corners (N, 2) float32 (x, y) in canonical order, or None if not found."""
+    stretched = _stretch(image)
+    img8 = stretched.astype(np.uint8)
+    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+    found, corners = cv2.findChessboardCornersSB(img8, board.size, flags=flags)
+    if not found:
+        found, corners = cv2.findChessboardCorners(
+            img8, board.size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        )
+        if not found:
+            return None
+    corners = np.asarray(corners, np.float32).reshape(-1, 2)
+    corners = refine_corners(stretched, corners, board)
+    return canonical_order(corners, img8, board)

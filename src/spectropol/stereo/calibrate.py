@@ -1,0 +1,225 @@
+"""Stereo calibration from checkerboard views of both cameras.
+
+1. Corners are found per view and camera (:func:`spectropol.stereo.board.find_corners`, sub-pixel,
+   camera-independent order); a view is used only when both cameras see the whole board, the
+   others are listed with the reason.
+2. Each camera's intrinsics (K, 5-term distortion) are fitted on its own views
+   (``cv2.calibrateCameraExtended``), views whose error is far above the median are dropped once.
+3. ``cv2.stereoCalibrateExtended`` starts from those intrinsics and refines everything jointly
+   (``CALIB_USE_INTRINSIC_GUESS``), giving R, T (mm), E, F and per-view errors.
+4. ``cv2.stereoRectify`` (``CALIB_ZERO_DISPARITY``, ``alpha`` = 0: every rectified pixel is
+   inside both images) gives R1 R2 P1 P2 Q.
+
+The left camera is OpenCV's camera 1.  A calibration whose baseline points the wrong way
+(right camera to the left of the left one) means the configured roles are swapped and is refused.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+from .board import Board, find_corners
+from .params import StereoParams
+
+log = logging.getLogger(__name__)
+
+OUTLIER_FACTOR = 3.0
+"""A view whose single-camera RMS exceeds this multiple of the median (and 0.3 px) is dropped."""
+
+
+def _intrinsics(
+    obj: list[np.ndarray], pts: list[np.ndarray], size: tuple[int, int], flags: int
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 200, 1e-12)
+    rms, k, d, _, _, _, _, errs = cv2.calibrateCameraExtended(
+        obj, pts, size, None, None, flags=flags, criteria=criteria
+    )
+    return float(rms), k, d.ravel()[:5], np.asarray(errs).ravel()
+
+
+def calibrate_corners(
+    corners_left: Mapping[str, np.ndarray],
+    corners_right: Mapping[str, np.ndarray],
+    board: Board,
+    image_size: tuple[int, int],
+    *,
+    left: str = "bg",
+    right: str = "y",
+    min_views: int = 8,
+    flags: int = 0,
+) -> StereoParams:
+    """Calibrate from per-view corner arrays (N, 2) keyed by view name (present in both).
+
+    ``image_size`` is (width, height) px.  Raises InputError with fewer than ``min_views`` views.
+    """
+    views = sorted(set(corners_left) & set(corners_right))
+    if len(views) < min_views:
+        raise InputError(
+            f"only {len(views)} checkerboard views usable in both cameras ({views}), "
+            f"need stereo.min_views = {min_views}",
+            fix="capture more views with the whole board visible in both cameras",
+        )
+    objp = board.object_points()
+    obj = [objp] * len(views)
+    pl = [np.asarray(corners_left[v], np.float32).reshape(-1, 1, 2) for v in views]
+    pr = [np.asarray(corners_right[v], np.float32).reshape(-1, 1, 2) for v in views]
+    _, k1, d1, e1 = _intrinsics(obj, pl, image_size, flags)
+    _, k2, d2, e2 = _intrinsics(obj, pr, image_size, flags)
+    worst = np.maximum(e1, e2)
+    limit = max(OUTLIER_FACTOR * float(np.median(worst)), 0.3)
+    keep = [i for i in range(len(views)) if worst[i] <= limit]
+    dropped = {
+        views[i]: f"outlier: {worst[i]:.3f} px > {limit:.3f} px"
+        for i in range(len(views))
+        if worst[i] > limit
+    }
+    if dropped and len(keep) >= min_views:
+        log.warning("dropping outlier checkerboard views %s", dropped)
+        views = [views[i] for i in keep]
+        pl, pr = [pl[i] for i in keep], [pr[i] for i in keep]
+        obj = [objp] * len(views)
+        _, k1, d1, _ = _intrinsics(obj, pl, image_size, flags)
+        _, k2, d2, _ = _intrinsics(obj, pr, image_size, flags)
+    else:
+        dropped = {}
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 300, 1e-12)
+    out = cv2.stereoCalibrateExtended(
+        obj,
+        pl,
+        pr,
+        k1,
+        d1,
+        k2,
+        d2,
+        image_size,
+        None,
+        None,
+        flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS,
+        criteria=criteria,
+    )
+    rms, k1, d1, k2, d2, rot, t, e, f = out[:9]
+    per_view = out[-1]
+    t = np.asarray(t, np.float64).reshape(3, 1)
+    if t[0, 0] > 0:
+        raise InputError(
+            f"calibrated baseline points from camera {left!r} to the left (T = {t.ravel()} mm): "
+            f"{left!r} is the right camera",
+            fix=f"set rig.left to {right!r} (config rig.left or rig.yaml)",
+        )
+    r1, r2, p1, p2, q, _, _ = cv2.stereoRectify(
+        k1, d1, k2, d2, image_size, rot, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0.0
+    )
+    per_view = np.asarray(per_view).reshape(len(views), 2)
+    extra = {
+        "views_used": views,
+        "views_dropped": dropped,
+        "per_view_rms_px": {
+            v: {"left": float(a), "right": float(b)}
+            for v, (a, b) in zip(views, per_view, strict=True)
+        },
+    }
+    return StereoParams(
+        K1=k1,
+        D1=np.asarray(d1).ravel(),
+        K2=k2,
+        D2=np.asarray(d2).ravel(),
+        R=rot,
+        T=t,
+        E=e,
+        F=f,
+        R1=r1,
+        R2=r2,
+        P1=p1,
+        P2=p2,
+        Q=q,
+        image_size=tuple(image_size),
+        left=left,
+        right=right,
+        rms=float(rms),
+        extra=extra,
+    )
+
+
+def calibrate(
+    left_images: Mapping[str, np.ndarray],
+    right_images: Mapping[str, np.ndarray],
+    board: Board,
+    *,
+    left: str = "bg",
+    right: str = "y",
+    min_views: int = 8,
+    max_rms_px: float = 0.5,
+    rms_policy: str = "warn",
+) -> StereoParams:
+    """Calibrate the rig from grey checkerboard images (H, W) keyed by view name.
+
+    Views where either camera misses the board are skipped and listed in
+    ``extra['views_skipped']``.  An RMS above ``max_rms_px`` warns (``rms_policy='warn'``) or
+    raises InputError (``'fail'``).
+    """
+    names = sorted(left_images)
+    if sorted(right_images) != names:
+        only = sorted(set(left_images) ^ set(right_images))
+        raise InputError(
+            f"checkerboard views {only} exist in one camera only",
+            fix="keep the same view names for both cameras",
+        )
+    shapes = {np.shape(left_images[v]) for v in names} | {np.shape(right_images[v]) for v in names}
+    if len(shapes) != 1:
+        raise InputError(
+            f"checkerboard images differ in size: {sorted(shapes)}",
+            fix="all frames of both cameras must have the same size",
+        )
+    h, w = next(iter(shapes))[:2]
+    found_l, found_r, skipped = _detect_all(names, left_images, right_images, board, left, right)
+    try:
+        params = calibrate_corners(
+            found_l, found_r, board, (w, h), left=left, right=right, min_views=min_views
+        )
+    except InputError as exc:
+        if skipped:
+            raise InputError(f"{exc.what}; skipped views: {skipped}", fix=exc.fix) from None
+        raise
+    params.extra["views_skipped"] = skipped
+    params.extra["max_rms_px"] = float(max_rms_px)
+    if params.rms > max_rms_px:
+        worst = sorted(
+            params.extra["per_view_rms_px"].items(), key=lambda kv: -max(kv[1].values())
+        )[:3]
+        msg = (
+            f"stereo reprojection RMS {params.rms:.3f} px exceeds stereo.max_rms_px = "
+            f"{max_rms_px}; worst views {[v for v, _ in worst]}"
+        )
+        if rms_policy == "fail":
+            raise InputError(msg, fix="remove blurred or partial views, or raise max_rms_px")
+        log.warning(msg)
+        params.extra["rms_warning"] = msg
+    return params
+
+
+def _detect_all(
+    names: Sequence[str],
+    left_images: Mapping[str, np.ndarray],
+    right_images: Mapping[str, np.ndarray],
+    board: Board,
+    left: str,
+    right: str,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, str]]:
+    found_l: dict[str, np.ndarray] = {}
+    found_r: dict[str, np.ndarray] = {}
+    skipped: dict[str, str] = {}
+    for view in names:
+        cl = find_corners(left_images[view], board)
+        cr = find_corners(right_images[view], board)
+        missing = [cam for cam, c in ((left, cl), (right, cr)) if c is None]
+        if missing:
+            skipped[view] = f"board not found in {', '.join(missing)}"
+            log.info("view %s skipped: %s", view, skipped[view])
+            continue
+        found_l[view], found_r[view] = cl, cr
+    return found_l, found_r, skipped

@@ -1,0 +1,188 @@
+"""Fusion of the two cameras' 12-channel cubes into one 24-channel cube on the left grid.
+
+1. The left cube is rectified (R1/P1).  Disparity is computed on the rectified pair of the G
+   channel (``sgbm``: G 0 deg; ``robust``: G averaged over the four angles, i.e. S0 / 2).
+2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
+   is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
+   (x - d, y) <- raw right pixel), so no image is interpolated twice.
+3. The result is cropped to the common area: the largest rectangle (greedy shrink of the
+   bounding box) inside both the left coverage and the right coverage shifted by the median
+   disparity.  ``valid`` marks pixels valid in both flat-fields with a known disparity
+   (occluded, unmatched and masked pixels are False).
+
+The channel order is always CHANNELS (R_bg G_bg B_bg R_y G_y B_y); the camera roles only choose
+the reference grid.  Channels are processed four at a time into the output (bounded memory).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import cv2
+import numpy as np
+import xarray as xr
+
+from ..constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
+from ..errors import InputError
+from .disparity import DEFAULT_METHOD, disparity
+from .params import StereoParams, load_params
+from .rectify import rectify, rectify_maps, search_range
+
+Cube = xr.Dataset | xr.DataArray | np.ndarray
+
+
+def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3, 4) float32 intensity and (H, W) bool valid of a per-camera cube."""
+    valid = None
+    if isinstance(cube, xr.Dataset):
+        if "intensity" not in cube:
+            raise InputError(f"{name} has no 'intensity' variable", fix="rerun preprocessing")
+        valid = cube["valid"].values.astype(bool) if "valid" in cube else None
+        cube = cube["intensity"]
+    if isinstance(cube, xr.DataArray):
+        cube = (
+            cube.transpose("y", "x", "colour", "angle")
+            .sel(colour=list(COLOURS), angle=list(ANGLES_DEG))
+            .values
+        )
+    arr = np.asarray(cube, np.float32)
+    if arr.ndim != 4 or arr.shape[2:] != (3, 4):
+        raise InputError(f"{name} has shape {arr.shape}, expected (y, x, 3 colours, 4 angles)")
+    finite = np.isfinite(arr).all(axis=(2, 3))
+    return arr, finite if valid is None else (valid & finite)
+
+
+def _shifted_maps(params: StereoParams, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Raw-right source coordinates of rectified-left pixels via x - d (NaN d -> outside)."""
+    h, w = d.shape
+    mx, my = rectify_maps(params, "right")
+    xs = np.arange(w, dtype=np.float32)[None, :] - np.nan_to_num(d, nan=-1e6)
+    ys = np.ascontiguousarray(np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)))
+    xs = xs.astype(np.float32)
+    cmx = cv2.remap(mx, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1e6)
+    cmy = cv2.remap(my, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1e6)
+    return cmx, cmy
+
+
+def _remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    return cv2.remap(
+        img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan
+    )
+
+
+def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """(row0, row1, col0, col1) of a rectangle with only True pixels (greedy shrink)."""
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if not len(rows):
+        raise InputError(
+            "the two cameras share no rectified area",
+            fix="check the calibration and stereo.depth_range_mm",
+        )
+    r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    while r1 > r0 and c1 > c0:
+        bad = [
+            (~mask[r0, c0:c1]).sum(),
+            (~mask[r1 - 1, c0:c1]).sum(),
+            (~mask[r0:r1, c0]).sum(),
+            (~mask[r0:r1, c1 - 1]).sum(),
+        ]
+        if not any(bad):
+            return int(r0), int(r1), int(c0), int(c1)
+        side = int(
+            np.argmax(
+                [bad[0] / (c1 - c0), bad[1] / (c1 - c0), bad[2] / (r1 - r0), bad[3] / (r1 - r0)]
+            )
+        )
+        r0, r1, c0, c1 = (r0 + (side == 0), r1 - (side == 1), c0 + (side == 2), c1 - (side == 3))
+    raise InputError("no common rectified area", fix="check the calibration")
+
+
+def fuse(
+    cubes: Mapping[str, Cube],
+    params: StereoParams | Mapping[str, Any] | str,
+    *,
+    method: str | None = None,
+    depth_range_mm: tuple[float, float] = (350.0, 1000.0),
+    disparity_map: np.ndarray | None = None,
+    **disparity_kw: Any,
+) -> xr.Dataset:
+    """Fuse per-camera cubes ``{camera: cube}`` into the 24-channel dataset (module doc).
+
+    ``disparity_map`` (rectified-left px, full grid) skips matching, e.g. for known truth.
+    Returns variables ``intensity`` (channel, angle, y, x), ``disparity`` (y, x) px and ``valid``
+    (y, x); attrs ``crop_origin`` [row, col] in rectified-left px, ``units``, ``method``.
+    """
+    p = load_params(params)
+    missing = [c for c in (p.left, p.right) if c not in cubes]
+    if missing:
+        raise InputError(f"no cube for camera(s) {missing}", fix="give both cameras' cubes")
+    left, valid_l = cube_arrays(cubes[p.left], p.left)
+    right, valid_r = cube_arrays(cubes[p.right], p.right)
+    for cam, arr in ((p.left, left), (p.right, right)):
+        if arr.shape[:2] != p.shape:
+            raise InputError(
+                f"cube of {cam!r} is {arr.shape[:2]}, calibration is {p.shape}",
+                fix="calibrate with frames of the same size as the captures",
+            )
+    name = method or DEFAULT_METHOD
+    g = COLOURS.index("G")
+    search = search_range(p, depth_range_mm)
+    rect_g_l = rectify(left[:, :, g], p, "left")
+    if disparity_map is None:
+        rect_g_r = rectify(right[:, :, g], p, "right")
+        if name == "sgbm":
+            d = disparity(rect_g_l[..., 0], rect_g_r[..., 0], "sgbm", search=search, **disparity_kw)
+        else:
+            d = disparity(rect_g_l.mean(-1), rect_g_r.mean(-1), name, search=search, **disparity_kw)
+        del rect_g_r
+    else:
+        d = np.asarray(disparity_map, np.float32)
+        name = "given"
+    cov_l = np.isfinite(rect_g_l).all(-1)
+    d_ref = float(np.nanmedian(d)) if np.isfinite(d).any() else 0.5 * sum(search)
+    cov_r = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "right"))
+    shift = np.zeros_like(cov_r)
+    k = int(round(d_ref))
+    shift[:, k:] = cov_r[:, : cov_r.shape[1] - k] if k > 0 else cov_r[:, -k:]
+    r0, r1, c0, c1 = inner_rectangle(cov_l & shift)
+    crop = (slice(r0, r1), slice(c0, c1))
+    mx, my = _shifted_maps(p, d)
+    valid = rectify(valid_l.astype(np.float32), p, "left")[..., 0] > 0.999
+    valid &= _remap(valid_r.astype(np.float32), mx, my) > 0.999
+    valid &= np.isfinite(d)
+    out = np.empty((len(CHANNELS), len(ANGLES_DEG), r1 - r0, c1 - c0), np.float32)
+    for cam, arr, side in ((p.left, left, "left"), (p.right, right, "right")):
+        first = CHANNELS.index(channel_labels(cam)[0])
+        for ci in range(len(COLOURS)):
+            if side == "left":
+                chunk = rectify(arr[:, :, ci], p, "left")[crop]
+            else:
+                chunk = _remap(np.ascontiguousarray(arr[:, :, ci]), mx, my)[crop]
+            out[first + ci] = np.moveaxis(chunk, -1, 0)
+    d_crop, v_crop = d[crop], valid[crop]
+    units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")
+    return xr.Dataset(
+        {
+            "intensity": (("channel", "angle", "y", "x"), out, {"units": units}),
+            "disparity": (
+                ("y", "x"),
+                np.where(v_crop, d_crop, np.nan).astype(np.float32),
+                {"units": "px", "long_name": "x_left - x_right, rectified"},
+            ),
+            "valid": (("y", "x"), v_crop),
+        },
+        coords={
+            "channel": np.array(CHANNELS, dtype=object),
+            "angle": np.array(ANGLES_DEG, dtype=np.int64),
+        },
+        attrs={
+            "crop_origin": [int(r0), int(c0)],
+            "units": units,
+            "method": name,
+            "left": p.left,
+            "right": p.right,
+            "search_px": [float(search[0]), float(search[1])],
+            "depth_range_mm": [float(v) for v in depth_range_mm],
+        },
+    )

@@ -1,0 +1,134 @@
+"""The stereo calibration record (``results/calibration/stereo.json``) as a typed object.
+
+Camera 1 of every OpenCV name is the configured *left* camera (the fused cube's reference grid),
+camera 2 the right one.  ``T`` is in mm; ``R, T`` map left-camera coordinates into the right
+camera (``X2 = R X1 + T``).  ``R1, R2, P1, P2, Q`` come from ``cv2.stereoRectify`` with
+``CALIB_ZERO_DISPARITY``, so rectified disparity is ``d = f * B / Z`` (px).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+MATRICES = ("K1", "D1", "K2", "D2", "R", "T", "E", "F", "R1", "R2", "P1", "P2", "Q")
+UNITS = {
+    "K1": "px",
+    "K2": "px",
+    "D1": "OpenCV (k1, k2, p1, p2, k3), dimensionless",
+    "D2": "OpenCV (k1, k2, p1, p2, k3), dimensionless",
+    "R": "rotation left -> right camera",
+    "T": "mm, left -> right camera",
+    "E": "mm (essential matrix [T]x R)",
+    "F": "px^-1 (fundamental matrix)",
+    "R1": "rotation left camera -> rectified",
+    "R2": "rotation right camera -> rectified",
+    "P1": "px (rectified left projection)",
+    "P2": "px; P2[0, 3] = -f * baseline_mm",
+    "Q": "disparity (px) -> 3-D point (mm)",
+    "image_size": "px [width, height]",
+    "rms": "px",
+    "baseline_mm": "mm",
+}
+
+
+@dataclass
+class StereoParams:
+    """Calibrated and rectified stereo rig; arrays are float64."""
+
+    K1: np.ndarray
+    D1: np.ndarray
+    K2: np.ndarray
+    D2: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    R1: np.ndarray
+    R2: np.ndarray
+    P1: np.ndarray
+    P2: np.ndarray
+    Q: np.ndarray
+    image_size: tuple[int, int]
+    left: str = "bg"
+    right: str = "y"
+    rms: float = float("nan")
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Image shape (rows, columns)."""
+        return (int(self.image_size[1]), int(self.image_size[0]))
+
+    @property
+    def focal_px(self) -> float:
+        """Rectified focal length (px)."""
+        return float(self.P1[0, 0])
+
+    @property
+    def baseline_mm(self) -> float:
+        """Rectified baseline (mm)."""
+        return float(-self.P2[0, 3] / self.P2[0, 0])
+
+    def disparity_px(self, depth_mm: float | np.ndarray) -> float | np.ndarray:
+        """Rectified disparity (px) of a point at depth ``depth_mm`` (mm)."""
+        return self.focal_px * self.baseline_mm / np.asarray(depth_mm, dtype=np.float64)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record (OpenCV names, units, roles, extras)."""
+        out: dict[str, Any] = {k: np.asarray(getattr(self, k)).tolist() for k in MATRICES}
+        out["T"] = np.asarray(self.T).ravel().tolist()
+        out.update(
+            image_size=[int(v) for v in self.image_size],
+            rms=float(self.rms),
+            baseline_mm=self.baseline_mm,
+            cameras={"left": self.left, "right": self.right},
+            units=UNITS,
+        )
+        out.update(self.extra)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], path: str | Path | None = None) -> StereoParams:
+        """Parse a record written by :meth:`to_dict`; InputError names missing keys."""
+        missing = [k for k in (*MATRICES, "image_size", "cameras") if k not in data]
+        if missing:
+            raise InputError(
+                f"stereo calibration lacks {missing}",
+                path=path,
+                fix="rerun the stereo_calibration rule",
+            )
+        arrays = {k: np.asarray(data[k], dtype=np.float64) for k in MATRICES}
+        arrays["T"] = arrays["T"].reshape(3, 1)
+        known = {*MATRICES, "image_size", "cameras", "rms", "units", "baseline_mm"}
+        return cls(
+            **arrays,
+            image_size=(int(data["image_size"][0]), int(data["image_size"][1])),
+            left=str(data["cameras"]["left"]),
+            right=str(data["cameras"]["right"]),
+            rms=float(data.get("rms", float("nan"))),
+            extra={k: v for k, v in data.items() if k not in known},
+        )
+
+
+def load_params(source: StereoParams | Mapping[str, Any] | str | Path) -> StereoParams:
+    """StereoParams from an object, a dict, or a ``stereo.json`` path."""
+    if isinstance(source, StereoParams):
+        return source
+    if isinstance(source, Mapping):
+        return StereoParams.from_dict(source)
+    path = Path(source)
+    if not path.is_file():
+        raise InputError("stereo calibration is missing", path=path, fix="run stereo_calibration")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise InputError(f"stereo calibration is not valid JSON ({exc})", path=path) from None
+    return StereoParams.from_dict(data, path=path)

@@ -1,0 +1,107 @@
+"""Rectification of images and points, the disparity search range, and raw -> fused coordinates.
+
+Rectification resamples each camera's image onto the common rectified grid
+(``cv2.initUndistortRectifyMap`` with R1/P1 for the left camera, R2/P2 for the right one, then
+``cv2.remap``, bilinear).  Any number of channels is remapped in one call (a cube (H, W, 3, 4) is
+viewed as (H, W, 12)).  Pixels mapped from outside the source image become NaN, and NaN
+(invalid) source pixels spread to the rectified pixels they touch.
+
+The search range follows from the calibration: a point at depth Z (mm) has rectified disparity
+``f * B / Z`` (px), so config ``stereo.depth_range_mm = [near, far]`` gives the range, widened by a
+margin for the vergence tilt of the rectified depth axis.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .params import StereoParams, load_params
+
+UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+"""Iterations of ``cv2.undistortPoints`` (its default of 5 leaves errors of ~0.05 px)."""
+
+_MAPS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _camera(params: StereoParams, side: str) -> tuple[np.ndarray, ...]:
+    if side == "left":
+        return params.K1, params.D1, params.R1, params.P1
+    if side == "right":
+        return params.K2, params.D2, params.R2, params.P2
+    raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+
+
+def rectify_maps(params: StereoParams, side: str) -> tuple[np.ndarray, np.ndarray]:
+    """Float32 maps (x, y), each (H, W): rectified pixel -> source pixel of ``side``."""
+    k, d, r, p = _camera(params, side)
+    key = (side, params.image_size, *(np.asarray(a, np.float64).tobytes() for a in (k, d, r, p)))
+    if key not in _MAPS:
+        if len(_MAPS) >= 4:
+            _MAPS.clear()
+        _MAPS[key] = cv2.initUndistortRectifyMap(k, d, r, p, params.image_size, cv2.CV_32FC1)
+    return _MAPS[key]
+
+
+def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
+    """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
+
+    Trailing dims are flattened into channels for one ``cv2.remap`` call and restored.
+    """
+    h, w = params.shape
+    if image.shape[:2] != (h, w):
+        raise ValueError(f"image is {image.shape[:2]}, calibration is for {(h, w)}")
+    mx, my = rectify_maps(params, side)
+    trailing = image.shape[2:]
+    flat = np.ascontiguousarray(image, dtype=np.float32).reshape(h, w, -1)
+    chunks = [
+        cv2.remap(
+            flat[..., i : i + 4],
+            mx,
+            my,
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=np.nan,
+        )
+        for i in range(0, flat.shape[2], 4)
+    ]
+    out = np.concatenate([c.reshape(h, w, -1) for c in chunks], axis=2)
+    return out.reshape(h, w, *trailing)
+
+
+def rectify_mask(mask: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
+    """Rectify a boolean mask (H, W): True where every source pixel touched was True."""
+    return rectify(mask.astype(np.float32), params, side) > 0.999
+
+
+def rectify_points(uv: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
+    """Raw pixel coordinates (N, 2) (u = column, v = row) -> rectified pixel coordinates (N, 2)."""
+    k, d, r, p = _camera(params, side)
+    pts = np.asarray(uv, np.float64).reshape(-1, 1, 2)
+    out = cv2.undistortPoints(pts, k, d, R=r, P=p, criteria=UNDISTORT_CRITERIA)
+    return out.reshape(-1, 2)
+
+
+def raw_to_fused(
+    uv: np.ndarray, params: StereoParams | str, crop_origin: tuple[int, int] | list[int]
+) -> np.ndarray:
+    """Left-camera raw pixel coordinates (N, 2) (u, v) -> fused-cube pixel coordinates (x, y).
+
+    Undistorts and rectifies with K1 D1 R1 P1, then subtracts the cube's ``crop_origin``
+    ([row, col], rectified-left px).
+    """
+    rect = rectify_points(uv, load_params(params), "left")
+    return rect - np.array([crop_origin[1], crop_origin[0]], dtype=np.float64)
+
+
+def search_range(
+    params: StereoParams, depth_range_mm: tuple[float, float], margin: float = 0.06
+) -> tuple[float, float]:
+    """Disparity range (min, max) px at full resolution for depths ``[near, far]`` mm.
+
+    ``margin`` widens the range by that fraction on each side (vergence, depth-axis tilt).
+    """
+    near, far = sorted(float(z) for z in depth_range_mm)
+    d_max = float(params.disparity_px(near)) * (1 + margin)
+    d_min = float(params.disparity_px(far)) * (1 - margin)
+    return max(d_min, 0.0), d_max

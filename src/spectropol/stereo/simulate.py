@@ -1,0 +1,172 @@
+"""Small self-contained synthetic stereo data for tests: checkerboard views and textured pairs.
+
+Checkerboard views are ray-traced per pixel: each pixel is undistorted (``cv2.undistortPoints``),
+its ray is intersected with the board plane, and the board coordinate ``(u, v)`` (in squares,
+inner corner ``k`` at ``(k % columns, k // columns)``) is shaded with an anti-aliased product of
+two ramps, ``0.5 - 0.5 g(u) g(v)``, ``g(u) = clip(sin(pi u) / (pi a), -1, 1)``, ``a`` about one
+pixel in board units.  The square diagonally beyond corner 0 is dark.  Corners therefore sit
+exactly at the projections of the object points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .board import Board
+
+UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+"""Iterations of ``cv2.undistortPoints`` (its default of 5 leaves ~0.05 px errors)."""
+
+
+@dataclass
+class Camera:
+    """A pinhole camera with OpenCV distortion and pose (world -> camera, mm)."""
+
+    K: np.ndarray
+    D: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+
+
+def make_rig(
+    shape: tuple[int, int] = (512, 612),
+    pixel_um: float = 13.8,
+    focal_mm: float = 12.0,
+    baseline_mm: float = 80.0,
+    vergence_deg: float = 2.0,
+) -> tuple[Camera, Camera]:
+    """A two-camera rig: left at the origin, right at +x, both toed in by vergence / 2."""
+    h, w = shape
+    f = focal_mm / (pixel_um * 1e-3)
+    k1 = np.array([[f, 0, w / 2 - 3.5], [0, f * 1.0005, h / 2 + 2.25], [0, 0, 1]])
+    k2 = np.array([[f * 1.002, 0, w / 2 + 4.0], [0, f * 1.0025, h / 2 - 1.5], [0, 0, 1]])
+    d1 = np.array([-0.08, 0.12, 0.0, 0.0, 0.0])
+    d2 = np.array([-0.07, 0.10, 0.0, 0.0, 0.0])
+    half = np.deg2rad(vergence_deg / 2)
+    r_left = cv2.Rodrigues(np.array([0.0, half, 0.0]))[0]
+    r_right = cv2.Rodrigues(np.array([0.002, -half, 0.001]))[0]
+    centre_right = np.array([baseline_mm, 0.0, 0.0])
+    return (Camera(k1, d1, r_left, np.zeros(3)), Camera(k2, d2, r_right, -r_right @ centre_right))
+
+
+def relative_pose(left: Camera, right: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """R, T (mm) mapping left-camera coordinates into the right camera."""
+    rot = right.R @ left.R.T
+    return rot, right.t - rot @ left.t
+
+
+def board_poses(n: int, seed: int = 0, distance_mm: tuple[float, float] = (600, 900)) -> list:
+    """``n`` random board poses (rvec, tvec) in world coordinates, facing the rig."""
+    rng = np.random.default_rng(seed)
+    poses = []
+    for _ in range(n):
+        angles = rng.uniform(-0.45, 0.45, 3) * np.array([1, 1, 0.4])
+        rot = cv2.Rodrigues(angles)[0]
+        z = rng.uniform(*distance_mm)
+        centre = np.array([rng.uniform(-0.08, 0.08) * z + 40, rng.uniform(-0.1, 0.1) * z, z])
+        poses.append((rot, centre))
+    return poses
+
+
+def render_board(
+    cam: Camera,
+    board_rot: np.ndarray,
+    board_centre: np.ndarray,
+    board: Board,
+    shape: tuple[int, int],
+    noise: float = 0.004,
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
+    """Grey image (H, W) float32 of the board (centred at ``board_centre``, world mm)."""
+    h, w = shape
+    grid = np.stack(np.meshgrid(np.arange(w), np.arange(h)), -1).reshape(-1, 1, 2)
+    rays = cv2.undistortPoints(
+        grid.astype(np.float64), cam.K, cam.D, criteria=UNDISTORT_CRITERIA
+    ).reshape(-1, 2)
+    rays = np.column_stack([rays, np.ones(len(rays))])
+    # board frame: origin at corner 0; board -> world rotation board_rot
+    offset = np.array([(board.columns - 1) / 2, (board.rows - 1) / 2, 0]) * board.square_mm
+    rot = cam.R @ board_rot  # board -> camera
+    origin = cam.R @ (board_centre - board_rot @ offset) + cam.t  # corner 0 in camera frame
+    rays_b = rays @ rot  # rays in board axes
+    o_b = rot.T @ origin
+    lam = o_b[2] / rays_b[:, 2]
+    pts = lam[:, None] * rays_b - o_b
+    u = (pts[:, 0] / board.square_mm).reshape(h, w)
+    v = (pts[:, 1] / board.square_mm).reshape(h, w)
+    scale = np.hypot(*np.gradient(u)) + np.hypot(*np.gradient(v))
+    ramp = np.pi * 0.6 * np.maximum(scale, 1e-6)
+    g = np.clip(np.sin(np.pi * u) / ramp, -1, 1) * np.clip(np.sin(np.pi * v) / ramp, -1, 1)
+    img = 0.45 - 0.35 * g
+    inside = (u > -1) & (u < board.columns) & (v > -1) & (v < board.rows)
+    margin = (u > -1.6) & (u < board.columns + 0.6) & (v > -1.6) & (v < board.rows + 0.6)
+    img = np.where(inside, img, np.where(margin & (lam.reshape(h, w) > 0), 0.8, 0.3))
+    if noise:
+        rng = rng or np.random.default_rng(0)
+        img = img + rng.normal(0, noise, img.shape)
+    return img.astype(np.float32)
+
+
+def texture(shape: tuple[int, int], seed: int = 0, sigma: float = 1.5) -> np.ndarray:
+    """Band-limited random texture (H, W) float32 in about 0..1."""
+    rng = np.random.default_rng(seed)
+    noise = rng.random(shape).astype(np.float32)
+    tex = cv2.GaussianBlur(noise, (0, 0), sigma) + 0.5 * cv2.GaussianBlur(noise, (0, 0), 4 * sigma)
+    tex -= tex.min()
+    return tex / tex.max()
+
+
+def shifted_pair(image: np.ndarray, disparity_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rectified (left, right) where ``right(x) = left(x + d)``: constant integer disparity d."""
+    d = int(disparity_px)
+    right = np.zeros_like(image)
+    right[:, : image.shape[1] - d] = image[:, d:]
+    return image, right
+
+
+def layered_pair(
+    shape: tuple[int, int],
+    d_back: float,
+    d_front: float,
+    flip: bool = True,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rectified pair of a textured background and a front rectangle, with truth.
+
+    The front rectangle's texture is contrast-inverted in the right image when ``flip``
+    (a colour edge seen through two filters).  Returns left, right, true left disparity (px) and
+    the occlusion mask (left pixels not visible in the right image).
+    """
+    h, w = shape
+    tex_b = texture((h, w + int(d_front) + 8), seed)
+    tex_f = texture((h, w + int(d_front) + 8), seed + 1, sigma=2.0)
+    y0, y1, x0, x1 = h // 4, 3 * h // 4, int(w * 0.45), int(w * 0.8)
+    xs = np.arange(w, dtype=np.float32)
+
+    def view(shift_back: float, shift_front: float, inverted: bool) -> tuple:
+        xb = np.broadcast_to(xs + shift_back, (h, w))
+        xf = np.broadcast_to(xs + shift_front, (h, w))
+        ys = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w))
+        back = cv2.remap(
+            tex_b, np.ascontiguousarray(xb), np.ascontiguousarray(ys), cv2.INTER_LINEAR
+        )
+        front = cv2.remap(
+            tex_f, np.ascontiguousarray(xf), np.ascontiguousarray(ys), cv2.INTER_LINEAR
+        )
+        front = 1 - front if inverted else front
+        in_front = (xf >= x0) & (xf < x1) & (ys >= y0) & (ys < y1)
+        return np.where(in_front, front, back).astype(np.float32), in_front
+
+    left, front_l = view(0.0, 0.0, False)
+    right, _ = view(d_back, d_front, flip)
+    right = 0.7 * right + 0.1  # a gain and offset change between the filters
+    truth = np.where(front_l, d_front, d_back).astype(np.float32)
+    # background pixels at x whose right-image position falls on the front object
+    xr = xs[None, :] - truth  # right-image column of each left pixel
+    hidden = (xr + d_front >= x0) & (xr + d_front < x1) & ~front_l
+    hidden &= (np.arange(h)[:, None] >= y0) & (np.arange(h)[:, None] < y1)
+    occluded = hidden | (xr < 0)
+    return left, right, truth, occluded
