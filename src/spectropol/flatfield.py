@@ -16,8 +16,10 @@ above ``white_saturation`` (fraction of full scale).
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from collections.abc import Mapping
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -25,6 +27,7 @@ import xarray as xr
 
 from .demosaic import demosaic
 from .errors import InputError
+from .io import read_raw_frame
 from .layouts import Layout
 
 log = logging.getLogger(__name__)
@@ -175,3 +178,34 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
         coords={"colour": cube.colour, "angle": cube.angle},
         attrs=attrs,
     )
+
+
+def sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def preprocess_frame(
+    path: str | Path,
+    master: xr.Dataset,
+    method: str | None = None,
+    layout: str | Mapping | Layout | None = None,
+) -> xr.Dataset:
+    """Read, demosaic and flat-field one raw frame into a cube Dataset (``intensity``, ``valid``).
+
+    ``method`` and ``layout`` default to the master's and must agree with it; attrs record the
+    source file and its SHA-256.
+    """
+    bit_depth = int(master.attrs["bit_depth"])
+    raw = read_raw_frame(path, bit_depth, master["valid"].shape)
+    cube = demosaic(
+        raw, method or master.attrs["method"], layout or master.attrs["layout"], bit_depth
+    )
+    out = correct(cube, master)
+    out.attrs["source"] = str(path)
+    out.attrs["source_sha256"] = sha256(path)
+    return out

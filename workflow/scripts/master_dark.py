@@ -1,0 +1,13 @@
+"""Rule master_dark: average and demosaic one camera's dark frames."""
+
+import logging
+
+from spectropol.flatfield import master_dark
+from spectropol.io import read_raw_stack, write_zarr
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+sm = snakemake  # noqa: F821
+frames = read_raw_stack(list(sm.input.frames), sm.params.bit_depth)
+dark = master_dark(frames, sm.params.method, sm.params.layout, sm.params.bit_depth)
+write_zarr(dark, sm.output[0], chunks={"y": 512})
+logging.info("master dark from %d frames -> %s", len(frames), sm.output[0])
