@@ -23,7 +23,7 @@ export SLURM_CONF="$CONF"
 log() { echo "slurm_up: $*" >&2; }
 fail() { log "cannot start SLURM: $*"; exit 2; }
 now() { date +%s.%N; }
-elapsed() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
+elapsed() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
 
 node_state() { timeout 5 sinfo -h -N -n localhost -o %T 2>/dev/null; }
 node_idle() { node_state | grep -qx 'idle'; }
@@ -100,6 +100,8 @@ PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
 
 # --- daemons -------------------------------------------------------------------------------
+# daemons of an earlier run that no longer answer: stop them by their PID files
+bash "$(dirname "$0")/slurm_down.sh"
 if [[ -S /run/munge/munge.socket.2 ]] \
     && timeout 3 munge -n 2>/dev/null | timeout 3 unmunge >/dev/null 2>&1; then
     log "reusing the running munged"
@@ -110,16 +112,13 @@ else
         || fail "munged did not start (see $STATE/munged.log)"
 fi
 
-# stale daemons of an earlier run of this script (PID files in our state dir)
-for name in slurmd slurmctld; do
-    if alive "$STATE/$name.pid"; then kill "$(cat "$STATE/$name.pid")" || true; sleep 1; fi
-done
 slurmctld -f "$CONF" || fail "slurmctld did not start (see $STATE/slurmctld.log)"
 slurmd -f "$CONF" -N localhost || fail "slurmd did not start (see $STATE/slurmd.log)"
 
 for _ in $(seq 1 $((WAIT_S * 2))); do
     if node_idle; then
-        log "daemons up in $(elapsed "$t0") s (total $(elapsed "$t_start") s): munged $(cat "$STATE/munged.pid" 2>/dev/null || echo reused)," \
+        log "daemons up in $(elapsed "$t0") s (install included: $(elapsed "$t_start") s)"
+        log "PIDs: munged $(cat "$STATE/munged.pid" 2>/dev/null || echo '(reused)')," \
             "slurmctld $(cat "$STATE/slurmctld.pid"), slurmd $(cat "$STATE/slurmd.pid")"
         report 1
         exit 0

@@ -60,7 +60,7 @@ def assert_same_product(a: Path, b: Path) -> None:
     """Assert two products hold the same content (arrays, pixels, tables), not the same bytes."""
     suffix = a.suffix.lower()
     if suffix == ".zarr":
-        with xr.open_zarr(a) as da, xr.open_zarr(b) as db:
+        with xr.open_zarr(a, consolidated=False) as da, xr.open_zarr(b, consolidated=False) as db:
             xr.testing.assert_equal(da.load(), db.load())
     elif suffix == ".png":
         pa, pb = (cv2.imread(str(p), cv2.IMREAD_UNCHANGED) for p in (a, b))
@@ -102,7 +102,7 @@ def test_comparison_detects_a_changed_pixel_and_array(tmp_path):
             img[1, 2, 0] += 1
             data[2, 3] = np.nextafter(data[2, 3], np.float32(2))
         cv2.imwrite(str(root / "scene" / "srgb.png"), img)
-        xr.Dataset({"v": (("y", "x"), data)}).to_zarr(root / "scene" / "s.zarr")
+        xr.Dataset({"v": (("y", "x"), data)}).to_zarr(root / "scene" / "s.zarr", consolidated=False)
         (root / "logs").mkdir()
         (root / "logs" / "x.log").write_text(name)  # differs, but is not a product
     assert product_files(tmp_path / "a") == {"scene/srgb.png", "scene/s.zarr"}
@@ -157,6 +157,7 @@ def _results_state(repo: Path) -> dict[str, float]:
 
 @pytest.mark.slurm
 @pytest.mark.workflow
+@pytest.mark.filterwarnings("ignore:Object at .snakemake_timestamp:UserWarning")
 def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     """Every job goes through sbatch, and the products equal those of a local run."""
     env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
