@@ -6,7 +6,8 @@
 # and slurmd (node "localhost") with PID files in the state directory, and waits until `sinfo`
 # reports the node idle. A cluster this script started earlier that still answers is reused.
 #
-# Usage: .ci/slurm_up.sh            (state dir: $SPECTROPOL_SLURM_DIR or /tmp/spectropol-slurm)
+# Usage: .ci/slurm_up.sh            (state dir: $SPECTROPOL_SLURM_DIR or /tmp/spectropol-slurm;
+#                                   node memory: $SPECTROPOL_SLURM_MEM_MB, default 4000)
 # Stdout (machine readable, one KEY=VALUE a line): SLURM_CONF=<path>, STARTED=<0|1>.
 # Progress and timings go to stderr. Exit status: 0 up, 2 cannot start (reason on stderr).
 # Stop with .ci/slurm_down.sh (by PID).
@@ -18,6 +19,7 @@ STATE="${SPECTROPOL_SLURM_DIR:-/tmp/spectropol-slurm}"
 CONF="${SPECTROPOL_SLURM_CONF:-/etc/slurm/slurm.conf}"
 MARK="# Written by .ci/slurm_up.sh"
 WAIT_S="${SPECTROPOL_SLURM_WAIT_S:-60}"
+MEM_MB="${SPECTROPOL_SLURM_MEM_MB:-4000}"  # node RealMemory: the largest mem_mb a job may ask
 export SLURM_CONF="$CONF"
 
 log() { echo "slurm_up: $*" >&2; }
@@ -95,7 +97,7 @@ SelectTypeParameters=CR_Core_Memory
 ReturnToService=2
 # finished jobs stay visible to squeue for MinJobAge seconds (the executor polls squeue)
 MinJobAge=600
-NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 RealMemory=4000 State=UNKNOWN
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 RealMemory=$MEM_MB State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
 
