@@ -13,7 +13,7 @@ from .board import Board, board_from_rig, find_corners
 from .calibrate import calibrate, calibrate_corners
 from .disparity import DEFAULT_METHOD, METHODS, disparity
 from .fuse import fuse
-from .params import StereoParams, load_params
+from .params import StereoParams, from_rig, load_params
 from .rectify import raw_to_fused, rectify, rectify_points, search_range
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "calibrate_corners",
     "disparity",
     "find_corners",
+    "from_rig",
     "fuse",
     "load_params",
     "raw_to_fused",

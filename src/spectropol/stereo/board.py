@@ -131,8 +131,12 @@ def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
     """Sub-pixel inner corners (N, 2) float32 (x, y) in canonical order, or None if not found."""
     stretched = _stretch(image)
     img8 = stretched.astype(np.uint8)
-    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
-    found, corners = cv2.findChessboardCornersSB(img8, board.size, flags=flags)
+    found, corners = cv2.findChessboardCornersSB(
+        img8, board.size, flags=cv2.CALIB_CB_NORMALIZE_IMAGE
+    )
+    if not found:
+        flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+        found, corners = cv2.findChessboardCornersSB(img8, board.size, flags=flags)
     if not found:
         found, corners = cv2.findChessboardCorners(
             img8, board.size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE

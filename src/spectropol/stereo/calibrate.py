@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from .board import Board, find_corners
-from .params import StereoParams
+from .params import StereoParams, from_rig
 
 log = logging.getLogger(__name__)
 
@@ -111,9 +111,6 @@ def calibrate_corners(
             f"{left!r} is the right camera",
             fix=f"set rig.left to {right!r} (config rig.left or rig.yaml)",
         )
-    r1, r2, p1, p2, q, _, _ = cv2.stereoRectify(
-        k1, d1, k2, d2, image_size, rot, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0.0
-    )
     per_view = np.asarray(per_view).reshape(len(views), 2)
     extra = {
         "views_used": views,
@@ -123,25 +120,8 @@ def calibrate_corners(
             for v, (a, b) in zip(views, per_view, strict=True)
         },
     }
-    return StereoParams(
-        K1=k1,
-        D1=np.asarray(d1).ravel(),
-        K2=k2,
-        D2=np.asarray(d2).ravel(),
-        R=rot,
-        T=t,
-        E=e,
-        F=f,
-        R1=r1,
-        R2=r2,
-        P1=p1,
-        P2=p2,
-        Q=q,
-        image_size=tuple(image_size),
-        left=left,
-        right=right,
-        rms=float(rms),
-        extra=extra,
+    return from_rig(
+        k1, d1, k2, d2, rot, t, image_size, left=left, right=right, rms=float(rms), extra=extra
     )
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from ..errors import InputError
@@ -132,3 +133,53 @@ def load_params(source: StereoParams | Mapping[str, Any] | str | Path) -> Stereo
     except json.JSONDecodeError as exc:
         raise InputError(f"stereo calibration is not valid JSON ({exc})", path=path) from None
     return StereoParams.from_dict(data, path=path)
+
+
+def from_rig(
+    K1: np.ndarray,
+    D1: np.ndarray,
+    K2: np.ndarray,
+    D2: np.ndarray,
+    R: np.ndarray,
+    T: np.ndarray,
+    image_size: tuple[int, int],
+    *,
+    left: str = "bg",
+    right: str = "y",
+    rms: float = float("nan"),
+    extra: dict[str, Any] | None = None,
+) -> StereoParams:
+    """StereoParams of a rig (K, D per camera; R, T mm left -> right): E, F and rectification.
+
+    Rectification: ``cv2.stereoRectify`` with ``CALIB_ZERO_DISPARITY`` and ``alpha = 0``.
+    """
+    k1, k2 = np.asarray(K1, np.float64), np.asarray(K2, np.float64)
+    d1, d2 = np.asarray(D1, np.float64).ravel(), np.asarray(D2, np.float64).ravel()
+    rot, t = np.asarray(R, np.float64), np.asarray(T, np.float64).reshape(3, 1)
+    tx = np.array([[0, -t[2, 0], t[1, 0]], [t[2, 0], 0, -t[0, 0]], [-t[1, 0], t[0, 0], 0]])
+    e = tx @ rot
+    f = np.linalg.inv(k2).T @ e @ np.linalg.inv(k1)
+    size = (int(image_size[0]), int(image_size[1]))
+    r1, r2, p1, p2, q, _, _ = cv2.stereoRectify(
+        k1, d1, k2, d2, size, rot, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0.0
+    )
+    return StereoParams(
+        K1=k1,
+        D1=d1,
+        K2=k2,
+        D2=d2,
+        R=rot,
+        T=t,
+        E=e,
+        F=f / f[2, 2],
+        R1=r1,
+        R2=r2,
+        P1=p1,
+        P2=p2,
+        Q=q,
+        image_size=size,
+        left=left,
+        right=right,
+        rms=rms,
+        extra=dict(extra or {}),
+    )

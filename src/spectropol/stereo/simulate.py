@@ -58,16 +58,45 @@ def relative_pose(left: Camera, right: Camera) -> tuple[np.ndarray, np.ndarray]:
     return rot, right.t - rot @ left.t
 
 
-def board_poses(n: int, seed: int = 0, distance_mm: tuple[float, float] = (600, 900)) -> list:
-    """``n`` random board poses (rvec, tvec) in world coordinates, facing the rig."""
+def _project(cam: Camera, world: np.ndarray) -> np.ndarray:
+    pts, _ = cv2.projectPoints(world, cv2.Rodrigues(cam.R)[0], cam.t, cam.K, cam.D)
+    return pts.reshape(-1, 2)
+
+
+def board_world_points(board: Board, rot: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """World coordinates (N, 3) mm of the board's inner corners for a pose (rot, centre)."""
+    offset = np.array([(board.columns - 1) / 2, (board.rows - 1) / 2, 0]) * board.square_mm
+    return (board.object_points() - offset) @ rot.T + centre
+
+
+def board_poses(
+    n: int,
+    cams: tuple[Camera, ...],
+    shape: tuple[int, int],
+    board: Board,
+    seed: int = 0,
+    distance_mm: tuple[float, float] = (550, 900),
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` random board poses (rotation, centre mm) whole in every camera, spread over the image.
+
+    Candidates are drawn until the board (with a one-square margin) projects inside every
+    camera; successive poses favour image regions not yet covered.
+    """
     rng = np.random.default_rng(seed)
-    poses = []
-    for _ in range(n):
-        angles = rng.uniform(-0.45, 0.45, 3) * np.array([1, 1, 0.4])
+    h, w = shape
+    big = Board(board.columns + 2, board.rows + 2, board.square_mm)
+    poses: list[tuple[np.ndarray, np.ndarray]] = []
+    while len(poses) < n:
+        angles = rng.uniform(-0.5, 0.5, 3) * np.array([1, 1, 0.4])
         rot = cv2.Rodrigues(angles)[0]
         z = rng.uniform(*distance_mm)
-        centre = np.array([rng.uniform(-0.08, 0.08) * z + 40, rng.uniform(-0.1, 0.1) * z, z])
-        poses.append((rot, centre))
+        centre = np.array([rng.uniform(-0.25, 0.25) * z + 40, rng.uniform(-0.2, 0.2) * z, z])
+        ok = all(
+            ((p >= 2) & (p <= [w - 3, h - 3])).all()
+            for p in (_project(c, board_world_points(big, rot, centre)) for c in cams)
+        )
+        if ok:
+            poses.append((rot, centre))
     return poses
 
 
