@@ -27,7 +27,7 @@ from ..constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
 from ..errors import InputError
 from .disparity import DEFAULT_METHOD, disparity
 from .params import StereoParams, load_params
-from .rectify import rectify, rectify_maps, search_range
+from .rectify import rectify, rectify_maps, remap, search_range
 
 Cube = xr.Dataset | xr.DataArray | np.ndarray
 
@@ -63,12 +63,6 @@ def _shifted_maps(params: StereoParams, d: np.ndarray) -> tuple[np.ndarray, np.n
     cmx = cv2.remap(mx, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1e6)
     cmy = cv2.remap(my, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1e6)
     return cmx, cmy
-
-
-def _remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
-    return cv2.remap(
-        img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan
-    )
 
 
 def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -148,8 +142,8 @@ def fuse(
     r0, r1, c0, c1 = inner_rectangle(cov_l & shift)
     crop = (slice(r0, r1), slice(c0, c1))
     mx, my = _shifted_maps(p, d)
-    valid = rectify(valid_l.astype(np.float32), p, "left")[..., 0] > 0.999
-    valid &= _remap(valid_r.astype(np.float32), mx, my) > 0.999
+    valid = rectify(valid_l.astype(np.float32), p, "left") > 0.999
+    valid &= remap(valid_r.astype(np.float32), mx, my) > 0.999
     valid &= np.isfinite(d)
     out = np.empty((len(CHANNELS), len(ANGLES_DEG), r1 - r0, c1 - c0), np.float32)
     for cam, arr, side in ((p.left, left, "left"), (p.right, right, "right")):
@@ -158,7 +152,7 @@ def fuse(
             if side == "left":
                 chunk = rectify(arr[:, :, ci], p, "left")[crop]
             else:
-                chunk = _remap(np.ascontiguousarray(arr[:, :, ci]), mx, my)[crop]
+                chunk = remap(np.ascontiguousarray(arr[:, :, ci]), mx, my)[crop]
             out[first + ci] = np.moveaxis(chunk, -1, 0)
     d_crop, v_crop = d[crop], valid[crop]
     units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")

@@ -171,7 +171,7 @@ def from_rig(
         R=rot,
         T=t,
         E=e,
-        F=f / f[2, 2],
+        F=f,
         R1=r1,
         R2=r2,
         P1=p1,

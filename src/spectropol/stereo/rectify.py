@@ -2,9 +2,9 @@
 
 Rectification resamples each camera's image onto the common rectified grid
 (``cv2.initUndistortRectifyMap`` with R1/P1 for the left camera, R2/P2 for the right one, then
-``cv2.remap``, bilinear).  Any number of channels is remapped in one call (a cube (H, W, 3, 4) is
-viewed as (H, W, 12)).  Pixels mapped from outside the source image become NaN, and NaN
-(invalid) source pixels spread to the rectified pixels they touch.
+``cv2.remap``, bilinear).  Any number of channels is remapped, four at a time (a cube
+(H, W, 3, 4) is viewed as (H, W, 12)).  Pixels mapped from outside the source image become
+NaN, and NaN (invalid) source pixels spread to the rectified pixels they touch.
 
 The search range follows from the calibration: a point at depth Z (mm) has rectified disparity
 ``f * B / Z`` (px), so config ``stereo.depth_range_mm = [near, far]`` gives the range, widened by a
@@ -43,10 +43,23 @@ def rectify_maps(params: StereoParams, side: str) -> tuple[np.ndarray, np.ndarra
     return _MAPS[key]
 
 
+def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    """Bilinear ``cv2.remap`` of (H, W[, C]) float32; NaN where the map leaves the source.
+
+    Border pixels are replicated for the interpolation (no NaN bleeding from outside), then
+    targets whose source lies more than half a pixel outside are set to NaN.
+    """
+    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    h, w = img.shape[:2]
+    outside = (mx < -0.5) | (mx > w - 0.5) | (my < -0.5) | (my > h - 0.5)
+    out[outside] = np.nan
+    return out
+
+
 def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
     """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
 
-    Trailing dims are flattened into channels for one ``cv2.remap`` call and restored.
+    Trailing dims are flattened into channels, remapped four at a time and restored.
     """
     h, w = params.shape
     if image.shape[:2] != (h, w):
@@ -54,17 +67,7 @@ def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.n
     mx, my = rectify_maps(params, side)
     trailing = image.shape[2:]
     flat = np.ascontiguousarray(image, dtype=np.float32).reshape(h, w, -1)
-    chunks = [
-        cv2.remap(
-            flat[..., i : i + 4],
-            mx,
-            my,
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=np.nan,
-        )
-        for i in range(0, flat.shape[2], 4)
-    ]
+    chunks = [remap(flat[..., i : i + 4], mx, my) for i in range(0, flat.shape[2], 4)]
     out = np.concatenate([c.reshape(h, w, -1) for c in chunks], axis=2)
     return out.reshape(h, w, *trailing)
 

@@ -1,0 +1,99 @@
+"""File-level entry points of the stereo stage (used by the workflow scripts).
+
+``calibrate_session`` turns the raw checkerboard frames of both cameras into grey images - each
+frame demosaicked and flat-fielded with its camera's master (:mod:`spectropol.flatfield`), then
+G averaged over the four angles (S0 / 2 of G, free of polarization) - and calibrates.
+``fuse_files`` reads the per-camera cubes and the calibration and fuses one capture.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..errors import InputError
+from ..io import read_zarr
+from .board import board_from_rig
+from .calibrate import calibrate
+from .fuse import fuse
+from .params import StereoParams, load_params
+
+log = logging.getLogger(__name__)
+
+FUSED_VARIABLES = ("intensity", "disparity", "valid")
+
+
+def board_image(frame: str | Path, master: xr.Dataset) -> np.ndarray:
+    """Grey calibration image (H, W) float32: flat-fielded G averaged over the angles."""
+    from ..flatfield import preprocess_frame
+
+    cube = preprocess_frame(frame, master)
+    return cube["intensity"].sel(colour="G").mean("angle").values.astype(np.float32)
+
+
+def calibrate_session(
+    frames: Mapping[str, Mapping[str, str | Path]],
+    flatfields: Mapping[str, str | Path],
+    rig: Mapping[str, Any],
+    stereo_cfg: Mapping[str, Any],
+) -> StereoParams:
+    """Calibrate from ``frames[camera][view]`` raw paths and ``flatfields[camera]`` masters.
+
+    Camera roles come from ``rig['left']`` / ``rig['right']``; thresholds from config
+    ``stereo`` (``min_views``, ``max_rms_px``, ``rms_policy``).
+    """
+    left, right = rig["left"], rig["right"]
+    images: dict[str, dict[str, np.ndarray]] = {}
+    for cam in (left, right):
+        master = read_zarr(flatfields[cam], ("dark", "white", "valid"))
+        images[cam] = {view: board_image(path, master) for view, path in frames[cam].items()}
+        log.info("camera %s: %d checkerboard frames", cam, len(images[cam]))
+    params = calibrate(
+        images[left],
+        images[right],
+        board_from_rig(rig),
+        left=left,
+        right=right,
+        min_views=int(stereo_cfg.get("min_views", 8)),
+        max_rms_px=float(stereo_cfg.get("max_rms_px", 0.5)),
+        rms_policy=str(stereo_cfg.get("rms_policy", "warn")),
+    )
+    log.info(
+        "stereo RMS %.4f px, baseline %.3f mm, views used %d, skipped %s",
+        params.rms,
+        params.baseline_mm,
+        len(params.extra["views_used"]),
+        params.extra["views_skipped"],
+    )
+    return params
+
+
+def fuse_files(
+    cubes: Mapping[str, str | Path], stereo_json: str | Path, stereo_cfg: Mapping[str, Any]
+) -> xr.Dataset:
+    """Fuse the cube stores ``cubes[camera]`` with ``stereo.json`` (config ``stereo``)."""
+    params = load_params(stereo_json)
+    data = {cam: read_zarr(path, ("intensity", "valid")) for cam, path in cubes.items()}
+    depth = stereo_cfg.get("depth_range_mm", (350.0, 1000.0))
+    ds = fuse(data, params, method=stereo_cfg.get("method"), depth_range_mm=tuple(depth))
+    ds.attrs["sources"] = {cam: str(path) for cam, path in cubes.items()}
+    ds.attrs["stereo_calibration"] = str(stereo_json)
+    return ds
+
+
+def check_fused(ds: xr.Dataset, path: str | Path) -> None:
+    """Raise InputError unless the fused store at ``path`` holds a usable cube."""
+    from ..io import validate_zarr
+
+    validate_zarr(path, FUSED_VARIABLES)
+    if not bool(np.asarray(ds["valid"]).any()):
+        raise InputError(
+            "fused cube has no valid pixel",
+            path=path,
+            fix="check stereo.depth_range_mm and the calibration",
+        )
