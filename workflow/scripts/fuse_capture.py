@@ -1,0 +1,16 @@
+"""Rule fuse_capture: both cameras' cubes of one capture -> the fused 24-channel cube."""
+
+import logging
+
+from spectropol.io import write_zarr
+from spectropol.stereo.figures import disparity_preview
+from spectropol.stereo.session import check_fused, fuse_files
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+sm = snakemake  # noqa: F821
+cubes = dict(zip(sm.params.cameras, sm.input.cubes, strict=True))
+fused = fuse_files(cubes, sm.input.stereo, sm.params.stereo)
+write_zarr(fused, sm.output.cube, chunks={"y": 256})
+check_fused(fused, sm.output.cube)
+disparity_preview(fused["disparity"].values, sm.output.preview)
+logging.info("fused cube %.1f %% valid -> %s", 100 * float(fused["valid"].mean()), sm.output.cube)

@@ -1,0 +1,17 @@
+"""Rule stereo_calibration: checkerboard frames of both cameras -> stereo.json + error figure."""
+
+import logging
+
+from spectropol.io import write_json
+from spectropol.stereo.figures import error_figure
+from spectropol.stereo.session import calibrate_session
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+sm = snakemake  # noqa: F821
+views, cameras = list(sm.params.views), list(sm.params.cameras)
+frames = {cam: {v: sm.params.frame_paths[cam][v] for v in views} for cam in cameras}
+flatfields = dict(zip(cameras, sm.input.flatfield, strict=True))
+params = calibrate_session(frames, flatfields, sm.params.rig, sm.params.stereo)
+write_json(sm.output.json, params.to_dict())
+error_figure(params, sm.output.figure)
+logging.info("stereo calibration -> %s (RMS %.4f px)", sm.output.json, params.rms)
