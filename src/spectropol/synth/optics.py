@@ -1,0 +1,96 @@
+"""Camera optics: OpenCV-model projection, per-pixel rays, vignetting.
+
+Projection follows OpenCV exactly (``cv2.projectPoints`` with D = k1, k2, p1, p2, k3), so a 3-D
+point lands where OpenCV predicts from the true K, D, R, T.  Rays are the inverse: pixel
+coordinates (pixel centres at integers, u = column) are undistorted by fixed-point iteration
+(converges to < 1e-6 px for the rig's mild distortion) and normalised.
+
+Vignetting = natural ``cos^4`` fall-off of the field angle times a mechanical term
+``1 - s * r^2`` (r = radius from a slightly decentred point, 1 at the frame corner).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from .rig import Camera
+
+
+def distort(xy: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Apply OpenCV distortion to normalised coordinates (n, 2)."""
+    k1, k2, p1, p2, k3 = (float(v) for v in d[:5])
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.stack([xd, yd], axis=1)
+
+
+def undistort(xy_d: np.ndarray, d: np.ndarray, iterations: int = 12) -> np.ndarray:
+    """Invert ``distort`` by fixed-point iteration (n, 2) -> (n, 2)."""
+    k1, k2, p1, p2, k3 = (float(v) for v in d[:5])
+    xd, yd = xy_d[:, 0], xy_d[:, 1]
+    x, y = xd.copy(), yd.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        x = (xd - dx) / radial
+        y = (yd - dy) / radial
+    return np.stack([x, y], axis=1)
+
+
+def world_to_camera(cam: Camera, p: np.ndarray) -> np.ndarray:
+    """World points (n, 3) -> camera coordinates (n, 3)."""
+    return p @ cam.R_world.T + cam.t_world
+
+
+def project(cam: Camera, p_world: np.ndarray) -> np.ndarray:
+    """Pixel coordinates (n, 2) (u = column, v = row) of world points, OpenCV model."""
+    pc = world_to_camera(cam, np.asarray(p_world, dtype=np.float64))
+    xy = pc[:, :2] / pc[:, 2:3]
+    xy_d = distort(xy, cam.D)
+    k = cam.K
+    u = k[0, 0] * xy_d[:, 0] + k[0, 1] * xy_d[:, 1] + k[0, 2]
+    v = k[1, 1] * xy_d[:, 1] + k[1, 2]
+    return np.stack([u, v], axis=1)
+
+
+def pixel_grid(cam: Camera, supersample: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Sample positions (u, v), each (H*s, W*s) float64, of an s x s grid inside each pixel."""
+    w, h = cam.image_size
+    s = supersample
+    offs = (np.arange(s) + 0.5) / s - 0.5
+    u = (np.arange(w)[:, None] + offs[None, :]).ravel()
+    v = (np.arange(h)[:, None] + offs[None, :]).ravel()
+    return np.meshgrid(u, v)
+
+
+@functools.lru_cache(maxsize=4)
+def camera_rays(cam: Camera, supersample: int = 1) -> np.ndarray:
+    """Unit ray directions in camera coordinates, (3, H*s, W*s) float32 (cached, read-only)."""
+    uu, vv = pixel_grid(cam, supersample)
+    k = cam.K
+    y = (vv - k[1, 2]) / k[1, 1]
+    x = (uu - k[0, 2] - k[0, 1] * y) / k[0, 0]
+    xy = undistort(np.stack([x.ravel(), y.ravel()], axis=1), cam.D)
+    dirs = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    out = np.ascontiguousarray(dirs.T.astype(np.float32).reshape(3, *uu.shape))
+    out.flags.writeable = False
+    return out
+
+
+def vignetting(cam: Camera) -> np.ndarray:
+    """Relative illumination (H, W) float32, 1 at the optical axis."""
+    dz = camera_rays(cam, 1)[2]
+    w, h = cam.image_size
+    v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+    cu = cam.K[0, 2] + cam.vignetting_centre[0] * w
+    cv = cam.K[1, 2] + cam.vignetting_centre[1] * h
+    r2 = ((u - cu) ** 2 + (v - cv) ** 2) / (0.25 * (w * w + h * h))
+    return (dz**4 * (1.0 - cam.vignetting_strength * r2)).astype(np.float32)
