@@ -62,11 +62,17 @@ def dolp_aolp(
     s0: np.ndarray, s1: np.ndarray, s2: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(DoLP in 1, AoLP in deg in [-90, 90), defined mask); NaN where S0 <= 0 or not finite."""
-    pol = np.hypot(s1, s2)
+    return _dolp_aolp(s0, s1, s2, np.hypot(s1, s2))
+
+
+def _dolp_aolp(
+    s0: np.ndarray, s1: np.ndarray, s2: np.ndarray, pol: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     with np.errstate(invalid="ignore", divide="ignore"):
         defined = (s0 > 0) & np.isfinite(s0) & np.isfinite(pol)
     dolp = np.divide(pol, s0, out=np.full(s0.shape, np.nan, np.float32), where=defined)
-    aolp = np.degrees(np.arctan2(s2, s1) * np.float32(0.5)).astype(np.float32, copy=False)
+    aolp = np.arctan2(s2, s1)
+    aolp *= np.float32(90.0 / np.pi)  # 0.5 * atan2 in deg
     aolp[aolp >= AOLP_RANGE_DEG[1]] -= np.float32(180.0)  # atan2 = +pi maps to -90
     aolp[~defined] = np.nan
     return dolp, aolp, defined
@@ -80,9 +86,9 @@ def stokes_from_angles(
     s0 = total_intensity(i0, i45, i90, i135, mode)
     s1 = i0 - i90
     s2 = i45 - i135
-    dolp, aolp, defined = dolp_aolp(s0, s1, s2)
-    u = s0 - np.hypot(s1, s2)
-    return Stokes(s0, s1, s2, dolp, aolp, u, defined)
+    pol = np.hypot(s1, s2)
+    dolp, aolp, defined = _dolp_aolp(s0, s1, s2, pol)
+    return Stokes(s0, s1, s2, dolp, aolp, s0 - pol, defined)
 
 
 def stokes(intensity: np.ndarray, mode: str = "half_sum", angle_axis: int = 1) -> Stokes:

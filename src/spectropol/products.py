@@ -29,6 +29,7 @@ import logging
 import time
 import warnings
 from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -205,33 +206,109 @@ def row_slices(height: int, tile_rows: int) -> list[slice]:
     return [slice(r, min(r + tile_rows, height)) for r in range(0, height, tile_rows)]
 
 
+BLOCK_ROWS = 16
+"""Rows computed at once inside a tile (keeps the temporaries cache-sized)."""
+
+_FIELDS = ("s0", "s1", "s2", "dolp", "aolp", "u", "defined")
+
+
+def tile_buffers(rows: int, width: int) -> Tile:
+    """Uninitialised output arrays of a tile of ``rows`` x ``width`` pixels."""
+    fields = {
+        k: np.empty((6, rows, width), bool if k == "defined" else np.float32) for k in _FIELDS
+    }
+    return Tile(
+        slice(0, rows),
+        Stokes(**fields),
+        np.empty((rows, width), bool),
+        np.empty((2, len(WAVELENGTHS_NM), rows, width), np.float32),
+        np.empty((2, 3, rows, width), np.float32),
+    )
+
+
 def compute_tile(
-    cube: np.ndarray, valid: np.ndarray, matrix: np.ndarray, xyz_matrix: np.ndarray, mode: str
-) -> tuple[Stokes, np.ndarray, np.ndarray]:
-    """Stokes, reflectance (2, 36, h, W) and XYZ (2, 3, h, W) of one intensity tile."""
+    cube: np.ndarray,
+    valid: np.ndarray,
+    matrix: np.ndarray,
+    xyz_matrix: np.ndarray,
+    mode: str,
+    rows: slice | None = None,
+    out: Tile | None = None,
+) -> Tile:
+    """Stokes (6, h, W), reflectance (2, 36, h, W) and XYZ (2, 3, h, W) of one intensity tile.
+
+    ``cube`` is (6, 4, h, W) float32, ``matrix`` (36, 6), ``xyz_matrix`` (3, 6). Computed in
+    blocks of ``BLOCK_ROWS`` rows into ``out`` (buffers of at least h rows, reused across tiles
+    to avoid page faults on fresh memory) or new arrays.
+    """
+    h, w = valid.shape
     if not valid.all():
         cube = np.where(valid, cube, np.float32(np.nan))
-    st = stokes(cube, mode)
-    h, w = valid.shape
-    both = np.stack([st.s0, st.u]).reshape(2, 6, h * w)  # (source, channel, pixel)
+    buf = out or tile_buffers(h, w)
+    fields = {k: getattr(buf.stokes, k)[:, :h] for k in _FIELDS}
+    refl, xyz = buf.reflectance[:, :, :h], buf.xyz[:, :, :h]
     m32 = np.asarray(matrix, dtype=np.float32)
-    refl = np.matmul(m32, both).reshape(2, len(WAVELENGTHS_NM), h, w)
-    xyz = np.matmul(xyz_matrix, both).reshape(2, 3, h, w)
-    return st, refl, xyz
+    with _single_thread_blas():
+        _compute_blocks(cube, mode, m32, xyz_matrix, fields, refl, xyz)
+    valid_out = buf.valid[:h]
+    valid_out[...] = valid
+    return Tile(rows or slice(0, h), Stokes(**fields), valid_out, refl, xyz)
+
+
+def _single_thread_blas() -> contextlib.AbstractContextManager:
+    """One BLAS thread: the (36 x 6) products are too small to gain from threads, and on a
+    busy machine BLAS threads waiting for each other cost several times the work."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it BLAS keeps its default threads
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _compute_blocks(
+    cube: np.ndarray,
+    mode: str,
+    m32: np.ndarray,
+    xyz_matrix: np.ndarray,
+    fields: dict[str, np.ndarray],
+    refl: np.ndarray,
+    xyz: np.ndarray,
+) -> None:
+    h, w = cube.shape[2:]
+    for r0 in range(0, h, BLOCK_ROWS):
+        b = slice(r0, min(r0 + BLOCK_ROWS, h))
+        n = (b.stop - b.start) * w
+        st = stokes(cube[:, :, b], mode)
+        for key, arr in fields.items():
+            arr[:, b] = getattr(st, key)
+        both = np.stack([st.s0, st.u]).reshape(2, 6, n)  # (source, channel, pixel)
+        refl[:, :, b] = np.matmul(m32, both).reshape(2, -1, b.stop - b.start, w)
+        xyz[:, :, b] = np.matmul(xyz_matrix, both).reshape(2, 3, b.stop - b.start, w)
 
 
 def iter_tiles(
-    source: TileSource, matrix: np.ndarray, recipe: ColourRecipe, settings: ProductSettings
+    source: TileSource,
+    matrix: np.ndarray,
+    recipe: ColourRecipe,
+    settings: ProductSettings,
+    n_buffers: int = 2,
 ) -> Iterator[Tile]:
-    """Products of each row tile of ``source``, top to bottom."""
+    """Products of each row tile of ``source``, top to bottom.
+
+    The arrays of a yielded tile are reused ``n_buffers`` tiles later: finish with a tile
+    (e.g. its write) before asking for the tile after next.
+    """
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):
         raise InputError(f"reconstruction matrix has shape {matrix.shape}, expected (36, 6)")
     xyz_matrix = recipe.xyz_from_intensity(matrix)
-    for rows in row_slices(source.shape[0], settings.tile_rows):
+    slices = row_slices(source.shape[0], settings.tile_rows)
+    rows_max = max(s.stop - s.start for s in slices)
+    buffers = [tile_buffers(rows_max, source.shape[1]) for _ in range(min(n_buffers, len(slices)))]
+    for i, rows in enumerate(slices):
         cube, valid = source.tile(rows)
-        st, refl, xyz = compute_tile(cube, valid, matrix, xyz_matrix, settings.intensity)
-        yield Tile(rows, st, valid, refl, xyz)
+        buf = buffers[i % len(buffers)]
+        yield compute_tile(cube, valid, matrix, xyz_matrix, settings.intensity, rows, buf)
 
 
 # --------------------------------------------------------------------------- zarr writing
@@ -426,12 +503,27 @@ def preview_image(
 # --------------------------------------------------------------------------- scene
 @dataclass
 class SceneArrays:
-    """The whole-image results kept in memory: XYZ of r and r', broadband Stokes, spectra."""
+    """The whole-image results kept in memory: XYZ of r and r', broadband Stokes, mean S0/U."""
 
     xyz: np.ndarray  # (2, 3, H, W)
     s012: np.ndarray  # (3, H, W): channel sums of S0, S1, S2
-    spectrum_sum: np.ndarray  # (2, 36): sum of finite reflectance over pixels
-    spectrum_n: np.ndarray  # (2, 36): count of finite reflectance samples
+    intensity_sum: np.ndarray  # (2, 6): sums of S0 and U over pixels finite in all channels
+    n_pixels: int = 0
+
+    def add(self, tile: Tile) -> None:
+        """Keep the small whole-image parts of ``tile``."""
+        self.xyz[:, :, tile.rows] = tile.xyz
+        for i, s in enumerate((tile.stokes.s0, tile.stokes.s1, tile.stokes.s2)):
+            s.sum(axis=0, out=self.s012[i, tile.rows])
+        for k, s in enumerate((tile.stokes.s0, tile.stokes.u)):
+            finite = np.isfinite(s).all(axis=0)
+            self.intensity_sum[k] += s[:, finite].sum(axis=1, dtype=np.float64)
+            if k == 0:
+                self.n_pixels += int(finite.sum())
+
+    def mean_spectra(self, matrix: np.ndarray) -> np.ndarray:
+        """(2, 36) mean r and r' over finite pixels (= M times the mean S0 / U, by linearity)."""
+        return self.intensity_sum @ np.asarray(matrix).T / max(self.n_pixels, 1)
 
 
 def scene_products(
@@ -444,7 +536,8 @@ def scene_products(
 ) -> dict[str, Any]:
     """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
 
-    Returns a summary (shape, seconds, fraction of defined DoLP, colour scale).
+    Tiles are written by one background thread while the next tile is computed (two tile
+    buffers). Returns a summary (shape, seconds, fraction of pixels with broadband DoLP).
     """
     t0 = time.perf_counter()
     h, w = source.shape
@@ -456,10 +549,7 @@ def scene_products(
         nan_policy="DoLP/AoLP NaN where S0 <= 0",
     )
     keep = SceneArrays(
-        np.empty((2, 3, h, w), np.float32),
-        np.empty((3, h, w), np.float32),
-        np.zeros((2, 36)),
-        np.zeros((2, 36)),
+        np.empty((2, 3, h, w), np.float32), np.empty((3, h, w), np.float32), np.zeros((2, 6))
     )
     tr = settings.tile_rows
     with contextlib.ExitStack() as stack:
@@ -467,30 +557,35 @@ def scene_products(
         rf_path = stack.enter_context(atomic_path(outputs["reflectance"]))
         st_store = TiledZarr(st_path, {"channel": 6, "y": tr, "x": 512})
         rf_store = TiledZarr(rf_path, {"source": 1, "wavelength": 36, "y": tr, "x": 256})
-        for tile in iter_tiles(source, matrix, recipe, settings):
+
+        def write(tile: Tile) -> None:
             st_store.append(_stokes_dataset(tile, w, attrs))
             rf_store.append(_reflectance_dataset(tile, w, attrs))
-            _keep(keep, tile)
+
+        pool = stack.enter_context(ThreadPoolExecutor(max_workers=1))
+        pending: Future | None = None
+        for tile in iter_tiles(source, matrix, recipe, settings, n_buffers=2):
+            keep.add(tile)
+            if pending is not None:
+                pending.result()  # frees the buffers the next tile is computed into
+            pending = pool.submit(write, tile)
+        if pending is not None:
+            pending.result()
         st_store.finish()
         rf_store.finish()
-    defined = _write_images(keep, recipe, outputs, str(attrs.get("scene", "")))
+    spectra = keep.mean_spectra(matrix)
+    defined = _write_images(keep, spectra, recipe, outputs, str(attrs.get("scene", "")))
     seconds = time.perf_counter() - t0
     log.info("products of %s (%d x %d) in %.1f s", attrs.get("scene", "scene"), h, w, seconds)
     return {"shape": [h, w], "seconds": seconds, "broadband_dolp_defined": defined}
 
 
-def _keep(keep: SceneArrays, tile: Tile) -> None:
-    rows = tile.rows
-    keep.xyz[:, :, rows] = tile.xyz
-    for i, s in enumerate((tile.stokes.s0, tile.stokes.s1, tile.stokes.s2)):
-        keep.s012[i, rows] = s.sum(axis=0)
-    finite = np.isfinite(tile.reflectance)
-    keep.spectrum_sum += np.where(finite, tile.reflectance, 0).sum(axis=(2, 3))
-    keep.spectrum_n += finite.sum(axis=(2, 3))
-
-
 def _write_images(
-    keep: SceneArrays, recipe: ColourRecipe, outputs: Mapping[str, str | Path], title: str
+    keep: SceneArrays,
+    spectra: np.ndarray,
+    recipe: ColourRecipe,
+    outputs: Mapping[str, str | Path],
+    title: str,
 ) -> float:
     srgb = np.stack([recipe.to_srgb8(keep.xyz[k]) for k in range(2)])
     dolp, aolp, defined = dolp_aolp(*keep.s012)
@@ -504,8 +599,6 @@ def _write_images(
     write_png(outputs["srgb_unpolarized"], srgb[1])
     write_png(outputs["dolp"], images["DoLP (0..1)"])
     write_png(outputs["aolp"], images["AoLP (-90..90 deg)"])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        spectra = keep.spectrum_sum / keep.spectrum_n
     write_png(outputs["preview"], preview_image(images, keep.s012[0], spectra, title))
     return float(defined.mean())
 

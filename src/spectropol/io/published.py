@@ -206,11 +206,20 @@ class PublishedScene:
                 fix="the two files of a scene must be the registered published pair",
             )
         self.shape: tuple[int, int] = tuple(self.pages["bg"].shape[1:3])
-        self._norm = np.asarray(norm_factors, dtype=np.float32).reshape(6, 1, 1, 1)
+        self._norm = np.asarray(norm_factors, dtype=np.float64).reshape(6)
 
     def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
         """(intensity (6, 4, h, W) float32 normalised, valid (h, W) bool, all True)."""
-        parts = [to_unit(self.pages[cam][:, rows]) for cam in CAMERAS]  # (4, h, W, 3) each
-        cube = np.concatenate(parts, axis=-1).transpose(3, 0, 1, 2)  # (6, 4, h, W)
-        cube = np.divide(cube, self._norm, dtype=np.float32)
-        return cube, np.ones(cube.shape[2:], dtype=bool)
+        h = len(range(*rows.indices(self.shape[0])))
+        cube = np.empty((6, 4, h, self.shape[1]), np.float32)
+        for k, cam in enumerate(CAMERAS):
+            pages = self.pages[cam][:, rows]  # (4, h, W, 3) in the file's type
+            for c in range(3):
+                ch = 3 * k + c
+                if pages.dtype.kind in "ui":  # x / type max / norm in one float32 multiply
+                    factor = 1.0 / (np.iinfo(pages.dtype).max * self._norm[ch])
+                    np.multiply(pages[..., c], np.float32(factor), out=cube[ch], casting="unsafe")
+                else:
+                    cube[ch] = to_unit(pages[..., c])
+                    cube[ch] /= np.float32(self._norm[ch])
+        return cube, np.ones((h, self.shape[1]), dtype=bool)

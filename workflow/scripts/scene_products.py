@@ -1,0 +1,16 @@
+"""Rule scene_products: one scene's Stokes, reflectance and colour products."""
+
+import logging
+
+from spectropol.products import build_scene_products
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+sm = snakemake  # noqa: F821
+summary = build_scene_products(
+    dict(sm.input.items()),
+    dict(sm.output.items()),
+    sm.params.products,
+    sm.params.source,
+    sm.wildcards.scene,
+)
+logging.info("scene %s: %s", sm.wildcards.scene, summary)
