@@ -154,7 +154,7 @@ def _mat_variable(path: Path, name: str, shape: tuple[int, ...]) -> np.ndarray:
     if name not in content:
         raise InputError(f"variable {name!r} is absent", path=path, fix="use the published file")
     value = np.asarray(content[name], dtype=np.float64)
-    if value.size != int(np.prod(shape)) or value.squeeze().ndim != len(shape):
+    if value.squeeze().shape != shape:
         raise InputError(f"{name} has shape {value.shape}, expected {shape}", path=path)
     return value.reshape(shape)
 
