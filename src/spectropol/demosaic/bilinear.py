@@ -15,9 +15,12 @@ from ._grid import angle_offset, colour_masks, interpolate, upsample
 
 
 def bilinear(raw: np.ndarray, layout: Layout) -> np.ndarray:
-    """Demosaic a float32 mosaic (H, W) into (H, W, 3, 4) by per-channel bilinear interpolation."""
+    """Demosaic a float32 mosaic (H, W) into (H, W, 3, 4) by per-channel bilinear interpolation.
+
+    Returns a view of a channel-first buffer (each (colour, angle) plane contiguous).
+    """
     shape = raw.shape
-    out = np.empty((*shape, len(COLOURS), len(ANGLES_DEG)), dtype=np.float32)
+    out = np.empty((len(COLOURS), len(ANGLES_DEG), *shape), dtype=np.float32)
     masks = None
     for ai, angle in enumerate(ANGLES_DEG):
         off = angle_offset(layout, angle)
@@ -26,5 +29,5 @@ def bilinear(raw: np.ndarray, layout: Layout) -> np.ndarray:
             masks = colour_masks(layout, cell.shape)
         for ci, colour in enumerate(COLOURS):
             dense = interpolate(cell * masks[ci], masks[ci], quincunx=colour == "G")
-            out[..., ci, ai] = upsample(dense, off, shape)
-    return out
+            out[ci, ai] = upsample(dense, off, shape)
+    return np.moveaxis(out, (0, 1), (2, 3))

@@ -1,4 +1,40 @@
-"""Edge-aware residual interpolation (EARI) for the colour-polarization mosaic (draft)."""
+"""Edge-aware residual interpolation (EARI) of the colour-polarization mosaic.
+
+After Morimatsu, Monno, Tanaka & Okutomi (ICIP 2020, EARI; IEEE Sensors J. 2021, intensity-guided
+residual interpolation), adapted to the IMX250MYR: 2x2 polarizer cells (all four angles of one
+colour) arranged as an RGGB Bayer of cells, so each (colour, angle) channel is sampled on a
+pitch-4 lattice (R, B: 1/16 of the pixels) or a pitch-4 quincunx (G: 1/8).  Three steps:
+
+1. **Intensity guide** (full resolution, colour- and polarization-agnostic).  A low-pass
+   pseudo-panchromatic image ``L = k * raw`` with the separable kernel k = [1 2 2 2 1]/8, which
+   weights every position of the 4x4 super-pixel equally and so cancels the mosaic pattern.
+   Per-pixel detail comes from a balanced mosaic ``B = raw * gain``: on each of the 16 sample
+   lattices the gain ``mean(L) / mean(raw)`` is estimated along rows and along columns
+   (directional intensity estimates over 2r+1 samples) and the two are weighted by the inverse
+   squared local gradient of L across that direction, so estimates never straddle an edge.  The
+   guide is ``G = L + lambda * c * (B - k * B)``: the high-pass of B, damped by a confidence
+   ``c = 1 / (1 + (|g_h - g_v| / (g_h + g_v) / tau)^2)`` (3x3 minimum) that falls where the two
+   directional gains disagree, i.e. at colour edges where a gain is unreliable.
+2. **Residual interpolation per channel** (guided filter, He et al.), with the statistics on
+   the channel's own sample grid: for each angle the pixels ``raw[ay::2, ax::2]`` form a
+   half-resolution Bayer *cell grid*; on it, masked box means over (2R+1)^2 cells of the
+   channel's samples give ``a = cov(G, p) / (var(G) + eps)``, ``b = mean(p) - a mean(G)``
+   (then box-averaged); the residuals ``p - (a G + b)`` at the samples are interpolated
+   bilinearly (tent kernel for R, B; cross kernel for the G quincunx).  Only ``a`` and
+   ``b + residual`` are upsampled 2x (with the angle's sub-cell phase) to give
+   ``I = a G + b + r`` at full resolution; it reproduces every raw sample exactly.
+3. **Polarization-aware step** per colour.  The four estimates give the pair sums
+   ``A = I0 + I90``, ``B = I45 + I135`` (Malus: A = B = S0) and the normalised Stokes
+   ``s1 = (I0 - I90) / A``, ``s2 = (I45 - I135) / B`` and the pair imbalance
+   ``d = (A - B) / (A + B)``.  These ratios carry no shading or texture, only polarization
+   (and, for d, sensor-level angle gain differences, kept for the flat-field), so they are
+   smoothed by a guided filter steered by the sharp ``S0 = (A + B) / 2`` (fast guided filter:
+   statistics at half resolution, coefficients upsampled).  Edges of S0 stay sharp while the
+   noise and the per-angle interpolation phase errors that create false polarization at edges
+   are averaged out; the channels are rebuilt as ``I0 = S0 (1 + d) (1 + s1) / 2`` etc.
+
+Everything is float32 OpenCV box / separable filters; a constant image is reproduced exactly.
+"""
 
 from __future__ import annotations
 
@@ -11,19 +47,38 @@ from ..constants import ANGLES_DEG, COLOURS
 from ..layouts import Layout
 from ._grid import BORDER, angle_offset, box, colour_masks, interpolate, upsample
 
+_PPI = np.array([1, 2, 2, 2, 1], np.float32) / 8
+_DIFF = np.array([-1, 0, 1], np.float32)
+_ONE = np.ones(1, np.float32)
+_TINY = np.float32(1e-4)
+
 
 @dataclass(frozen=True)
 class EariParams:
+    """Tunables of EARI (intensities in full-scale units)."""
+
     gain_radius: int = 1
+    """Directional gain window: 2r+1 samples of a pitch-4 lattice (r=1: 12 px)."""
+    detail: float = 0.5
+    """Weight lambda of the balanced-mosaic high-pass in the guide."""
+    detail_tau: float = 0.05
+    """Directional-gain disagreement at which the detail confidence halves."""
     gf_radius: int = 2
+    """Guided-filter window radius in cells (2: 5x5 cells = 10x10 px)."""
     gf_eps: float = 1e-4
+    """Guided-filter regularisation (full scale^2)."""
     pol_radius: int = 3
+    """Polarization guided-filter radius at half resolution (3: 14x14 px)."""
+    pol_radius_min: int = 1
+    """Radius of the edge-keeping polarization filter blended in where structure shows."""
     pol_eps: float = 1e-3
-    pol_step: bool = True
-    directional: bool = True
+    """Polarization guided-filter regularisation (full scale^2 of S0)."""
+    pol_kappa: float = 4.0
+    """Noise multiple that structure must exceed before the small filter takes over."""
 
 
 def _phases(raw: np.ndarray) -> np.ndarray:
+    """The 16 pitch-4 sample lattices, (4, 4, H/4, W/4): ``out[dy, dx] = raw[dy::4, dx::4]``."""
     h, w = raw.shape
     return np.ascontiguousarray(raw.reshape(h // 4, 4, w // 4, 4).transpose(1, 3, 0, 2))
 
@@ -33,115 +88,161 @@ def _unphases(ph: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(ph.transpose(2, 0, 3, 1).reshape(h4 * 4, w4 * 4))
 
 
-def _dir_mean(img: np.ndarray, r: int, axis: int) -> np.ndarray:
-    k = (2 * r + 1, 1) if axis == 1 else (1, 2 * r + 1)
+def _line_mean(img: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
+    k = (2 * r + 1, 1) if horizontal else (1, 2 * r + 1)
     return cv2.boxFilter(img, cv2.CV_32F, k, normalize=True, borderType=BORDER)
 
 
-_PPI = np.array([1, 2, 2, 2, 1], np.float32) / 8
+def _ppi(img: np.ndarray) -> np.ndarray:
+    return cv2.sepFilter2D(img, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)
 
 
 def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
-    ph = _phases(raw)  # (4, 4, h4, w4)
-    lp = _phases(cv2.sepFilter2D(raw, cv2.CV_32F, _PPI, _PPI, borderType=BORDER))
-    e = np.float32(1e-4)
-    if not p.directional:
-        m = np.stack([[box(ph[i, j], p.gain_radius) for j in range(4)] for i in range(4)])
-        lum = np.stack([[box(lp[i, j], p.gain_radius) for j in range(4)] for i in range(4)])
-        gain = (lum + e) / (m + e)
-    else:
-        r = p.gain_radius
-        mh = np.stack([[_dir_mean(ph[i, j], r, 1) for j in range(4)] for i in range(4)])
-        mv = np.stack([[_dir_mean(ph[i, j], r, 0) for j in range(4)] for i in range(4)])
-        lh = np.stack([[_dir_mean(lp[i, j], r, 1) for j in range(4)] for i in range(4)])
-        lv = np.stack([[_dir_mean(lp[i, j], r, 0) for j in range(4)] for i in range(4)])
-        lum = lp.mean(axis=(0, 1))
-        kx = np.array([-1, 0, 1], np.float32)
-        one = np.ones(1, np.float32)
-        dh = np.abs(cv2.sepFilter2D(lum, cv2.CV_32F, kx, one, borderType=BORDER))
-        dv = np.abs(cv2.sepFilter2D(lum, cv2.CV_32F, one, kx, borderType=BORDER))
-        dh = box(dh, 1)
-        dv = box(dv, 1)
-        wh = 1.0 / (dh + 1e-3) ** 2
-        wv = 1.0 / (dv + 1e-3) ** 2
-        gain = (wh * (lh + e) / (mh + e) + wv * (lv + e) / (mv + e)) / (wh + wv)
-    return _unphases(ph * gain)
+    """Full-resolution intensity guide (H, W) float32 from a mosaic in full-scale units."""
+    low = _ppi(raw)
+    ph, lph = _phases(raw), _phases(low)
+    r = p.gain_radius
+    gains = []
+    for horizontal in (True, False):
+        m = np.stack([[_line_mean(ph[i, j], r, horizontal) for j in range(4)] for i in range(4)])
+        lm = np.stack([[_line_mean(lph[i, j], r, horizontal) for j in range(4)] for i in range(4)])
+        gains.append((lm + _TINY) / (m + _TINY))
+    lum = lph.mean(axis=(0, 1))
+    # gradient across each estimation direction, on the lattice (4 px per step)
+    grad_x = box(np.abs(cv2.sepFilter2D(lum, cv2.CV_32F, _DIFF, _ONE, borderType=BORDER)), 1)
+    grad_y = box(np.abs(cv2.sepFilter2D(lum, cv2.CV_32F, _ONE, _DIFF, borderType=BORDER)), 1)
+    w_h = 1.0 / (grad_x + 1e-3) ** 2
+    w_v = 1.0 / (grad_y + 1e-3) ** 2
+    g_h, g_v = gains
+    balanced = _unphases(ph * ((w_h * g_h + w_v * g_v) / (w_h + w_v)))
+    disagree = (g_h - g_v) / (g_h + g_v) / np.float32(p.detail_tau)
+    conf = cv2.erode(_unphases(1.0 / (1.0 + disagree * disagree)), np.ones((3, 3), np.uint8))
+    detail = balanced - _ppi(balanced)
+    return low + np.float32(p.detail) * conf * detail
 
 
-def _guided_channel(cell, guide_cell, mask, quincunx, p):
-    n = box(mask, p.gf_radius)
-    mg = box(mask * guide_cell, p.gf_radius) / n
-    mp = box(mask * cell, p.gf_radius) / n
-    mgg = box(mask * guide_cell * guide_cell, p.gf_radius) / n
-    mgp = box(mask * guide_cell * cell, p.gf_radius) / n
-    a = (mgp - mg * mp) / (mgg - mg * mg + p.gf_eps)
+def _guided_on_cells(
+    cell: np.ndarray, guide: np.ndarray, mask: np.ndarray, count: np.ndarray, p: EariParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Guided-filter coefficients (a, b) on the cell grid from the masked samples of one channel."""
+    r = p.gf_radius
+    mg = box(mask * guide, r) / count
+    mp = box(mask * cell, r) / count
+    mgg = box(mask * guide * guide, r) / count
+    mgp = box(mask * guide * cell, r) / count
+    a = (mgp - mg * mp) / (mgg - mg * mg + np.float32(p.gf_eps))
     b = mp - a * mg
-    a = box(a, p.gf_radius)
-    b = box(b, p.gf_radius)
-    resid = mask * (cell - a * guide_cell - b)
-    return a, b + interpolate(resid, mask, quincunx)
+    return box(a, r), box(b, r)
 
 
-def residual_interpolation(raw, guide, layout, p):
+def residual_interpolation(
+    raw: np.ndarray, guide: np.ndarray, layout: Layout, p: EariParams
+) -> np.ndarray:
+    """Guided residual interpolation of every channel, channel-first (3, 4, H, W) float32."""
     shape = raw.shape
-    out = np.empty((*shape, len(COLOURS), len(ANGLES_DEG)), dtype=np.float32)
-    masks = None
+    out = np.empty((len(COLOURS), len(ANGLES_DEG), *shape), dtype=np.float32)
+    masks = counts = None
     for ai, angle in enumerate(ANGLES_DEG):
         off = angle_offset(layout, angle)
         cell = np.ascontiguousarray(raw[off[0] :: 2, off[1] :: 2])
         gcell = np.ascontiguousarray(guide[off[0] :: 2, off[1] :: 2])
         if masks is None:
             masks = colour_masks(layout, cell.shape)
+            counts = [box(m, p.gf_radius) for m in masks]
         for ci, colour in enumerate(COLOURS):
-            a, b = _guided_channel(cell, gcell, masks[ci], colour == "G", p)
-            out[..., ci, ai] = upsample(a, off, shape) * guide + upsample(b, off, shape)
+            a, b = _guided_on_cells(cell, gcell, masks[ci], counts[ci], p)
+            resid = masks[ci] * (cell - a * gcell - b)
+            b += interpolate(resid, masks[ci], quincunx=colour == "G")
+            plane = out[ci, ai]
+            np.multiply(upsample(a, off, shape), guide, out=plane)
+            plane += upsample(b, off, shape)
+            np.maximum(plane, 0, out=plane)
     return out
 
 
-def _fast_guided(guide, srcs, r, eps):
-    """Guided filter of several sources by one guide, statistics at half resolution."""
-    h, w = guide.shape
-    g = cv2.resize(guide, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
-    mg = box(g, r)
-    vg = box(g * g, r) - mg * mg
-    outs = []
-    for s in srcs:
-        sl = cv2.resize(s, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
-        ms = box(sl, r)
-        a = (box(g * sl, r) - mg * ms) / (vg + eps)
-        b = ms - a * mg
-        a = cv2.resize(box(a, r), (w, h), interpolation=cv2.INTER_LINEAR)
-        b = cv2.resize(box(b, r), (w, h), interpolation=cv2.INTER_LINEAR)
-        outs.append(a * guide + b)
-    return outs
+def _half(img: np.ndarray) -> np.ndarray:
+    h, w = img.shape
+    return cv2.resize(img, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
 
 
-def polarization_step(cube, p):
-    i0, i45, i90, i135 = (cube[..., k] for k in range(4))
-    pa = np.maximum(i0 + i90, 1e-4)
-    pb = np.maximum(i45 + i135, 1e-4)
-    n1 = np.clip((i0 - i90) / pa, -1, 1)
-    n2 = np.clip((i45 - i135) / pb, -1, 1)
-    s0 = 0.5 * (pa + pb)
-    n3 = (pa - pb) / (pa + pb)
-    for ci in range(cube.shape[2]):
-        f1, f2, f3 = _fast_guided(
-            s0[..., ci], [n1[..., ci], n2[..., ci], n3[..., ci]], p.pol_radius, p.pol_eps
-        )
-        a = s0[..., ci] * (1 + f3)
-        b = s0[..., ci] * (1 - f3)
-        cube[..., ci, 0] = 0.5 * a * (1 + f1)
-        cube[..., ci, 2] = 0.5 * a * (1 - f1)
-        cube[..., ci, 1] = 0.5 * b * (1 + f2)
-        cube[..., ci, 3] = 0.5 * b * (1 - f2)
+def _full(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    return cv2.resize(img, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+
+
+def _gf_coeffs(g, mg, var, q, r):
+    mq = box(q, r)
+    a = (box(g * q, r) - mg * mq) / var
+    return box(a, r), box(mq - a * mg, r)
+
+
+def _smooth_ratios(
+    s0: np.ndarray, ratios: list[np.ndarray], adaptive: list[bool], p: EariParams
+) -> list[np.ndarray]:
+    """Noise-adaptive fast guided filter of ratio images steered by ``s0``.
+
+    Two guided filters (radius ``pol_radius_min`` and ``pol_radius``) at half resolution are
+    blended per pixel by a Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the
+    local energy of ``f_small - f_big``, ``v / n`` the noise of ``f_small`` (``v`` the local
+    variance of the ratio about it, ``n`` its window size).  Non-adaptive ratios take f_big.
+    """
+    r, r_small, kappa = p.pol_radius, p.pol_radius_min, p.pol_kappa
+    eps = p.pol_eps
+    g = _half(s0)
+    stats = {}
+    for rad in (r_small, r):
+        mg = box(g, rad)
+        stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(eps))
+    n_small = np.float32((2 * r_small + 1) ** 2)
+    out = []
+    for ratio, adapt in zip(ratios, adaptive, strict=True):
+        q = _half(ratio)
+        a_b, b_b = _gf_coeffs(g, *stats[r], q, r)
+        if not adapt:
+            out.append(_full(a_b, s0.shape) * s0 + _full(b_b, s0.shape))
+            continue
+        a_s, b_s = _gf_coeffs(g, *stats[r_small], q, r_small)
+        f_s = a_s * g + b_s
+        diff = f_s - (a_b * g + b_b)
+        noise = box((q - f_s) ** 2, r) / n_small
+        energy = box(diff * diff, r_small)
+        w = np.maximum(energy - np.float32(kappa) * noise, 0) / (energy + np.float32(1e-12))
+        a = a_b + w * (a_s - a_b)
+        b = b_b + w * (b_s - b_b)
+        out.append(_full(a, s0.shape) * s0 + _full(b, s0.shape))
+    return out
+
+
+def polarization_step(cube: np.ndarray, p: EariParams) -> np.ndarray:
+    """Smooth s1, s2 and the pair imbalance guided by S0, in place on (3, 4, H, W)."""
+    for planes in cube:
+        i0, i45, i90, i135 = planes
+        pa = np.maximum(i0 + i90, _TINY)
+        pb = np.maximum(i45 + i135, _TINY)
+        s1 = np.clip((i0 - i90) / pa, -1, 1)
+        s2 = np.clip((i45 - i135) / pb, -1, 1)
+        s0 = pa + pb
+        imbalance = (pa - pb) / s0
+        s0 *= 0.5
+        f1, f2, f3 = _smooth_ratios(s0, [s1, s2, imbalance], [True, True, False], p)
+        np.multiply(s0, 1 + f3, out=pa)  # I0 + I90
+        np.multiply(s0, 1 - f3, out=pb)  # I45 + I135
+        pa *= 0.5
+        pb *= 0.5
+        np.multiply(pa, 1 + f1, out=i0)
+        np.multiply(pa, 1 - f1, out=i90)
+        np.multiply(pb, 1 + f2, out=i45)
+        np.multiply(pb, 1 - f2, out=i135)
     return cube
 
 
 def eari(raw: np.ndarray, layout: Layout, params: EariParams | None = None) -> np.ndarray:
+    """Demosaic a float32 mosaic (H, W), full-scale units, into (H, W, 3, 4) by EARI.
+
+    Returns a view of a channel-first buffer (each (colour, angle) plane contiguous).
+    """
     p = params or EariParams()
     guide = intensity_guide(raw, p)
     cube = residual_interpolation(raw, guide, layout, p)
-    np.maximum(cube, 0, out=cube)
-    if p.pol_step:
-        cube = polarization_step(cube, p)
-    return cube
+    del guide
+    polarization_step(cube, p)
+    return np.moveaxis(cube, (0, 1), (2, 3))
