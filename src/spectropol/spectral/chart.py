@@ -131,9 +131,10 @@ def usable(
     if missing:
         raise InputError(f"patches {missing} are not in the reference")
     if len(names) < len(channels) + 2:
+        failed = table.loc[~ok, "name"].tolist()
         raise InputError(
-            f"only {len(names)} patches were measured",
-            fix="check the patch positions and saturation of the chart capture",
+            f"only {len(names)} of {len(table)} patches have usable pixels; without: {failed}",
+            fix="check the patch positions and the capture's valid mask / saturation there",
         )
     intens = table.loc[ok, list(channels)].to_numpy(dtype=np.float64).T
     refl = np.asarray(reference.sel(patch=names), dtype=np.float64)

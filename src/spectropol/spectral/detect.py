@@ -171,11 +171,13 @@ def _project(hom: np.ndarray, grid: np.ndarray) -> np.ndarray:
 
 
 def detect_grid(
-    stack: np.ndarray, rows: int = 4, cols: int = 6, work_px: int = 800
+    stack: np.ndarray, rows: int = 4, cols: int = 6, work_px: int = 800, free_shape: bool = False
 ) -> GridDetection:
     """Locate a rows x cols grid of uniform patches in an intensity image (H, W) or (C, H, W).
 
-    Returns centres in full-resolution (row, col) pixel coordinates; raises DetectionError.
+    ``free_shape``: accept any grid of rows * cols patches (its rows then run along the
+    image's more horizontal lattice direction).  Returns centres in full-resolution
+    (row, col) pixel coordinates; raises DetectionError.
     """
     work, scale = _work_image(stack, work_px)
     pts = _candidates(work, rows, cols)
@@ -202,11 +204,14 @@ def detect_grid(
         )
     lo = grid_pts.min(axis=0)
     span = grid_pts.max(axis=0) - lo + 1  # (along a = columns, along b = rows)
+    if free_shape and span[0] * span[1] == rows * cols:
+        rows, cols = int(span[1]), int(span[0])
     shapes = [(cols, rows), (rows, cols)] if rows != cols else [(cols, rows)]
     fits = [s for s in shapes if span[0] == s[0] and span[1] == s[1]]
     if not fits:
+        want = f"{rows * cols} patches" if free_shape else f"{rows} x {cols}"
         raise DetectionError(
-            f"detected patches span {span[1]} x {span[0]} grid cells, expected {rows} x {cols}",
+            f"detected patches span {span[1]} x {span[0]} grid cells, expected {want}",
             fix="give patches.csv and set spectral.patches: csv",
         )
     idx = np.array(sorted(coords))

@@ -123,18 +123,14 @@ def fit_sensitivities(i_arr: np.ndarray, r_arr: np.ndarray) -> tuple[np.ndarray,
     dtd = _second_difference(r_arr.shape[0])
     dtd = dtd.T @ dtd
     rrt = r_arr @ r_arr.T
-    scale = np.trace(rrt) / r_arr.shape[0]
-    best = (np.inf, 0.0, None)
-    for alpha in SMOOTH_GRID * scale:
-        a_inv = np.linalg.inv(rrt + alpha * dtd)
-        hat = r_arr.T @ a_inv @ r_arr  # (N, N)
-        resid = i_arr - i_arr @ hat  # hat is symmetric
-        loo = resid / np.maximum(1.0 - np.diag(hat), 1e-12)[None, :]
-        err = float(np.mean(loo**2))
-        if err < best[0]:
-            best = (err, float(alpha), a_inv)
-    _, alpha, a_inv = best
-    return i_arr @ r_arr.T @ a_inv, alpha
+    alphas = SMOOTH_GRID * np.trace(rrt) / r_arr.shape[0]
+    a_inv = np.linalg.inv(rrt[None] + alphas[:, None, None] * dtd[None])  # (G, 36, 36)
+    hat = r_arr.T[None] @ a_inv @ r_arr[None]  # (G, N, N), symmetric
+    resid = i_arr[None] - i_arr[None] @ hat
+    diag = np.diagonal(hat, axis1=1, axis2=2)
+    loo = resid / np.maximum(1.0 - diag, 1e-12)[:, None, :]
+    best = int(np.argmin(np.mean(loo**2, axis=(1, 2))))
+    return i_arr @ r_arr.T @ a_inv[best], float(alphas[best])
 
 
 def _markov_prior(n: int, rho: float = MARKOV_RHO) -> np.ndarray:
@@ -146,6 +142,15 @@ def _wiener_matrix(s_mat: np.ndarray, k_r: np.ndarray, noise: float) -> np.ndarr
     sk = s_mat @ k_r  # (K, 36)
     gram = sk @ s_mat.T + noise * np.eye(s_mat.shape[0])
     return np.linalg.solve(gram, sk).T
+
+
+def _wiener_predictions(
+    s_mat: np.ndarray, k_r: np.ndarray, noises: np.ndarray, x: np.ndarray
+) -> np.ndarray:
+    """Wiener estimates (36, len(noises)) of one measurement ``x`` (K,) for each noise level."""
+    lam, u = np.linalg.eigh(s_mat @ k_r @ s_mat.T)
+    coef = (u.T @ x)[:, None] / (lam[:, None] + noises[None, :])
+    return (k_r @ s_mat.T @ u) @ coef
 
 
 def _wiener_priors(r_arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -177,10 +182,8 @@ def fit_wiener(
             s_i, _ = fit_sensitivities(i_arr[:, keep], r_arr[:, keep])
             tr_i, sm_i = _wiener_priors(r_arr[:, keep])
             for b, bb in enumerate(betas):
-                k_r = (1 - bb) * tr_i + bb * sm_i
-                for j, nn in enumerate(noises):
-                    pred = _wiener_matrix(s_i, k_r, nn) @ i_arr[:, i]
-                    errs[b, j] += np.mean((pred - r_arr[:, i]) ** 2)
+                preds = _wiener_predictions(s_i, (1 - bb) * tr_i + bb * sm_i, noises, i_arr[:, i])
+                errs[b] += np.mean((preds - r_arr[:, i, None]) ** 2, axis=0)
         b, j = np.unravel_index(np.argmin(errs), errs.shape)
         beta, noise = float(betas[b]), float(noises[j])
     k_r = (1 - beta) * train + beta * smooth

@@ -4,9 +4,8 @@ Sources (config ``spectral.patches``):
 
 * ``csv``: the chart's ``patches.csv`` (``u`` = column, ``v`` = row, LEFT camera raw pixels).
   For a per-camera cube of the left camera these are used as they are; for a fused cube they
-  are mapped into rectified-left pixels (undistort with K1 D1, rotate by R1, project with P1,
-  as ``cv2.undistortPoints``) minus the cube's ``crop_origin`` (``spectropol.stereo.raw_to_fused``
-  is used instead when the stereo stage provides it).
+  are mapped into rectified-left pixels minus the cube's ``crop_origin`` by the stereo stage's
+  ``spectropol.stereo.raw_to_fused`` (undistort with K1 D1, rectify with R1 P1).
 * ``truth``: centres given by the synthetic rig's ground truth (a table like patches.csv in
   the capture's own grid).
 * ``detect``: ``detect.detect_grid`` on the capture; the labeling (180 deg / 90 deg ambiguity)
@@ -21,7 +20,6 @@ import logging
 from collections.abc import Sequence
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 
@@ -36,19 +34,10 @@ SOURCES: tuple[str, ...] = ("auto", "csv", "truth", "detect")
 
 def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[int]) -> np.ndarray:
     """Left-camera raw pixels (N, 2) as (u=col, v=row) -> fused-cube (row, col)."""
-    try:
-        from ..stereo import raw_to_fused as stereo_map  # type: ignore[attr-defined]
-    except ImportError:
-        stereo_map = None
-    if stereo_map is not None:
-        return np.asarray(stereo_map(uv, stereo_json, crop_origin), dtype=np.float64)
-    from ..stereo.params import load_params
+    from ..stereo import raw_to_fused as stereo_raw_to_fused  # noqa: PLC0415 - fused input only
 
-    params = load_params(stereo_json)
-    pts = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
-    rect = cv2.undistortPoints(pts, params.K1, params.D1, R=params.R1, P=params.P1)
-    rect = rect.reshape(-1, 2)
-    return np.column_stack([rect[:, 1] - crop_origin[0], rect[:, 0] - crop_origin[1]])
+    xy = np.asarray(stereo_raw_to_fused(uv, str(stereo_json), list(crop_origin)))
+    return xy[:, ::-1].astype(np.float64)
 
 
 def is_fused(capture: Capture) -> bool:
@@ -106,7 +95,7 @@ def detect_centres(
     step = max(1, int(max(height, width) // 1600))
     stack = grey_image(capture, step=step)
     try:
-        found = detect_grid(stack, rows, cols)
+        found = detect_grid(stack, rows, cols, free_shape=len(names) != 24)
     except DetectionError as exc:
         raise DetectionError(exc.what, path=capture.path, fix=exc.fix) from None
     labelings = [lab * step for lab in found.labelings]

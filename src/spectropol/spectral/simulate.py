@@ -71,3 +71,60 @@ def responses(
     var = signal / full_well + read_noise**2
     noisy = signal + noise * rng.standard_normal(clean.shape) * np.sqrt(var / n_pixels)
     return noisy / exposure
+
+
+def render_chart(
+    values: np.ndarray,
+    rows: int,
+    cols: int,
+    shape: tuple[int, int] = (480, 640),
+    corners_xy: np.ndarray | None = None,
+    board: float = 0.04,
+    background: float = 0.3,
+    noise: float = 0.0,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Image (C, H, W) float32 of a rows x cols patch chart seen in perspective, and the true
+    patch centres (rows*cols, 2) as (row, col).
+
+    ``values`` (C, rows*cols): patch values, row-major; the chart (patch pitch 60, patch 48,
+    border 24 units, board value ``board``) is mapped onto the quadrilateral ``corners_xy``
+    (4, 2) (x, y; clockwise from top-left) of an image filled with ``background``; additive
+    Gaussian noise of sd ``noise``.
+    """
+    import cv2
+
+    values = np.asarray(values, dtype=np.float32)
+    pitch, size, border, scale = 60, 48, 24, 4
+    bw, bh = 2 * border + cols * pitch, 2 * border + rows * pitch
+    chart = np.full((values.shape[0], bh * scale, bw * scale), board, dtype=np.float32)
+    centres = []
+    for k in range(rows * cols):
+        r, c = divmod(k, cols)
+        y0 = border + r * pitch + (pitch - size) // 2
+        x0 = border + c * pitch + (pitch - size) // 2
+        chart[:, y0 * scale : (y0 + size) * scale, x0 * scale : (x0 + size) * scale] = values[
+            :, k, None, None
+        ]
+        centres.append((x0 + size / 2, y0 + size / 2))
+    height, width = shape
+    if corners_xy is None:
+        corners_xy = np.array(
+            [[0.2 * width, 0.2 * height], [0.8 * width, 0.22 * height],
+             [0.78 * width, 0.8 * height], [0.22 * width, 0.78 * height]]
+        )  # fmt: skip
+    src = np.float32([[0, 0], [bw, 0], [bw, bh], [0, bh]])
+    hom = cv2.getPerspectiveTransform(src, np.float32(corners_xy))
+    # chart pixel i sits at chart unit (i + 0.5) / scale; image pixel j spans [j, j + 1)
+    to_units = np.array([[1 / scale, 0, 0.5 / scale], [0, 1 / scale, 0.5 / scale], [0, 0, 1]])
+    to_index = np.array([[1, 0, -0.5], [0, 1, -0.5], [0, 0, 1]])
+    full = to_index @ hom @ to_units
+    img = np.stack(
+        [cv2.warpPerspective(ch, full, (width, height), flags=cv2.INTER_LINEAR,
+                             borderValue=background) for ch in chart]
+    )  # fmt: skip
+    if noise > 0:
+        img += np.random.default_rng(seed).normal(0.0, noise, img.shape).astype(np.float32)
+    pts = np.float64(centres).reshape(-1, 1, 2)
+    xy = cv2.perspectiveTransform(pts, hom).reshape(-1, 2) - 0.5
+    return img, xy[:, ::-1].copy()

@@ -1,0 +1,149 @@
+"""The calibration and evaluation steps end to end on small synthetic chart cubes."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from spectropol.constants import CHANNELS, WAVELENGTHS_NM
+from spectropol.errors import InputError
+from spectropol.io import read_zarr, write_zarr
+from spectropol.spectral import (
+    calibrate_chart,
+    evaluate_charts,
+    fit_matrix,
+    measure_chart,
+    read_matrix,
+    read_reference,
+)
+from spectropol.spectral import simulate as sm
+
+SHAPE = (360, 480)
+
+
+def _write_reference(path, refl, names):
+    frame = pd.DataFrame(refl, columns=names)
+    frame.insert(0, "wavelength_nm", WAVELENGTHS_NM)
+    frame.to_csv(path, index=False)
+
+
+def _fused(path, img):
+    per_angle = np.repeat(img[:, None] / 2, 4, axis=1).astype(np.float32)
+    ds = xr.Dataset(
+        {"intensity": (("channel", "angle", "y", "x"), per_angle),
+         "valid": (("y", "x"), np.ones(img.shape[1:], dtype=bool))},
+        coords={"channel": np.array(CHANNELS, dtype=object), "angle": [0, 45, 90, 135]},
+        attrs={"crop_origin": [0, 0]},
+    )  # fmt: skip
+    write_zarr(ds, path)
+
+
+def _per_camera(path, img):
+    per_angle = np.repeat(img[:, None] / 2, 4, axis=1).astype(np.float32)
+    da = xr.DataArray(np.moveaxis(per_angle, (0, 1), (2, 3)), dims=("y", "x", "colour", "angle"),
+                      coords={"colour": np.array(["R", "G", "B"], dtype=object),
+                              "angle": [0, 45, 90, 135]}, name="intensity")  # fmt: skip
+    write_zarr(da.to_dataset(), path)
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    root = tmp_path_factory.mktemp("spectral")
+    out = {}
+    for chart, source, rows, cols in (("train", "colorchecker", 4, 6), ("test", "tcs_vs", 4, 7)):
+        refl, names = sm.reflectances(source)
+        refl, names = refl[:, : rows * cols], names[: rows * cols]
+        values = sm.responses(refl)
+        img, truth = sm.render_chart(values, rows, cols, SHAPE, noise=0.0)
+        (root / chart).mkdir()
+        _write_reference(root / chart / "reference.csv", refl, names)
+        _fused(root / f"{chart}.zarr", img)
+        out[chart] = {"values": values, "refl": refl, "names": names, "truth": truth}
+    return root, out
+
+
+def test_calibration_writes_labelled_matrix(session, tmp_path):
+    root, charts = session
+    paths = {k: tmp_path / k for k in ("M.csv", "M.zarr", "patches_train.csv")}
+    settings = {"method": "pinv", "patches": "detect", "window_px": 10}
+    m = calibrate_chart(root / "train.zarr", root / "train" / "reference.csv", settings,
+                        paths["M.csv"], paths["M.zarr"], paths["patches_train.csv"])  # fmt: skip
+    train = charts["train"]
+    expect = fit_matrix(train["values"], train["refl"], "pinv")
+    # pinv is ill-conditioned: compare what M does, not its float32-sensitive coefficients
+    test = charts["test"]
+    np.testing.assert_allclose(m.values @ test["values"], expect.values @ test["values"], atol=2e-4)
+    csv = pd.read_csv(paths["M.csv"], index_col=0)
+    assert csv.index.name == "wavelength_nm" and list(csv.columns) == list(CHANNELS)
+    np.testing.assert_array_equal(csv.index, WAVELENGTHS_NM)
+    np.testing.assert_allclose(np.asarray(read_matrix(paths["M.csv"])), np.asarray(m), rtol=1e-8)
+    stored = read_zarr(paths["M.zarr"], ("M",))["M"]
+    assert stored.attrs["method"] == "pinv" and stored.dims == ("wavelength", "channel")
+    table = pd.read_csv(paths["patches_train.csv"])
+    assert table["source"].iloc[0] == "detect"
+    np.testing.assert_allclose(table[["row", "col"]].to_numpy(), train["truth"], atol=1.0)
+    np.testing.assert_allclose(table[list(CHANNELS)].to_numpy().T, train["values"], rtol=1e-4)
+
+
+def test_evaluation_tables_and_figures(session, tmp_path):
+    root, charts = session
+    settings = {"patches": "detect"}
+    patches = tmp_path / "patches_train.csv"
+    calibrate_chart(root / "train.zarr", root / "train" / "reference.csv", settings,
+                    tmp_path / "M.csv", tmp_path / "M.zarr", patches)  # fmt: skip
+    keys = ("metrics", "patches", "spectra_train", "spectra_test", "metrics_train", "metrics_test")
+    outputs = {k: tmp_path / (f"{k}.png" if k.startswith(("spectra", "metrics_")) else f"{k}.csv")
+               for k in keys}  # fmt: skip
+    metrics = evaluate_charts(patches, root / "test.zarr", root / "train" / "reference.csv",
+                              root / "test" / "reference.csv", settings, outputs)  # fmt: skip
+    table = pd.read_csv(outputs["metrics"])
+    assert set(table["method"]) == {"pinv", "ridge", "wiener"}
+    assert set(table["channels"]) == {3, 6} and set(table["evaluation"]) == {"test", "loo"}
+    agg = table[(table["kind"] == "aggregate") & (table["patch"] == "mean")]
+    assert len(agg) == 3 * 2 * 2
+    per_test = table[(table["kind"] == "patch") & (table["evaluation"] == "test")]
+    assert len(per_test) == 3 * 2 * 28
+    six = agg.set_index(["evaluation", "channels", "method"])
+    # noiseless responses: 6 channels beat the BG39 camera's 3 alone on the test chart
+    assert six.loc[("test", 6, "pinv"), "rmse"] < six.loc[("test", 3, "pinv"), "rmse"]
+    assert six.loc[("test", 6, "pinv"), "rmse"] < 0.05
+    assert len(metrics) == len(table)
+    for key in ("spectra_train", "spectra_test", "metrics_train", "metrics_test"):
+        img = cv2.imread(str(outputs[key]))
+        assert img is not None and img.shape[0] > 200 and img.std() > 5
+
+
+def test_per_camera_cubes_csv_for_left_detect_for_right(tmp_path):
+    refl, names = sm.reflectances("colorchecker")
+    values = sm.responses(refl)
+    left, truth_l = sm.render_chart(values[3:], 4, 6, SHAPE)
+    corners_r = np.array([[40, 80], [330, 85], [320, 290], [50, 280]])  # shifted, other pose
+    right, truth_r = sm.render_chart(values[:3], 4, 6, SHAPE, corners_r)
+    (tmp_path / "train").mkdir()
+    _per_camera(tmp_path / "train" / "y.zarr", left)
+    _per_camera(tmp_path / "train" / "bg.zarr", right)
+    csv = tmp_path / "patches.csv"
+    pd.DataFrame({"name": names, "u": truth_l[:, 1], "v": truth_l[:, 0]}).to_csv(csv, index=False)
+    _write_reference(tmp_path / "reference.csv", refl, names)
+    ref = read_reference(tmp_path / "reference.csv")
+    table = measure_chart([tmp_path / "train" / "y.zarr", tmp_path / "train" / "bg.zarr"], ref,
+                          {"patches": "auto"}, patches_csv=csv)  # fmt: skip
+    assert table["source"].iloc[0] == "csv+detect"
+    np.testing.assert_allclose(table[list(CHANNELS)].to_numpy().T, values, rtol=1e-4)
+    np.testing.assert_allclose(table[["u", "v"]].to_numpy(), truth_l[:, ::-1])
+
+
+def test_patches_outside_the_cube_are_input_errors(session, tmp_path):
+    root, charts = session
+    csv = tmp_path / "patches.csv"
+    names = charts["train"]["names"]
+    pd.DataFrame({"name": names, "u": 5000.0, "v": 10.0}).to_csv(csv, index=False)
+    (tmp_path / "cam").mkdir()
+    img, _ = sm.render_chart(charts["train"]["values"][:3], 4, 6, SHAPE)
+    _per_camera(tmp_path / "cam" / "bg.zarr", img)
+    ref = read_reference(root / "train" / "reference.csv")
+    with pytest.raises(InputError, match="leaves the"):
+        measure_chart(tmp_path / "cam" / "bg.zarr", ref, {"patches": "csv"}, patches_csv=csv)

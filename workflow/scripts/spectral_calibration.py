@@ -1,0 +1,18 @@
+"""Rule spectral_calibration: measure the training chart and fit M (36 x 6)."""
+
+import logging
+
+from spectropol.spectral import calibrate_chart
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+sm = snakemake  # noqa: F821
+calibrate_chart(
+    list(sm.input.cubes),
+    sm.input.reference,
+    sm.params.settings,
+    sm.output.csv,
+    sm.output.zarr,
+    sm.output.patches,
+    patches_csv=sm.input.get("patches"),
+    stereo_json=sm.input.get("stereo"),
+)
