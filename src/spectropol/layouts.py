@@ -215,6 +215,13 @@ def check_layout(
                 path=path,
                 fix="image a linear polarizer sheet (DoLP near 1) or omit aolp_deg",
             )
+        if _angle_diff(aolp_deg, 90.0 - aolp_deg) < 2 * tol_deg:
+            raise InputError(
+                f"target AoLP {aolp_deg:.1f} deg is near 45 or 135 deg, where a 0/90 swap does "
+                "not change the AoLP",
+                path=path,
+                fix="turn the polarizer sheet to near 0 or 90 deg and retake the frame",
+            )
         err = _angle_diff(aolp, aolp_deg)
         report["aolp_error_deg"] = err
         if err > tol_deg:

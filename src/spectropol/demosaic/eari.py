@@ -94,7 +94,11 @@ def _line_mean(img: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
 
 
 def _ppi(img: np.ndarray) -> np.ndarray:
-    return cv2.sepFilter2D(img, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)
+    """Low-pass k * img; borders extended by whole super-pixels so the mosaic phase holds."""
+    h, w = img.shape
+    rows = np.concatenate([img[4:8], img, img[h - 8 : h - 4]], axis=0)
+    padded = np.concatenate([rows[:, 4:8], rows, rows[:, w - 8 : w - 4]], axis=1)
+    return cv2.sepFilter2D(padded, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)[4:-4, 4:-4]
 
 
 def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
