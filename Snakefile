@@ -11,6 +11,7 @@ include: "workflow/rules/preprocess.smk"
 include: "workflow/rules/stereo.smk"
 include: "workflow/rules/spectral.smk"
 include: "workflow/rules/products.smk"
+include: "workflow/rules/publish.smk"
 
 
 rule all:

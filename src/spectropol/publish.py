@@ -208,3 +208,36 @@ def write_catalog(release_dir: str | Path, scenes: list[str]) -> pd.DataFrame:
     table = catalog(release_dir, scenes)
     write_csv(Path(release_dir) / "catalog.csv", table, index=False)
     return table
+
+
+def build_release(
+    out_dir: str | Path,
+    scenes: list[str],
+    products_dir: str | Path,
+    calibration: Mapping[str, str | Path],
+    config: Mapping[str, Any],
+    repo: str | Path,
+    fused: Mapping[str, str | Path] | None = None,
+    matrix_path: str | Path | None = None,
+    left: str = "bg",
+) -> pd.DataFrame:
+    """Assemble a self-contained release folder; returns its catalog.
+
+    ``calibration`` maps names inside ``calibration/`` to source files or stores. When
+    ``fused`` cubes and ``matrix_path`` are given, the database is also exported in the
+    published layout under ``published_layout/``. The whole folder is built under a temporary
+    name and renamed at the end, so a killed build leaves no release that looks complete.
+    """
+    from .spectral import read_matrix
+
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir(parents=True)
+        for scene in scenes:
+            copy_tree(Path(products_dir) / scene, tmp / "products" / scene)
+        for name, src in calibration.items():
+            copy_tree(src, tmp / "calibration" / name)
+        if fused and matrix_path is not None:
+            export_published_layout(fused, read_matrix(matrix_path), left, tmp / "published_layout")
+        table = write_catalog(tmp, scenes)
+        write_release_readme(tmp / "README.md", provenance(config, repo), scenes)
+    return table
