@@ -16,6 +16,8 @@ import json
 import os
 import subprocess
 import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -155,6 +157,12 @@ def _results_state(repo: Path) -> dict[str, float]:
     return {str(p): p.stat().st_mtime for p in results.rglob("*")} if results.exists() else {}
 
 
+def _timed_run(args: list[str], env: dict[str, str]) -> tuple[subprocess.CompletedProcess, float]:
+    t0 = time.perf_counter()
+    out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    return out, time.perf_counter() - t0
+
+
 @pytest.mark.slurm
 @pytest.mark.workflow
 @pytest.mark.filterwarnings("ignore:Object at .snakemake_timestamp:UserWarning")
@@ -164,19 +172,14 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     before = _results_state(REPO)
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
-    local = subprocess.Popen(
-        _snakemake(local_dir, "local"), env=env, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
-    try:
-        cluster = subprocess.run(
-            _snakemake(slurm_dir, "slurm", "--slurm-keep-successful-logs"),
-            env=env, capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
-        )  # fmt: skip
-        local_out, _ = local.communicate(timeout=RUN_TIMEOUT_S)
-    finally:
-        local.kill()
-    assert local.returncode == 0, local_out[-5000:]
+    # concurrently: the SLURM run mostly waits on the executor's status polls
+    with ThreadPoolExecutor(2) as pool:
+        cluster_run = pool.submit(
+            _timed_run, _snakemake(slurm_dir, "slurm", "--slurm-keep-successful-logs"), env
+        )
+        local_run = pool.submit(_timed_run, _snakemake(local_dir, "local"), env)
+        (cluster, t_cluster), (local, t_local) = cluster_run.result(), local_run.result()
+    assert local.returncode == 0, (local.stdout + local.stderr)[-5000:]
     assert cluster.returncode == 0, (cluster.stdout + cluster.stderr)[-5000:]
 
     # each non-local job ran as its own SLURM job, with a SLURM log of a successful snakemake
@@ -188,5 +191,6 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
         assert "1 of 1 steps (100%) done" in path.read_text(), path
 
     n = assert_same_products(slurm_dir / "results", local_dir / "results")
-    print(f"{n} products equal", file=sys.stderr)
+    print(f"{n} products equal; {n_remote} SLURM jobs", file=sys.stderr)
+    print(f"run time: SLURM {t_cluster:.1f} s, local {t_local:.1f} s (concurrent)", file=sys.stderr)
     assert _results_state(REPO) == before, "the checkout's results/ changed"
