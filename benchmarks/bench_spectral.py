@@ -22,11 +22,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
+import xarray as xr
 
-from spectropol.constants import CAMERAS, CHANNELS
+from spectropol.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
 from spectropol.demosaic import demosaic
 from spectropol.flatfield import correct, master_dark, master_white
 from spectropol.spectral import DEFAULT_METHOD, METHODS, evaluate, measure_patches, summary
+from spectropol.spectral.metrics import de2000, rmse
 from spectropol.spectral.reference import resample_reflectance
 from spectropol.synth import make_capture, make_rig, render_capture
 from spectropol.synth.optics import project
@@ -46,8 +49,6 @@ def _masters(rig, camera: str, n: int = 4):
 
 def measure(rig, chart: str, seed: int, masters, window: int):
     """Patch table (names, intensities (6, N)) and reference (36, N) of one chart capture."""
-    import pandas as pd
-
     capture = make_capture("charts", chart, rig, seed)
     names = list(capture.info["patch_names"])
     centres_world = np.asarray(capture.info["patch_centres_world_mm"])
@@ -70,10 +71,6 @@ def measure(rig, chart: str, seed: int, masters, window: int):
 
 
 def _reference(refl: np.ndarray, names: list[str]):
-    import xarray as xr
-
-    from spectropol.constants import WAVELENGTHS_NM
-
     return xr.DataArray(refl, dims=("wavelength", "patch"),
                         coords={"wavelength": WAVELENGTHS_NM,
                                 "patch": np.array(names, dtype=object)})  # fmt: skip
@@ -82,10 +79,6 @@ def _reference(refl: np.ndarray, names: list[str]):
 def gain_matched(preds) -> pd.DataFrame:
     """Diagnostic: mean RMSE / CIEDE2000 after the one least-squares gain per chart that best
     matches estimate to reference (removes a chart-wide illumination offset, not M's error)."""
-    import pandas as pd
-
-    from spectropol.spectral.metrics import de2000, rmse
-
     rows = {}
     for key, p in preds.items():
         k = float(np.sum(p.estimate * p.reference) / np.sum(p.estimate**2))
@@ -122,8 +115,6 @@ def main() -> None:
         per_seed[-1]["rmse_p95"] = p95["rmse"]
         per_seed[-1]["de2000_p95"] = p95["de2000"]
     elapsed = time.perf_counter() - t0
-    import pandas as pd
-
     allseeds = pd.concat(per_seed)
     table = allseeds.groupby(level=[0, 1, 2]).mean().drop(columns="seed")
     print(f"spectral benchmark: size={args.size}, seeds={args.seeds}, window={args.window} px, "

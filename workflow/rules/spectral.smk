@@ -23,7 +23,16 @@ def chart_inputs(chart):
         inputs["patches"] = PLAN.patches(chart)
     if rules.has("fuse_capture"):
         inputs["stereo"] = STEREO_JSON
+    if PLAN.source == "synthetic":
+        inputs["truth"] = SYNTHETIC_TRUTH
     return inputs
+
+
+def chart_truth(chart):
+    """The synthetic truth of a chart (patch centres), None for a real session."""
+    if PLAN.source == "synthetic":
+        return f"{SYNTHETIC_TRUTH}/charts/{chart}.zarr"
+    return None
 
 
 def spectral_settings():
@@ -45,6 +54,7 @@ rule spectral_calibration:
         mem_mb=2000,
     params:
         settings=spectral_settings(),
+        truth=chart_truth(TRAIN_CHART),
     script:
         "../scripts/spectral_calibration.py"
 
@@ -67,6 +77,7 @@ rule spectral_evaluation:
         mem_mb=2000,
     params:
         settings=spectral_settings(),
+        truth=chart_truth(TEST_CHART),
     script:
         "../scripts/spectral_evaluation.py"
 

@@ -15,4 +15,5 @@ calibrate_chart(
     sm.output.patches,
     patches_csv=sm.input.get("patches"),
     stereo_json=sm.input.get("stereo"),
+    truth_zarr=sm.params.truth,
 )

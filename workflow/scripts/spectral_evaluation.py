@@ -15,4 +15,5 @@ evaluate_charts(
     dict(sm.output.items()),
     patches_csv=sm.input.get("patches"),
     stereo_json=sm.input.get("stereo"),
+    truth_zarr=sm.params.truth,
 )

@@ -32,24 +32,16 @@ def _measure_one(
     names: list[str],
     reference: np.ndarray,
     settings: Mapping,
-    patches_csv: str | Path | None,
-    stereo_json: str | Path | None,
-    truth_csv: str | Path | None,
+    sources: Mapping[str, str | Path | None],
+    role: str,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     window = int(settings.get("window_px", 10))
     centres, source = locate_patches(
-        capture,
-        names,
-        str(settings.get("patches", "auto")),
-        patches_csv,
-        stereo_json,
-        truth_csv,
-        reference,
-        window,
-    )
-    means, counts = measure_capture(
-        capture, centres, window, str(settings.get("intensity", "half_sum")), names
-    )
+        capture, names, str(settings.get("patches", "auto")), sources["csv"], sources["stereo"],
+        sources["truth"], reference, window, role,
+    )  # fmt: skip
+    mode = str(settings.get("intensity", "half_sum"))
+    means, counts = measure_capture(capture, centres, window, mode, names)
     return centres, means, counts, source
 
 
@@ -59,30 +51,25 @@ def measure_chart(
     settings: Mapping | None = None,
     patches_csv: str | Path | None = None,
     stereo_json: str | Path | None = None,
-    truth: Mapping[str, str | Path] | None = None,
+    truth_zarr: str | Path | None = None,
 ) -> pd.DataFrame:
     """Patch table of a chart: measure every patch of ``reference`` in the capture.
 
     ``captures``: the fused cube path, or ``[left, right]`` per-camera cube paths (named
     ``<camera>.zarr``); ``settings``: config ``spectral`` (window_px, intensity, patches);
-    ``truth``: synthetic truth centre tables per camera name (or ``"fused"``).
+    ``truth_zarr``: the synthetic truth of this chart (``<truth>/charts/<chart>.zarr``).
     """
     settings = settings or {}
     paths = [Path(captures)] if isinstance(captures, str | Path) else [Path(p) for p in captures]
     names = [str(n) for n in reference["patch"].values]
     refl = np.asarray(reference)
-    truth = truth or {}
+    sources = {"csv": patches_csv, "stereo": stereo_json, "truth": truth_zarr}
     parts = []
     for k, path in enumerate(paths):
         capture = open_capture(path, camera=None if len(paths) == 1 else path.stem)
-        fused = is_fused(capture)
-        key = "fused" if fused else path.stem
-        # raw left-camera centres apply to the fused cube or to the left per-camera cube
-        csv = patches_csv if (fused or k == 0) else None
-        centres, means, counts, source = _measure_one(
-            capture, names, refl, settings, csv, stereo_json, truth.get(key)
-        )
-        parts.append((capture.channels, centres, means, counts, source))
+        role = "fused" if is_fused(capture) else ("left", "right")[min(k, 1)]
+        parts.append((capture.channels, *_measure_one(capture, names, refl, settings, sources,
+                                                       role)))  # fmt: skip
     labels = [c for p in parts for c in p[0]]
     means = np.vstack([p[2] for p in parts])
     missing = [c for c in CHANNELS if c not in labels]

@@ -6,12 +6,16 @@ Sources (config ``spectral.patches``):
   For a per-camera cube of the left camera these are used as they are; for a fused cube they
   are mapped into rectified-left pixels minus the cube's ``crop_origin`` by the stereo stage's
   ``spectropol.stereo.raw_to_fused`` (undistort with K1 D1, rectify with R1 P1).
-* ``truth``: centres given by the synthetic rig's ground truth (a table like patches.csv in
-  the capture's own grid).
+* ``truth``: the synthetic rig's ground truth ``<truth>/charts/<chart>.zarr`` (``patch_u``,
+  ``patch_v``: left raw pixels, mapped like csv; for the right camera's per-camera cube, the
+  truth's ``right_x``/``right_y`` at those pixels).
 * ``detect``: ``detect.detect_grid`` on the capture; the labeling (180 deg / 90 deg ambiguity)
   is chosen by the rank correlation of measured brightness with the reference's mean
   reflectance when a reference is given.
-* ``auto``: csv if the file exists, else truth if given, else detect.
+* ``auto``: csv if the file exists and applies (not to the right camera's own cube), else
+  truth if given, else detect.
+
+``role`` says which grid the capture is in: ``fused``, ``left`` or ``right`` (per-camera).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..io import read_zarr
 from .detect import DetectionError, detect_grid
 from .patches import Capture, grey_image, measure_capture
 from .reference import read_patch_centres
@@ -40,9 +45,33 @@ def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[
     return xy[:, ::-1].astype(np.float64)
 
 
+ROLES: tuple[str, ...] = ("fused", "left", "right")
+
+
 def is_fused(capture: Capture) -> bool:
     """True for a fused (six-channel) cube, False for a per-camera cube."""
     return len(capture.channels) == 6
+
+
+def _left_raw_to_capture(
+    uv: np.ndarray, capture: Capture, role: str, stereo_json: str | Path | None, path: str | Path
+) -> np.ndarray:
+    if role == "left":
+        return uv[:, ::-1].copy()
+    if role != "fused":
+        raise InputError(
+            "left-camera raw centres do not apply to the right camera's cube",
+            path=path,
+            fix="use truth or detect for the right camera",
+        )
+    if stereo_json is None:
+        raise InputError(
+            "patch centres are in raw left-camera pixels but no stereo calibration "
+            "was given to map them into the fused cube",
+            path=path,
+            fix="pass results/calibration/stereo.json",
+        )
+    return raw_to_fused(uv, stereo_json, capture.crop_origin)
 
 
 def csv_centres(
@@ -50,26 +79,35 @@ def csv_centres(
     patches_csv: str | Path,
     names: list[str],
     stereo_json: str | Path | None = None,
+    role: str = "fused",
 ) -> np.ndarray:
     """Centres (N, 2) (row, col) from patches.csv, mapped into the capture's grid."""
-    table = read_patch_centres(patches_csv, names)
-    uv = table[["u", "v"]].to_numpy()
-    if not is_fused(capture):
-        return uv[:, ::-1].copy()
-    if stereo_json is None:
-        raise InputError(
-            "patches.csv is in raw left-camera pixels but no stereo calibration "
-            "was given to map it into the fused cube",
-            path=patches_csv,
-            fix="pass results/calibration/stereo.json",
-        )
-    return raw_to_fused(uv, stereo_json, capture.crop_origin)
+    uv = read_patch_centres(patches_csv, names)[["u", "v"]].to_numpy()
+    return _left_raw_to_capture(uv, capture, role, stereo_json, patches_csv)
 
 
-def truth_centres(truth_csv: str | Path, names: list[str]) -> np.ndarray:
-    """Centres (N, 2) (row, col) from a truth table (name,u,v in the capture's grid)."""
-    table = read_patch_centres(truth_csv, names)
-    return table[["v", "u"]].to_numpy()
+def truth_centres(
+    capture: Capture,
+    truth_zarr: str | Path,
+    names: list[str],
+    stereo_json: str | Path | None = None,
+    role: str = "fused",
+) -> np.ndarray:
+    """Centres (N, 2) (row, col) from the synthetic truth of the chart capture."""
+    truth = read_zarr(truth_zarr, ("patch_u", "patch_v"), load=False)
+    have = [str(n) for n in truth["patch"].values]
+    missing = [n for n in names if n not in have]
+    if missing:
+        raise InputError(f"truth lacks patches {missing}", path=truth_zarr)
+    idx = [have.index(n) for n in names]
+    uv = np.column_stack([truth["patch_u"].values[idx], truth["patch_v"].values[idx]])
+    if role != "right":
+        return _left_raw_to_capture(uv, capture, role, stereo_json, truth_zarr)
+    rows = np.clip(np.rint(uv[:, 1]).astype(int), 0, truth.sizes["y"] - 1)
+    cols = np.clip(np.rint(uv[:, 0]).astype(int), 0, truth.sizes["x"] - 1)
+    right_x = truth["right_x"].values[rows, cols]
+    right_y = truth["right_y"].values[rows, cols]
+    return np.column_stack([right_y, right_x]).astype(np.float64)
 
 
 def grid_shape(n: int) -> tuple[int, int]:
@@ -129,19 +167,22 @@ def locate_patches(
     mode: str = "auto",
     patches_csv: str | Path | None = None,
     stereo_json: str | Path | None = None,
-    truth_csv: str | Path | None = None,
+    truth_zarr: str | Path | None = None,
     reference: np.ndarray | None = None,
     window: int = 10,
+    role: str = "fused",
 ) -> tuple[np.ndarray, str]:
     """Centres (N, 2) (row, col) in the capture grid and the source used (csv/truth/detect)."""
     if mode not in SOURCES:
         raise InputError(
             f"unknown patch source {mode!r}", fix=f"set spectral.patches to one of {SOURCES}"
         )
+    if role not in ROLES:
+        raise ValueError(f"role must be one of {ROLES}, got {role!r}")
     if mode == "auto":
-        if patches_csv is not None and Path(patches_csv).is_file():
+        if role != "right" and patches_csv is not None and Path(patches_csv).is_file():
             mode = "csv"
-        elif truth_csv is not None and Path(truth_csv).is_file():
+        elif truth_zarr is not None and Path(truth_zarr).is_dir():
             mode = "truth"
         else:
             mode = "detect"
@@ -151,12 +192,12 @@ def locate_patches(
                 "spectral.patches is csv but no patches.csv was given",
                 fix="add charts/<chart>/patches.csv or use detect",
             )
-        return csv_centres(capture, patches_csv, names, stereo_json), "csv"
+        return csv_centres(capture, patches_csv, names, stereo_json, role), "csv"
     if mode == "truth":
-        if truth_csv is None:
+        if truth_zarr is None:
             raise InputError(
                 "spectral.patches is truth but there is no synthetic truth",
                 fix="use csv or detect for a real session",
             )
-        return truth_centres(truth_csv, names), "truth"
+        return truth_centres(capture, truth_zarr, names, stereo_json, role), "truth"
     return detect_centres(capture, names, reference, window), "detect"

@@ -79,13 +79,13 @@ def calibrate_chart(
     out_patches: str | Path,
     patches_csv: str | Path | None = None,
     stereo_json: str | Path | None = None,
-    truth: Mapping[str, str | Path] | None = None,
+    truth_zarr: str | Path | None = None,
 ) -> xr.DataArray:
     """Measure the training chart, fit M, write M.csv, M.zarr and the patch table."""
     settings = dict(settings or {})
     method = resolve_method(settings.get("method"))
     reference = read_reference(reference_csv)
-    table = measure_chart(captures, reference, settings, patches_csv, stereo_json, truth)
+    table = measure_chart(captures, reference, settings, patches_csv, stereo_json, truth_zarr)
     intens, refl, names = usable(table, reference)
     matrix = fit_matrix(intens, refl, method)
     matrix.attrs.update(
@@ -110,14 +110,14 @@ def evaluate_charts(
     outputs: Mapping[str, str | Path],
     patches_csv: str | Path | None = None,
     stereo_json: str | Path | None = None,
-    truth: Mapping[str, str | Path] | None = None,
+    truth_zarr: str | Path | None = None,
 ) -> pd.DataFrame:
     """Evaluate every estimator; ``outputs`` keys: metrics, patches, spectra_train,
     spectra_test, metrics_train, metrics_test (paths).  Returns the metrics table."""
     settings = dict(settings or {})
     ref_train, ref_test = read_reference(ref_train_csv), read_reference(ref_test_csv)
     train = read_patch_table(train_patches)
-    test = measure_chart(test_captures, ref_test, settings, patches_csv, stereo_json, truth)
+    test = measure_chart(test_captures, ref_test, settings, patches_csv, stereo_json, truth_zarr)
     metrics, preds = evaluate(train, test, ref_train, ref_test)
     write_csv(outputs["patches"], test, index=False, float_format="%.7g")
     write_csv(outputs["metrics"], metrics, index=False, float_format="%.6g")
