@@ -97,16 +97,17 @@ def _errors(est: np.ndarray, truth: np.ndarray, border: int = 8) -> dict[str, fl
 
 
 def test_eari_beats_bilinear_on_noisy_texture():
-    truth = _textured_scene()
+    """A dim, noisy textured scene: EARI is clearly closer to the truth than bilinear."""
+    truth = 0.3 * _textured_scene()
     rng = np.random.default_rng(1)
-    electrons = rng.poisson(mosaic(truth) * 4000.0)  # shot noise, 4000 e- full well
-    raw = np.clip(np.round(electrons / 4000.0 * FULL), 0, FULL).astype(np.uint16)
+    electrons = rng.poisson(mosaic(truth) * 1000.0)  # shot noise, 1000 e- full well
+    raw = np.clip(np.round(electrons / 1000.0 * FULL), 0, FULL).astype(np.uint16)
     bil = _errors(demosaic(raw, "bilinear").values, truth)
     ear = _errors(demosaic(raw, "eari").values, truth)
-    assert ear["cpsnr"] > bil["cpsnr"] + 1.0, (bil, ear)
+    assert ear["cpsnr"] > bil["cpsnr"] + 1.5, (bil, ear)
     assert ear["dolp_rmse"] < 0.85 * bil["dolp_rmse"], (bil, ear)
     assert ear["aolp_deg"] < bil["aolp_deg"] - 1.0, (bil, ear)
-    assert ear["cpsnr"] > 33.0  # absolute bound against the truth
+    assert ear["dolp_rmse"] < 0.08 and ear["aolp_deg"] < 6.0  # absolute bounds vs the truth
 
 
 def test_float_input_and_bit_depth():

@@ -138,3 +138,20 @@ def test_sample_session_white_flattens(sample_session):
     values = out["intensity"].values[16:-16, 16:-16]
     spread = np.nanstd(values, axis=(0, 1)) / np.nanmean(values, axis=(0, 1))
     assert spread.max() < 0.05  # residual: noise of one frame, not vignetting
+
+
+def test_white_reveals_wrong_colour_layout():
+    """master_white checks the declared colour cells on the white frames."""
+    grbg = {"name": "GRBG", "angles": [[90, 45], [135, 0]], "colours": [["G", "R"], ["B", "G"]]}
+    dark = master_dark(_frames(0.0, 2, 0), "bilinear", grbg)
+    with pytest.raises(InputError, match="G cells"):
+        master_white(_frames(0.9, 2, 1), dark, 0.98, path="white/bg")
+
+
+def test_declared_layout_survives_the_master():
+    """A custom (declared) layout is carried by the master to the capture cubes."""
+    swap = {"name": "mine", "angles": [[0, 45], [135, 90]], "colours": [["R", "G"], ["G", "B"]]}
+    dark = master_dark(_frames(0.0, 2, 0), "bilinear", swap)
+    master = master_white(_frames(0.9, 2, 1), dark, 0.98)
+    assert master.attrs["layout"] == "mine"
+    assert master.attrs["layout_angles"] == [[0, 45], [135, 90]]

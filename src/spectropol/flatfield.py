@@ -25,10 +25,10 @@ import cv2
 import numpy as np
 import xarray as xr
 
-from .demosaic import demosaic
+from .demosaic import demosaic, layout_of
 from .errors import InputError
 from .io import read_raw_frame
-from .layouts import Layout
+from .layouts import Layout, check_layout
 
 log = logging.getLogger(__name__)
 
@@ -74,7 +74,8 @@ def master_white(
 ) -> xr.Dataset:
     """Flat-field master from white frames (N, H, W) in DN and a master dark.
 
-    Demosaicked with the dark's method, layout and bit depth.  Returns a Dataset with ``dark``
+    Demosaicked with the dark's method, layout and bit depth; the layout's colour cells are
+    checked on the white (``check_layout``).  Returns a Dataset with ``dark``
     and ``white`` (y, x, colour, angle), ``valid`` (y, x) and the per-channel means
     ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked pixels.
     InputError (naming ``path``) when no pixel is usable.
@@ -92,7 +93,9 @@ def master_white(
             path=path,
             fix="use dark and white frames of the same camera and size",
         )
-    white = demosaic(raw_mean, attrs["method"], attrs["layout"], attrs["bit_depth"])
+    layout = layout_of(attrs)
+    check_layout(raw_mean, layout, path=path)  # colour cells on the white target
+    white = demosaic(raw_mean, attrs["method"], layout, attrs["bit_depth"])
     w, d = white.values, dark.values
     full = float((1 << int(attrs["bit_depth"])) - 1)
     nonpositive = ((w - d) <= 0).any(axis=(2, 3))
@@ -128,6 +131,8 @@ def master_white(
             "units": attrs["units"],
             "method": attrs["method"],
             "layout": attrs["layout"],
+            "layout_angles": attrs["layout_angles"],
+            "layout_colours": attrs["layout_colours"],
             "bit_depth": int(attrs["bit_depth"]),
             "white_saturation": float(white_saturation),
             "n_white_frames": int(len(frames)),
@@ -203,7 +208,7 @@ def preprocess_frame(
     bit_depth = int(master.attrs["bit_depth"])
     raw = read_raw_frame(path, bit_depth, master["valid"].shape)
     cube = demosaic(
-        raw, method or master.attrs["method"], layout or master.attrs["layout"], bit_depth
+        raw, method or master.attrs["method"], layout or layout_of(master.attrs), bit_depth
     )
     out = correct(cube, master)
     out.attrs["source"] = str(path)

@@ -63,8 +63,9 @@ def demosaic(
     """Demosaic a raw mosaic (H, W) in DN into a labelled cube.
 
     Returns float32 dims ``(y, x, colour, angle)``, colour coords R G B, angle coords
-    0 45 90 135 (deg); 1.0 = 2^bit_depth - 1; attrs ``units``, ``method``, ``layout``,
-    ``bit_depth``.  ``method`` None means the default (``eari``).
+    0 45 90 135 (deg); 1.0 = 2^bit_depth - 1; attrs ``units``, ``method``, ``layout`` (name;
+    its cells in ``layout_angles``, ``layout_colours``), ``bit_depth``.  ``method`` None
+    means the default (``eari``).
     """
     lay = get_layout(layout)
     cube = demosaic_array(raw, method, lay, bit_depth)
@@ -80,9 +81,24 @@ def demosaic(
             "units": f"full scale (1.0 = 2^{int(bit_depth)} - 1 DN)",
             "method": method or DEFAULT_METHOD,
             "layout": lay.name,
+            "layout_angles": [list(r) for r in lay.angles],
+            "layout_colours": [list(r) for r in lay.colours],
             "bit_depth": int(bit_depth),
         },
     )
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "demosaic", "demosaic_array"]
+def layout_of(attrs: Mapping) -> Layout:
+    """The layout recorded in a cube's (or master's) attrs."""
+    if "layout_angles" in attrs:
+        return get_layout(
+            {
+                "name": attrs["layout"],
+                "angles": attrs["layout_angles"],
+                "colours": attrs["layout_colours"],
+            }
+        )
+    return get_layout(attrs["layout"])
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "demosaic", "demosaic_array", "layout_of"]

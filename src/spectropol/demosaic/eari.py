@@ -27,11 +27,15 @@ pitch-4 lattice (R, B: 1/16 of the pixels) or a pitch-4 quincunx (G: 1/8).  Thre
    ``A = I0 + I90``, ``B = I45 + I135`` (Malus: A = B = S0) and the normalised Stokes
    ``s1 = (I0 - I90) / A``, ``s2 = (I45 - I135) / B`` and the pair imbalance
    ``d = (A - B) / (A + B)``.  These ratios carry no shading or texture, only polarization
-   (and, for d, sensor-level angle gain differences, kept for the flat-field), so they are
+   (and, for d, sensor-level angle gain differences, kept for the flat-field), so s1 and s2 are
    smoothed by a guided filter steered by the sharp ``S0 = (A + B) / 2`` (fast guided filter:
-   statistics at half resolution, coefficients upsampled).  Edges of S0 stay sharp while the
-   noise and the per-angle interpolation phase errors that create false polarization at edges
-   are averaged out; the channels are rebuilt as ``I0 = S0 (1 + d) (1 + s1) / 2`` etc.
+   statistics at half resolution, coefficients upsampled), and d by a box filter.  The guided
+   filter is noise-adaptive: a wide (``pol_radius``) and a narrow (``pol_radius_min``) filter
+   are blended by a Wiener-like weight, so flat polarization is averaged widely while true
+   polarization edges, detected as structure above the local noise, stay sharp.  Edges of S0
+   stay sharp while the noise and the per-angle interpolation phase errors that create false
+   polarization at edges are averaged out; the channels are rebuilt as
+   ``I0 = S0 (1 + d) (1 + s1) / 2`` etc.
 
 Everything is float32 OpenCV box / separable filters; a constant image is reproduced exactly.
 """
@@ -179,57 +183,64 @@ def _gf_coeffs(g, mg, var, q, r):
     return box(a, r), box(mq - a * mg, r)
 
 
-def _smooth_ratios(
-    s0: np.ndarray, ratios: list[np.ndarray], adaptive: list[bool], p: EariParams
-) -> list[np.ndarray]:
-    """Noise-adaptive fast guided filter of ratio images steered by ``s0``.
-
-    Two guided filters (radius ``pol_radius_min`` and ``pol_radius``) at half resolution are
-    blended per pixel by a Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the
-    local energy of ``f_small - f_big``, ``v / n`` the noise of ``f_small`` (``v`` the local
-    variance of the ratio about it, ``n`` its window size).  Non-adaptive ratios take f_big.
-    """
-    r, r_small, kappa = p.pol_radius, p.pol_radius_min, p.pol_kappa
-    eps = p.pol_eps
-    g = _half(s0)
-    stats = {}
-    for rad in (r_small, r):
-        mg = box(g, rad)
-        stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(eps))
-    n_small = np.float32((2 * r_small + 1) ** 2)
-    out = []
-    for ratio, adapt in zip(ratios, adaptive, strict=True):
-        q = _half(ratio)
-        a_b, b_b = _gf_coeffs(g, *stats[r], q, r)
-        if not adapt:
-            out.append(_full(a_b, s0.shape) * s0 + _full(b_b, s0.shape))
-            continue
-        a_s, b_s = _gf_coeffs(g, *stats[r_small], q, r_small)
-        f_s = a_s * g + b_s
-        diff = f_s - (a_b * g + b_b)
-        noise = box((q - f_s) ** 2, r) / n_small
-        energy = box(diff * diff, r_small)
-        w = np.maximum(energy - np.float32(kappa) * noise, 0) / (energy + np.float32(1e-12))
-        a = a_b + w * (a_s - a_b)
-        b = b_b + w * (b_s - b_b)
-        out.append(_full(a, s0.shape) * s0 + _full(b, s0.shape))
+def _apply(a: np.ndarray, b: np.ndarray, s0: np.ndarray) -> np.ndarray:
+    """Full-resolution ``a s0 + b`` from half-resolution coefficients."""
+    out = _full(a, s0.shape)
+    out *= s0
+    out += _full(b, s0.shape)
     return out
 
 
+def _smooth_ratio(
+    s0: np.ndarray, g: np.ndarray, stats: dict, ratio: np.ndarray, p: EariParams
+) -> np.ndarray:
+    """Noise-adaptive guided filter of one ratio image steered by ``s0`` (half-res stats).
+
+    Two guided filters (radius ``pol_radius_min`` and ``pol_radius``) are blended per pixel
+    by a Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of
+    ``f_small - f_big``, ``v / n`` the noise of ``f_small`` (``v`` the local variance of the
+    ratio about it, ``n`` its window size).
+    """
+    r, r_small = p.pol_radius, p.pol_radius_min
+    q = _half(ratio)
+    a_b, b_b = _gf_coeffs(g, *stats[r], q, r)
+    a_s, b_s = _gf_coeffs(g, *stats[r_small], q, r_small)
+    f_s = a_s * g + b_s
+    diff = f_s - (a_b * g + b_b)
+    noise = box((q - f_s) ** 2, r) * np.float32(p.pol_kappa / (2 * r_small + 1) ** 2)
+    energy = box(diff * diff, r_small)
+    w = np.maximum(energy - noise, 0) / (energy + np.float32(1e-12))
+    return _apply(a_b + w * (a_s - a_b), b_b + w * (b_s - b_b), s0)
+
+
+def _clip1(x: np.ndarray) -> np.ndarray:
+    np.maximum(x, -1, out=x)
+    return np.minimum(x, 1, out=x)
+
+
 def polarization_step(cube: np.ndarray, p: EariParams) -> np.ndarray:
-    """Smooth s1, s2 and the pair imbalance guided by S0, in place on (3, 4, H, W)."""
+    """Smooth s1, s2 (adaptive, guided by S0) and the pair imbalance (box), in place on
+    the channel-first cube (3, 4, H, W)."""
     for planes in cube:
         i0, i45, i90, i135 = planes
         pa = np.maximum(i0 + i90, _TINY)
         pb = np.maximum(i45 + i135, _TINY)
-        s1 = np.clip((i0 - i90) / pa, -1, 1)
-        s2 = np.clip((i45 - i135) / pb, -1, 1)
+        s1 = _clip1(np.divide(i0 - i90, pa))
+        s2 = _clip1(np.divide(i45 - i135, pb))
         s0 = pa + pb
-        imbalance = (pa - pb) / s0
+        imbalance = _half(np.divide(pa - pb, s0))
         s0 *= 0.5
-        f1, f2, f3 = _smooth_ratios(s0, [s1, s2, imbalance], [True, True, False], p)
-        np.multiply(s0, 1 + f3, out=pa)  # I0 + I90
-        np.multiply(s0, 1 - f3, out=pb)  # I45 + I135
+        g = _half(s0)
+        stats = {}
+        for rad in (p.pol_radius_min, p.pol_radius):
+            mg = box(g, rad)
+            stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(p.pol_eps))
+        f1 = _smooth_ratio(s0, g, stats, s1, p)
+        f2 = _smooth_ratio(s0, g, stats, s2, p)
+        f3 = _full(box(imbalance, p.pol_radius), s0.shape)
+        # pair sums A = S0 (1 + d), B = S0 (1 - d); halves of each pair from s1, s2
+        np.multiply(s0, 1 + f3, out=pa)
+        np.multiply(s0, 1 - f3, out=pb)
         pa *= 0.5
         pb *= 0.5
         np.multiply(pa, 1 + f1, out=i0)
