@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from spectropol.constants import CHANNELS
 from spectropol.errors import InputError
 from spectropol.io import write_zarr
 from spectropol.spectral import combine_angles, measure_patches, open_capture
@@ -118,3 +119,27 @@ def test_raw_to_fused_matches_projection(tmp_path):
     raw, _ = cv2.projectPoints(cam, np.zeros(3), np.zeros(3), k1, d1)
     out = raw_to_fused(raw.reshape(-1, 2), path, (10, 20))
     np.testing.assert_allclose(out, np.column_stack([rect[:, 1] - 10, rect[:, 0] - 20]), atol=1e-3)
+
+
+def test_truth_centres_left_and_right(tmp_path):
+    from spectropol.spectral.positions import truth_centres
+
+    names = ["a", "b"]
+    h, w = 40, 50
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    truth = xr.Dataset(
+        {"patch_u": ("patch", [10.2, 30.0]), "patch_v": ("patch", [5.0, 20.7]),
+         "right_x": (("y", "x"), xx - 7.0), "right_y": (("y", "x"), yy + 1.0)},
+        coords={"patch": np.array(["b", "a"], dtype=object)},
+    )  # fmt: skip
+    write_zarr(truth, tmp_path / "train.zarr")
+    write_zarr(xr.Dataset({"intensity": (("channel", "angle", "y", "x"), _cube(shape=(h, w)))},
+                          coords={"channel": list(CHANNELS), "angle": [0, 45, 90, 135]}),
+               tmp_path / "fused.zarr")  # fmt: skip
+    cap = open_capture(tmp_path / "fused.zarr")
+    left = truth_centres(cap, tmp_path / "train.zarr", names, role="left")
+    np.testing.assert_allclose(left, [[20.7, 30.0], [5.0, 10.2]])
+    right = truth_centres(cap, tmp_path / "train.zarr", names, role="right")
+    np.testing.assert_allclose(right, [[22.0, 23.0], [6.0, 3.0]])  # at rounded left pixels
+    with pytest.raises(InputError, match="stereo calibration"):
+        truth_centres(cap, tmp_path / "train.zarr", names, role="fused")
