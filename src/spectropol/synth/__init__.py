@@ -9,6 +9,7 @@ from .captures import Capture, make_capture, scene_recipe
 from .plan import SIZES, scene_names, session_plan
 from .render import Rendered, render_capture
 from .rig import Camera, Rig, make_rig
+from .session import simulate_session
 
 __all__ = [
     "SIZES",
@@ -22,4 +23,5 @@ __all__ = [
     "scene_names",
     "scene_recipe",
     "session_plan",
+    "simulate_session",
 ]

@@ -185,11 +185,30 @@ _POOL = tuple(n for n in sorted(library()) if n.split("/")[0] in ("BabelColor", 
 _NEUTRAL = ("BabelColor/neutral 8 (.23 D)", "BabelColor/neutral 6.5 (.44 D)", "PMC/Gray-70")
 
 
+def flip_pairs(rig: Rig, margin: float = 1.15) -> list[tuple[str, str]]:
+    """(blue, warm) material pairs whose contrast flips between the cameras of ``rig``.
+
+    Brightness = the sum of a camera's three colour responses; the blue must be brighter than
+    the warm by ``margin`` behind BG39 and darker by ``margin`` behind GG475.
+    """
+    lib = library()
+    lum = {name: cam.response_fine.sum(axis=0) for name, cam in rig.cameras.items()}
+    pairs = []
+    for b in BLUES:
+        for w in WARMS:
+            bg = (lum["bg"] @ lib[b]) / (lum["bg"] @ lib[w])
+            y = (lum["y"] @ lib[b]) / (lum["y"] @ lib[w])
+            if bg > margin and y < 1 / margin:
+                pairs.append((b, w))
+    return pairs
+
+
 class _SceneBuilder:
     """Backdrop, table and object placement shared by the recipes."""
 
-    def __init__(self, rng: np.random.Generator) -> None:
+    def __init__(self, rng: np.random.Generator, rig: Rig) -> None:
         self.rng = rng
+        self.rig = rig
         self.mats = _Table()
         self.prims: list[Primitive] = []
         self.footprints: list[tuple[float, float, float]] = []
@@ -292,9 +311,11 @@ def _scene_depths(b: _SceneBuilder) -> None:
 
 
 def _scene_flip(b: _SceneBuilder) -> None:
-    blues = tuple(b.mats(m) for m in BLUES)
-    warms = tuple(b.mats(m) for m in WARMS)
-    mixed = tuple(m for pair in zip(blues, warms, strict=False) for m in pair)
+    pairs = flip_pairs(b.rig)
+    order = b.rng.permutation(len(pairs))[:4]
+    blues = tuple(b.mats(pairs[i][0]) for i in order)
+    warms = tuple(b.mats(pairs[i][1]) for i in order)
+    mixed = tuple(m for pair in zip(blues, warms, strict=True) for m in pair)
     b.room(
         tx.Bars(mixed, float(b.rng.uniform(30, 45)), 8.0), tx.Bars(mixed[::-1], 40.0, 90.0), 790.0
     )
@@ -335,9 +356,9 @@ def scene_recipe(name: str) -> str:
     return SCENE_KINDS[stable_seed("recipe", name) % len(SCENE_KINDS)]
 
 
-def _scene(name: str, seed: int) -> Capture:
+def _scene(name: str, rig: Rig, seed: int) -> Capture:
     recipe = scene_recipe(name)
-    b = _SceneBuilder(np.random.default_rng(stable_seed("scene", seed, name)))
+    b = _SceneBuilder(np.random.default_rng(stable_seed("scene", seed, name)), rig)
     RECIPES[recipe](b)
     return b.capture(name, recipe)
 
@@ -349,7 +370,7 @@ def make_capture(kind: str, name: str, rig: Rig, seed: int) -> Capture:
     if kind == "charts":
         return _chart(name, rig, seed)
     if kind == "scenes":
-        return _scene(name, seed)
+        return _scene(name, rig, seed)
     if kind == "white":
         return _white(name)
     if kind == "dark":

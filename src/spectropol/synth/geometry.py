@@ -84,7 +84,14 @@ class Primitive:
         if not np.isfinite(r):
             return None
         c = self.centre.astype(np.float32)
-        oc = c - o if o.ndim == 1 else c[:, None] - o
+        if o.ndim == 1:  # common origin: a cone test
+            oc = c - o
+            dist = float(np.linalg.norm(oc))
+            if dist <= r:
+                return None
+            cos_max = np.float32(np.sqrt(1.0 - (r / dist) ** 2))
+            return np.flatnonzero(dot(d, oc / np.float32(dist)) >= cos_max)
+        oc = c[:, None] - o
         b = dot(oc, d)
         dist2 = dot(oc, oc) - b * b
         return np.flatnonzero((dist2 <= np.float32(r * r)) & (b > -np.float32(r)))

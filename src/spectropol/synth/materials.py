@@ -21,16 +21,16 @@ import numpy as np
 from .spectra import FINE_NM
 
 BLUES: tuple[str, ...] = (
-    "BabelColor/blue", "BabelColor/purplish blue", "BabelColor/blue flower",
-    "BabelColor/blue sky", "PMC/Smurf", "PMC/Unitary blue", "VS/VS9", "VS/VS10",
+    "PMC/Smurf", "TCS/TCS06", "VS/VS9", "VS/VS8", "PMC/Blue Sky", "BabelColor/cyan",
+    "VS/VS10", "BabelColor/blue sky", "BabelColor/purplish blue", "VS/VS11",
 )  # fmt: skip
-"""Materials bright behind BG39 and dark behind GG475."""
+"""Blue / cyan candidates: relatively brighter behind BG39 than behind GG475."""
 
 WARMS: tuple[str, ...] = (
-    "BabelColor/orange", "BabelColor/orange yellow", "BabelColor/yellow", "BabelColor/red",
-    "PMC/Carrot", "PMC/Orange", "PMC/Banana", "PMC/Unitary yellow", "VS/VS2", "VS/VS4",
+    "VS/VS2", "BabelColor/orange", "PMC/Orange", "VS/VS3", "BabelColor/orange yellow",
+    "PMC/Orange Yellow", "VS/VS4", "PMC/Carrot", "BabelColor/moderate red", "VS/VS1",
 )  # fmt: skip
-"""Materials bright behind GG475 and dark behind BG39."""
+"""Orange / red candidates: the opposite (see ``captures.flip_pairs``)."""
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ import numpy as np
 from ..layouts import get_layout
 from .captures import Capture
 from .geometry import Primitive, dot, matvec
-from .optics import camera_rays, vignetting
+from .optics import camera_rays, project, vignetting
 from .rig import Camera, Rig, stable_seed
 from .sensor import expose, intensity_cube, intensity_mosaic
 from .shading import Lighting, Surface, shade, unit
@@ -62,17 +62,21 @@ class Rendered:
 
 
 def cast(
-    prims: tuple[Primitive, ...], o: np.ndarray, d: np.ndarray
+    prims: tuple[Primitive, ...],
+    o: np.ndarray,
+    d: np.ndarray,
+    candidates: list[np.ndarray | None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Nearest hit distance (n,) (inf = miss) and primitive index (n,) int16 (-1 = miss).
 
-    ``o`` is one origin (3,) or one per ray (3, n); bounded primitives are tested only on the
-    rays that pass their bounding-sphere test.
+    ``o`` is one origin (3,) or one per ray (3, n).  Each primitive is tested only on its
+    ``candidates`` (ray indices, e.g. its screen-space box) if given, else on the rays that
+    pass its bounding-sphere test.
     """
     t = np.full(d.shape[1], np.inf, np.float32)
     idx = np.full(d.shape[1], -1, np.int16)
     for k, prim in enumerate(prims):
-        cand = prim.candidates(o, d)
+        cand = prim.candidates(o, d) if candidates is None else candidates[k]
         if cand is None:
             tk = prim.intersect(o, d)
             better = tk < t
@@ -134,9 +138,11 @@ def lighting(rig: Rig, capture: Capture, s: Surface) -> Lighting:
         cos = dot(s.normal, ldir)
         ok = cos > 0
         if capture.shadows and occluders:
+            # shadow rays from the lamp (a common origin) to the lit-facing points
             sel = np.flatnonzero(ok)
-            t, _ = cast(occluders, s.p[:, sel] + np.float32(0.05) * s.normal[:, sel], ldir[:, sel])
-            ok[sel] = t >= dist[sel]
+            lamp = np.asarray(light.position, np.float32)
+            t, _ = cast(occluders, lamp, -ldir[:, sel])
+            ok[sel] = t >= dist[sel] * np.float32(1 - 1e-5) - np.float32(0.05)
         p = (np.float32(light.power) / (dist * dist)).astype(np.float32)
         to_light.append(ldir)
         power.append(p)
@@ -160,10 +166,54 @@ def _blur_downsample(planes: np.ndarray, sigma_px: float, s: int) -> np.ndarray:
     for i in range(c):
         img = planes[i]
         if sigma_px >= 0.3:
-            img = cv2.GaussianBlur(img, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT)
+            dst = out[i] if s == 1 else None
+            img = cv2.GaussianBlur(img, (0, 0), sigma_px, dst=dst, borderType=cv2.BORDER_REFLECT)
         if s > 1:
-            img = img.reshape(h // s, s, w // s, s).mean(axis=(1, 3), dtype=np.float32)
-        out[i] = img
+            out[i] = cv2.resize(img, (w // s, h // s), interpolation=cv2.INTER_AREA)
+        elif sigma_px < 0.3:
+            out[i] = img
+    return out
+
+
+def screen_boxes(
+    cam: Camera, prims: tuple[Primitive, ...], supersample: int
+) -> list[tuple[int, int, int, int] | None]:
+    """Per primitive, a conservative box (row0, row1, col0, col1) of render samples it may
+    cover (projected bounding cube + margin), or None when unbounded / not in front."""
+    w, h = cam.image_size
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    out: list[tuple[int, int, int, int] | None] = []
+    for prim in prims:
+        r = prim.bound_radius
+        corners = prim.centre + r * cube
+        if not np.isfinite(r) or np.any((corners - cam.centre) @ cam.R_world[2] < 1.0):
+            out.append(None)
+            continue
+        uv = project(cam, corners)
+        pad = 0.03 * (uv.max(0) - uv.min(0)) + 3.0
+        lo = np.floor((uv.min(0) - pad + 0.5) * supersample).astype(int)
+        hi = np.ceil((uv.max(0) + pad + 0.5) * supersample).astype(int)
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, [w * supersample, h * supersample])
+        out.append((lo[1], hi[1], lo[0], hi[0]))
+    return out
+
+
+def _band_candidates(
+    boxes: list[tuple[int, int, int, int] | None], r0: int, r1: int, width: int
+) -> list[np.ndarray | None]:
+    """Flat ray indices of rows r0..r1 (render samples) inside each primitive's box."""
+    out: list[np.ndarray | None] = []
+    for box in boxes:
+        if box is None:
+            out.append(None)
+            continue
+        b0, b1 = max(box[0], r0), min(box[1], r1)
+        if b1 <= b0 or box[3] <= box[2]:
+            out.append(np.empty(0, np.int64))
+            continue
+        rows = np.arange(b0 - r0, b1 - r0)[:, None] * width
+        out.append((rows + np.arange(box[2], box[3])[None, :]).ravel())
     return out
 
 
@@ -199,11 +249,14 @@ def render_stokes(
     depth = np.full((h, w), np.nan, np.float32)
     hits = _empty_hits(h, w)
     prims = capture.primitives
+    boxes = screen_boxes(cam, prims, ss)
+    boxes1 = screen_boxes(cam, prims, 1) if ss > 1 else boxes
     for r0 in range(0, h, BAND_ROWS):
         r1 = min(h, r0 + BAND_ROWS)
         d = matvec(rot_t, rays[:, r0 * ss : r1 * ss].reshape(3, -1))
-        t, idx = cast(prims, origin, d)
+        t, idx = cast(prims, origin, d, _band_candidates(boxes, r0 * ss, r1 * ss, w * ss))
         hit = np.flatnonzero(np.isfinite(t))
+        s = None
         if len(hit) and capture.lit:
             dh = d[:, hit]
             p = origin[:, None] + t[hit] * dh
@@ -218,23 +271,26 @@ def render_stokes(
         dcam = centre_rays[:, r0:r1].reshape(3, -1)
         if ss > 1:
             d = matvec(rot_t, dcam)
-            t, idx = cast(prims, origin, d)
+            t, idx = cast(prims, origin, d, _band_candidates(boxes1, r0, r1, w))
             hit = np.flatnonzero(np.isfinite(t))
+            s = None
         if len(hit):
             dh = d[:, hit]
             p = origin[:, None] + t[hit] * dh
             depth[r0:r1].reshape(-1)[hit] = t[hit] * dcam[2, hit]
             hits["p"][:, r0:r1].reshape(3, -1)[:, hit] = p
-            s = surface_at(prims, p, dh, idx[hit], t[hit] * (fw_per_mm * ss))
+            if s is None:
+                s = surface_at(prims, p, dh, idx[hit], t[hit] * (fw_per_mm * ss))
             for key in ("mat_a", "mat_b", "mix"):
                 hits[key][r0:r1].reshape(-1)[hit] = getattr(s, key)
-    sigma = rig.psf_sigma_um / rig.pixel_um * ss
+    sigma = rig.psf_sigma_px * ss
     maps = [_blur_downsample(pl, sigma, ss).reshape(3, 3, h, w) for pl in planes]
     return maps, depth, hits
 
 
 @functools.lru_cache(maxsize=4)
-def _vignetting(cam: Camera) -> np.ndarray:
+def camera_vignetting(cam: Camera) -> np.ndarray:
+    """The camera's vignetting map (H, W) float32 (cached, read-only)."""
     out = vignetting(cam)
     out.flags.writeable = False
     return out
@@ -248,10 +304,23 @@ def noise_rng(rig: Rig, capture: Capture, camera: str, seed: int) -> np.random.G
     return np.random.default_rng(ss)
 
 
+def frame_from_planes(
+    rig: Rig, capture: Capture, cam: Camera, planes: np.ndarray, noise: bool, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Raw frame (H, W) uint16 and expected mosaic (H, W) float32 from Stokes planes."""
+    vig = camera_vignetting(cam)
+    mos = intensity_mosaic(planes, vig, cam.sensor.dark_level, rig.eta, get_layout(rig.layout))
+    rng = noise_rng(rig, capture, cam.name, seed) if noise else None
+    return expose(mos, cam, rng), mos
+
+
 def render_capture(
     rig: Rig, capture: Capture, camera: str, noise: bool = True, seed: int = 0
 ) -> Rendered:
-    """Render ``capture`` through camera ``camera`` (bg | y) into a raw frame and its truth."""
+    """Render ``capture`` through camera ``camera`` (bg | y) into a raw frame and its truth.
+
+    ``seed`` selects the noise realisation (the fixed patterns belong to the rig).
+    """
     cam = rig.camera(camera)
     h, w = cam.shape
     if capture.primitives:
@@ -260,16 +329,12 @@ def render_capture(
         planes = np.zeros((3, 3, h, w), np.float32)
         depth = np.full((h, w), np.nan, np.float32)
         hits = _empty_hits(h, w)
-    vig = _vignetting(cam)
-    layout = get_layout(rig.layout)
-    mos = intensity_mosaic(planes, vig, cam.sensor.dark_level, rig.eta, layout)
-    rng = noise_rng(rig, capture, camera, seed) if noise else None
-    raw = expose(mos, cam, rng)
+    raw, mos = frame_from_planes(rig, capture, cam, planes, noise, seed)
     return Rendered(
         raw=raw,
         stokes=np.moveaxis(planes, (0, 1), (2, 3)),
         depth_mm=depth,
-        vignetting=vig,
+        vignetting=camera_vignetting(cam),
         dark_level=cam.sensor.dark_level,
         eta=rig.eta,
         layout=rig.layout,

@@ -136,6 +136,7 @@ class Rig:
     psf_sigma_um: float
     supersample: int
     pixel_um: float
+    pixel_aperture_sigma_px: float = 0.4
     bit_depth: int = 12
     layout: str = "IMX250MYR"
     wavelengths_nm: np.ndarray = field(default_factory=lambda: WAVELENGTHS_NM.copy())
@@ -146,6 +147,11 @@ class Rig:
         """Polarizer diattenuation (ER - 1) / (ER + 1)."""
         er = self.extinction_ratio
         return (er - 1.0) / (er + 1.0)
+
+    @property
+    def psf_sigma_px(self) -> float:
+        """Gaussian blur (px) standing for the lens PSF and the pixel aperture together."""
+        return float(np.hypot(self.psf_sigma_um / self.pixel_um, self.pixel_aperture_sigma_px))
 
     @property
     def image_size(self) -> tuple[int, int]:
@@ -288,7 +294,7 @@ def make_rig(cfg: Mapping[str, Any] | None = None) -> Rig:
         lights=lights,
         ambient=ambient,
         psf_sigma_um=2.0,
-        supersample=2 if size == "small" else 1,
+        supersample=1,
         pixel_um=pixel_pitch_um(size),
     )
 

@@ -30,7 +30,7 @@ def _triangle(x: np.ndarray) -> np.ndarray:
 def _square(x: np.ndarray, fw: np.ndarray) -> np.ndarray:
     """Square wave (+1 on [0,1) mod 2, else -1) box-filtered over width ``fw`` (same units)."""
     fw = np.maximum(fw, 1e-4)
-    return (_triangle(x + fw / 2) - _triangle(x - fw / 2)) / fw * 2.0 - 1.0
+    return (_triangle(x + fw / 2) - _triangle(x - fw / 2)) / fw
 
 
 def _full(n: int, value: int) -> np.ndarray:
