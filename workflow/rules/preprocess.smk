@@ -1,5 +1,4 @@
 # preprocess stage: master dark/white per camera, then demosaicked flat-fielded 12-channel cubes.
-FLATFIELD = "results/calibration/flatfield"
 
 
 def _demosaic_params():
@@ -14,7 +13,7 @@ rule master_dark:
     input:
         frames=lambda wc: PLAN.dark[wc.camera],
     output:
-        directory(FLATFIELD + "/{camera}_dark.zarr"),
+        directory("results/calibration/flatfield/{camera}_dark.zarr"),
     log:
         "results/logs/master_dark/{camera}.log",
     resources:
@@ -28,9 +27,9 @@ rule master_dark:
 rule master_white:
     input:
         frames=lambda wc: PLAN.white[wc.camera],
-        dark=FLATFIELD + "/{camera}_dark.zarr",
+        dark="results/calibration/flatfield/{camera}_dark.zarr",
     output:
-        directory(FLATFIELD + "/{camera}.zarr"),
+        directory("results/calibration/flatfield/{camera}.zarr"),
     log:
         "results/logs/master_white/{camera}.log",
     resources:
@@ -45,7 +44,7 @@ rule master_white:
 rule preprocess_capture:
     input:
         raw=raw_frame,
-        master=FLATFIELD + "/{camera}.zarr",
+        master="results/calibration/flatfield/{camera}.zarr",
     output:
         directory("results/cubes/{kind}/{name}/{camera}.zarr"),
     log:
@@ -59,4 +58,6 @@ rule preprocess_capture:
 
 
 if PLAN.source != "published":
-    CALIBRATE_TARGETS += expand(FLATFIELD + "/{camera}.zarr", camera=CAMERAS)
+    CALIBRATE_TARGETS += expand(
+        "results/calibration/flatfield/{camera}.zarr", camera=CAMERAS
+    )
