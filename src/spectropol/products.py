@@ -31,6 +31,7 @@ import warnings
 from collections.abc import Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -255,14 +256,22 @@ def compute_tile(
     return Tile(rows or slice(0, h), Stokes(**fields), valid_out, refl, xyz)
 
 
+@lru_cache(maxsize=1)
+def _blas_controller() -> Any:
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # optional: without it BLAS keeps its default threads
+        return None
+    return ThreadpoolController()
+
+
 def _single_thread_blas() -> contextlib.AbstractContextManager:
     """One BLAS thread: the (36 x 6) products are too small to gain from threads, and on a
     busy machine BLAS threads waiting for each other cost several times the work."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional: without it BLAS keeps its default threads
+    controller = _blas_controller()
+    if controller is None:
         return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    return controller.limit(limits=1, user_api="blas")
 
 
 def _compute_blocks(
@@ -319,35 +328,53 @@ def _compressor() -> tuple:
 
 
 class TiledZarr:
-    """Writes a Dataset tile by tile, appending along ``y`` (one chunk row per tile)."""
+    """A zarr store of ``height`` rows written tile by tile (one chunk row per tile).
 
-    def __init__(self, path: Path, chunks: dict[str, int]):
+    xarray writes the first tile (labels, attrs, encodings) and the arrays are then resized to
+    the full height; later tiles go straight into the zarr arrays' row ranges.
+    """
+
+    def __init__(self, path: Path, chunks: dict[str, int], height: int):
         self.path = path
         self.chunks = chunks
-        self._started = False
+        self.height = height
+        self._group: Any = None
 
-    def append(self, ds: xr.Dataset) -> None:
-        """Write the first tile (creating the store) or append the next one along ``y``."""
+    def write(self, ds: xr.Dataset) -> None:
+        """Write one row tile (``ds`` with a ``y`` coordinate of consecutive rows)."""
+        if self._group is None:
+            self._create(ds)
+        y0 = int(ds["y"].values[0])
+        rows = slice(y0, y0 + ds.sizes["y"])
+        for name, var in ds.data_vars.items():
+            index = tuple(rows if d == "y" else slice(None) for d in var.dims)
+            self._group[name][index] = var.values
+
+    def _create(self, ds: xr.Dataset) -> None:
+        import zarr
+
+        enc = {
+            v: {
+                "compressors": _compressor(),
+                "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
+            }
+            for v in ds.data_vars
+        }
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=UserWarning)
-            if self._started:
-                ds.to_zarr(self.path, append_dim="y", consolidated=False, zarr_format=3)
-                return
-            enc = {
-                v: {
-                    "compressors": _compressor(),
-                    "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
-                }
-                for v in ds.data_vars
-            }
             ds.to_zarr(self.path, mode="w", encoding=enc, consolidated=False, zarr_format=3)
-            self._started = True
+        self._group = zarr.open_group(self.path, mode="r+")
+        for name in [*ds.data_vars, "y"]:
+            dims = ds[name].dims
+            shape = tuple(self.height if d == "y" else ds.sizes[d] for d in dims)
+            self._group[name].resize(shape)
+        self._group["y"][:] = np.arange(self.height)
 
     def finish(self) -> None:
         """Mark the store complete and consolidate its metadata."""
         import zarr
 
-        zarr.open_group(self.path, mode="r+").attrs[COMPLETE_ATTR] = True
+        self._group.attrs[COMPLETE_ATTR] = True
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=UserWarning)
             zarr.consolidate_metadata(self.path)
@@ -475,8 +502,9 @@ def preview_image(
     from matplotlib.figure import Figure
 
     step = max(1, int(np.ceil(max(s0.shape) / 600)))
-    fig = Figure(figsize=(15, 9), dpi=100, layout="constrained")
+    fig = Figure(figsize=(15, 9), dpi=100)
     axes = fig.subplots(2, 3)
+    fig.subplots_adjust(left=0.02, right=0.98, top=0.92, bottom=0.07, wspace=0.08, hspace=0.15)
     for ax, (name, img) in zip(axes.flat, images.items(), strict=False):
         ax.imshow(img[::step, ::step])
         ax.set_title(name)
@@ -555,12 +583,12 @@ def scene_products(
     with contextlib.ExitStack() as stack:
         st_path = stack.enter_context(atomic_path(outputs["stokes"]))
         rf_path = stack.enter_context(atomic_path(outputs["reflectance"]))
-        st_store = TiledZarr(st_path, {"channel": 6, "y": tr, "x": 512})
-        rf_store = TiledZarr(rf_path, {"source": 1, "wavelength": 36, "y": tr, "x": 256})
+        st_store = TiledZarr(st_path, {"channel": 6, "y": tr, "x": 512}, h)
+        rf_store = TiledZarr(rf_path, {"source": 1, "wavelength": 36, "y": tr, "x": 256}, h)
 
         def write(tile: Tile) -> None:
-            st_store.append(_stokes_dataset(tile, w, attrs))
-            rf_store.append(_reflectance_dataset(tile, w, attrs))
+            st_store.write(_stokes_dataset(tile, w, attrs))
+            rf_store.write(_reflectance_dataset(tile, w, attrs))
 
         pool = stack.enter_context(ThreadPoolExecutor(max_workers=1))
         pending: Future | None = None

@@ -1,0 +1,233 @@
+"""Scene products from generated fused cubes: values, NaN/valid policy, tiling, images, memory."""
+
+import tracemalloc
+from pathlib import Path
+
+import colour
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from spectropol import products
+from spectropol.colour import OBSERVER
+from spectropol.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
+from spectropol.errors import InputError
+from spectropol.io import read_zarr, write_zarr
+
+
+def _write_cube(path: Path, intensity: np.ndarray, valid: np.ndarray, order=None) -> None:
+    """A fused cube store as fuse_capture writes it; ``order`` permutes the channel labels."""
+    order = list(range(6)) if order is None else order
+    ds = xr.Dataset(
+        {
+            "intensity": (("channel", "angle", "y", "x"), intensity[order]),
+            "valid": (("y", "x"), valid),
+            "disparity": (("y", "x"), np.zeros(valid.shape, np.float32)),
+        },
+        coords={"channel": [CHANNELS[i] for i in order], "angle": list(ANGLES_DEG)},
+    )
+    write_zarr(ds, path, chunks={"y": 16})
+
+
+def _write_matrix(path: Path, m: np.ndarray) -> None:
+    index = pd.Index(WAVELENGTHS_NM, name="wavelength_nm")
+    pd.DataFrame(m, index=index, columns=list(CHANNELS)).to_csv(path)
+
+
+def _run(tmp_path, intensity, valid, m, cfg, order=None, name="scene"):
+    _write_cube(tmp_path / f"{name}.zarr", intensity, valid, order)
+    _write_matrix(tmp_path / "M.csv", m)
+    out = products.product_paths(name, tmp_path / "products")
+    inputs = {"cube": str(tmp_path / f"{name}.zarr"), "matrix": str(tmp_path / "M.csv")}
+    summary = products.build_scene_products(inputs, out, cfg, "synthetic", name)
+    return out, summary
+
+
+def _png(path) -> np.ndarray:
+    return cv2.imread(str(path), cv2.IMREAD_UNCHANGED)[..., ::-1]
+
+
+@pytest.fixture
+def random_scene():
+    rng = np.random.default_rng(7)
+    h, w = 45, 31
+    intensity = (0.05 + 0.5 * rng.random((6, 4, h, w))).astype(np.float32)
+    valid = np.ones((h, w), bool)
+    valid[3:9, 20:25] = False
+    intensity[:, :, 3:9, 20:25] = 0.0  # fused cubes hold anything outside valid
+    m = 0.1 + 0.3 * rng.random((36, 6))
+    return intensity, valid, m
+
+
+def test_fused_cube_products_match_formulas(tmp_path, random_scene):
+    intensity, valid, m = random_scene
+    order = [3, 0, 5, 1, 4, 2]  # stored channel order differs from CHANNELS
+    out, summary = _run(tmp_path, intensity, valid, m, {"tile_rows": 16}, order)
+    assert summary["shape"] == [45, 31]
+    st = read_zarr(out["stokes"])
+    assert list(st["channel"].values) == list(CHANNELS)
+    i = intensity.astype(np.float64)
+    s0 = i.sum(axis=1) / 2  # half_sum
+    s1, s2 = i[:, 0] - i[:, 2], i[:, 1] - i[:, 3]
+    pol = np.hypot(s1, s2)
+    ok = valid[None]
+    with np.errstate(invalid="ignore"):
+        dolp = pol / s0
+    for var, want in (("S0", s0), ("S1", s1), ("S2", s2), ("U", s0 - pol), ("DoLP", dolp)):
+        got = st[var].values
+        assert np.isnan(got[:, ~valid]).all(), var  # outside valid: NaN in every float product
+        np.testing.assert_allclose(got[:, valid], want[:, valid], rtol=2e-6, atol=1e-6)
+    aolp = np.degrees(0.5 * np.arctan2(s2, s1))
+    np.testing.assert_allclose(st["AoLP"].values[:, valid], aolp[:, valid], atol=1e-4)
+    np.testing.assert_array_equal(st["valid"].values, valid)
+    np.testing.assert_array_equal(st["defined"].values, np.broadcast_to(ok, s0.shape))
+    assert st["AoLP"].attrs["units"] == "deg" and st["DoLP"].attrs["units"] == "1"
+
+    refl = read_zarr(out["reflectance"])["reflectance"]
+    assert list(refl["source"].values) == ["I", "U"]
+    np.testing.assert_array_equal(refl["wavelength"].values, WAVELENGTHS_NM)
+    assert refl["wavelength"].attrs["units"] == "nm"
+    r = np.einsum("lc,cyx->lyx", m, s0)
+    rp = np.einsum("lc,cyx->lyx", m, s0 - pol)
+    np.testing.assert_allclose(refl.sel(source="I").values[:, valid], r[:, valid], rtol=1e-5)
+    np.testing.assert_allclose(refl.sel(source="U").values[:, valid], rp[:, valid], rtol=1e-5)
+
+    # standard recipe, independently: colour-science weights under D65, XYZ_to_sRGB (Bradford)
+    cmfs = colour.MSDS_CMFS[OBSERVER].copy().align(colour.SpectralShape(380, 730, 10))
+    d65 = colour.SDS_ILLUMINANTS["D65"].copy().align(colour.SpectralShape(380, 730, 10))
+    wgt = cmfs.values * d65.values[:, None]
+    wgt /= wgt[:, 1].sum()
+    for key, spectra in (("srgb", r), ("srgb_unpolarized", rp)):
+        xyz = np.einsum("lk,lyx->yxk", wgt, spectra)
+        white = colour.XYZ_to_xy(wgt.sum(axis=0))
+        want = colour.XYZ_to_sRGB(xyz, white, chromatic_adaptation_transform="Bradford")
+        want = np.round(np.clip(want, 0, 1) * 255)
+        got = _png(out[key]).astype(int)
+        assert np.abs(got[valid] - want[valid]).max() <= 1
+        assert (got[~valid] == 0).all()  # undefined pixels are black
+
+
+def test_tiling_does_not_change_results(tmp_path, random_scene):
+    intensity, valid, m = random_scene
+    a, _ = _run(tmp_path, intensity, valid, m, {"tile_rows": 7}, name="a")
+    b, _ = _run(tmp_path, intensity, valid, m, {"tile_rows": 1000}, name="b")
+    for key, var in (("stokes", "DoLP"), ("stokes", "U"), ("reflectance", "reflectance")):
+        xa, xb = read_zarr(a[key])[var].values, read_zarr(b[key])[var].values
+        np.testing.assert_allclose(xa, xb, rtol=1e-6, atol=1e-7)
+    for key in ("srgb", "srgb_unpolarized", "dolp", "aolp"):
+        np.testing.assert_array_equal(_png(a[key]), _png(b[key]))
+
+
+def test_hand_computed_white_scene_and_colour_maps(tmp_path):
+    """S0 = 1 in every channel and r = M S0 = 1: sRGB white; DoLP 0 | 1 halves; AoLP 0."""
+    h, w = 20, 24
+    d = np.zeros((h, w), np.float32)
+    d[:, w // 2 :] = 1.0
+    intensity = np.empty((6, 4, h, w), np.float32)
+    intensity[:, 0] = 0.5 * (1 + d)  # I0
+    intensity[:, 2] = 0.5 * (1 - d)  # I90
+    intensity[:, 1] = intensity[:, 3] = 0.5
+    m = np.full((36, 6), 1 / 6)
+    out, summary = _run(tmp_path, intensity, np.ones((h, w), bool), m, {"tile_rows": 16})
+    assert summary["broadband_dolp_defined"] == 1.0
+    np.testing.assert_array_equal(_png(out["srgb"]), 255)
+    unpol = _png(out["srgb_unpolarized"])  # r' = 1 - DoLP
+    assert (unpol[:, : w // 2] == 255).all() and (unpol[:, w // 2 :] == 0).all()
+    dolp = _png(out["dolp"])
+    assert dolp.shape[0] > h and dolp.shape[1] == w  # image plus colour bar below
+    assert (dolp[:h, : w // 2] == (68, 1, 84)).all()  # viridis(0)
+    assert (dolp[:h, w // 2 :] == (253, 231, 37)).all()  # viridis(1)
+    aolp = _png(out["aolp"])
+    import matplotlib
+
+    mid = np.round(np.array(matplotlib.colormaps["twilight"](128 / 255)[:3]) * 255)
+    assert (aolp[:h] == mid).all()  # AoLP 0 is the middle of [-90, 90)
+    preview = _png(out["preview"])
+    assert preview.ndim == 3 and preview.shape[2] == 3 and preview.std() > 0
+
+
+def test_settings_resolution():
+    assert products.resolve_settings({}, "published") == products.ProductSettings(
+        "i0_i90", "published", "D65", 256
+    )
+    auto = products.resolve_settings({"intensity": "auto", "recipe": None}, "raw")
+    assert (auto.intensity, auto.recipe) == ("half_sum", "standard")
+    given = products.resolve_settings({"intensity": "half_sum", "tile_rows": 64}, "published")
+    assert (given.intensity, given.recipe, given.tile_rows) == ("half_sum", "published", 64)
+    with pytest.raises(InputError, match="products.intensity"):
+        products.resolve_settings({"intensity": "mean"}, "raw")
+    with pytest.raises(InputError, match="products.recipe"):
+        products.resolve_settings({"recipe": "fancy"}, "raw")
+    with pytest.raises(InputError, match="illuminant"):
+        products.make_recipe(products.ProductSettings(illuminant="D66"))
+
+
+def test_matrix_csv_round_trip_and_errors(tmp_path):
+    m = np.arange(216, dtype=float).reshape(36, 6)
+    _write_matrix(tmp_path / "M.csv", m)
+    np.testing.assert_array_equal(products.load_matrix(tmp_path / "M.csv"), m)
+    frame = pd.read_csv(tmp_path / "M.csv", index_col=0)
+    frame[list(CHANNELS)[::-1]].to_csv(tmp_path / "swapped.csv")  # columns found by label
+    np.testing.assert_array_equal(products.load_matrix(tmp_path / "swapped.csv"), m)
+    frame.iloc[:30].to_csv(tmp_path / "short.csv")
+    with pytest.raises(InputError, match="wavelength rows"):
+        products.load_matrix(tmp_path / "short.csv")
+    with pytest.raises(InputError, match="missing"):
+        products.load_matrix(tmp_path / "absent.csv")
+
+
+def test_fused_cube_is_validated(tmp_path):
+    ds = xr.Dataset(
+        {
+            "intensity": (("angle", "channel", "y", "x"), np.zeros((4, 6, 4, 4), np.float32)),
+            "valid": (("y", "x"), np.ones((4, 4), bool)),
+        },
+        coords={"channel": list(CHANNELS), "angle": list(ANGLES_DEG)},
+    )
+    write_zarr(ds, tmp_path / "bad.zarr")
+    with pytest.raises(InputError, match="dims"):
+        products.FusedCube(tmp_path / "bad.zarr")
+    with pytest.raises(InputError, match="missing"):
+        products.FusedCube(tmp_path / "absent.zarr")
+
+
+def test_outputs_are_atomic_and_rerunnable(tmp_path, random_scene):
+    intensity, valid, m = random_scene
+    out, _ = _run(tmp_path, intensity, valid, m, {"tile_rows": 16})
+    out2, _ = _run(tmp_path, intensity * 2, valid, m, {"tile_rows": 16})
+    assert out == out2
+    folder = Path(out["srgb"]).parent
+    assert sorted(p.name for p in folder.iterdir()) == sorted(products.PRODUCT_FILES.values())
+    s0 = read_zarr(out["stokes"])["S0"].values[:, valid]
+    np.testing.assert_allclose(s0, intensity.sum(axis=1)[:, valid], rtol=2e-6)  # 2x half_sum
+
+
+def _peak_bytes(tmp_path: Path, h: int, w: int) -> int:
+    rng = np.random.default_rng(3)
+    name = f"s{h}"
+    _write_cube(
+        tmp_path / f"{name}.zarr", rng.random((6, 4, h, w), dtype=np.float32), np.ones((h, w), bool)
+    )
+    _write_matrix(tmp_path / "M.csv", rng.random((36, 6)))
+    src = products.FusedCube(tmp_path / f"{name}.zarr")
+    settings = products.ProductSettings(tile_rows=64)
+    out = products.product_paths(name, tmp_path / "products")
+    recipe = products.make_recipe(settings)
+    matrix = products.load_matrix(tmp_path / "M.csv")
+    tracemalloc.start()
+    products.scene_products(src, matrix, settings, out, recipe)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return peak
+
+
+def test_peak_memory_grows_far_slower_than_the_36_band_cube(tmp_path):
+    """Tiles bound memory: per added pixel the peak grows by a small fraction of the
+    2 x 36-band float32 reflectance (only XYZ and 2-D images are whole-image arrays)."""
+    w, h1, h2 = 64, 256, 1024
+    small, large = _peak_bytes(tmp_path, h1, w), _peak_bytes(tmp_path, h2, w)
+    cube_growth = 2 * 36 * 4 * (h2 - h1) * w
+    print(f"peak growth / cube growth = {(large - small) / cube_growth:.3f}")
+    assert (large - small) < 0.25 * cube_growth, (large - small) / cube_growth
