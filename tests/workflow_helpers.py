@@ -36,7 +36,7 @@ def snakemake(workdir: Path, *args: str, timeout: int = 1200, check: bool = True
 
 def planned_jobs(workdir: Path, *args: str) -> dict[str, int]:
     """Rule -> job count that a dry run plans (empty when there is nothing to do)."""
-    result = snakemake(workdir, "-n", "--quiet", "rules", *args)
+    result = snakemake(workdir, *args, "-n", "--quiet", "rules")
     text = result.stdout + result.stderr
     if "Nothing to be done" in text:
         return {}

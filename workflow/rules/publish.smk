@@ -1,6 +1,7 @@
 # publish stage: a self-contained release folder (products, calibration, catalog, provenance,
 # and the database exported in the published layout).
 RELEASE = "results/release"
+CALIBRATION = "results/calibration"
 
 
 def release_calibration():
@@ -8,13 +9,14 @@ def release_calibration():
     if PLAN.source == "published":
         return {}
     files = {
-        "stereo.json": "results/calibration/stereo.json",
-        "stereo_errors.png": "results/calibration/stereo_errors.png",
+        "stereo.json": f"{CALIBRATION}/stereo.json",
+        "stereo_errors.png": f"{CALIBRATION}/stereo_errors.png",
     }
-    for name in ("M.csv", "metrics.csv", f"patches_{TRAIN_CHART}.csv"):
-        files[f"spectral/{name}"] = f"{SPECTRAL}/{name}"
+    train = config.get("spectral", {}).get("train_chart", "train")
+    for name in ("M.csv", "metrics.csv", f"patches_{train}.csv"):
+        files[f"spectral/{name}"] = f"{CALIBRATION}/spectral/{name}"
     for cam in CAMERAS:
-        files[f"flatfield/{cam}.zarr"] = f"{FLATFIELD}/{cam}.zarr"
+        files[f"flatfield/{cam}.zarr"] = f"{CALIBRATION}/flatfield/{cam}.zarr"
     return files
 
 
@@ -40,7 +42,7 @@ rule publish_release:
         scenes=PLAN.scenes,
         calibration=release_calibration(),
         fused=release_fused(),
-        matrix=None if PLAN.source == "published" else f"{SPECTRAL}/M.csv",
+        matrix=None if PLAN.source == "published" else f"{CALIBRATION}/spectral/M.csv",
         left=PLAN.rig["left"],
         repo=workflow.basedir,
     script:

@@ -1,0 +1,164 @@
+"""End-to-end workflow on the small synthetic session: build, incremental rebuilds, publish
+round trip, and an interrupted build that resumes to identical outputs.
+
+One full small build is shared by the tests of this module (a session-scoped fixture).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spectropol.io import read_zarr
+
+from .workflow_helpers import REPO, SMALL, planned_jobs, snakemake, tree_digest
+
+pytestmark = pytest.mark.workflow
+CONFIG = f"--configfile={SMALL}"
+SCENE_CHAIN = {"preprocess_capture", "fuse_capture", "scene_products"}
+AGGREGATES = {"all", "products", "publish", "publish_release"}
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    """A complete small build (target publish, which needs everything).
+
+    Developers may point SPECTROPOL_TEST_BUILD at an existing build directory to reuse it.
+    """
+    reuse = os.environ.get("SPECTROPOL_TEST_BUILD")
+    workdir = Path(reuse) if reuse else tmp_path_factory.mktemp("build")
+    snakemake(workdir, "publish", CONFIG, "--cores", "2")
+    return workdir
+
+
+def test_build_has_every_product_and_nothing_left_to_do(built):
+    assert planned_jobs(built, "publish", CONFIG) == {}
+    release = built / "results" / "release"
+    for name in ("catalog.csv", "README.md", "published_layout/Misc/M_s.mat"):
+        assert (release / name).exists(), name
+    scenes = sorted(p.name for p in (built / "results" / "products").iterdir())
+    assert len(scenes) == 4
+    for scene in scenes:
+        for name in ("srgb.png", "srgb_unpolarized.png", "dolp.png", "aolp.png", "preview.png"):
+            assert (built / "results" / "products" / scene / name).stat().st_size > 0
+        stokes = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
+        assert {"S0", "S1", "S2", "DoLP", "AoLP", "U"} <= set(stokes.data_vars)
+
+
+def test_touching_one_scene_reruns_only_its_chain(built):
+    scene = sorted((built / "results" / "synthetic" / "raw" / "scenes").iterdir())[0]
+    frame = scene / "bg.tif"
+    before = frame.stat()
+    os.utime(frame)
+    try:
+        jobs = planned_jobs(built, "publish", CONFIG)
+    finally:  # leave the shared build as it was
+        os.utime(frame, ns=(before.st_atime_ns, before.st_mtime_ns))
+    assert set(jobs) - AGGREGATES == SCENE_CHAIN, jobs
+    assert all(jobs[r] == 1 for r in SCENE_CHAIN), jobs
+
+
+def test_spectral_setting_reruns_matrix_and_products_only(built):
+    jobs = planned_jobs(built, "publish", CONFIG, "--config", "spectral={window_px: 8}")
+    assert {"spectral_calibration", "spectral_evaluation", "scene_products"} <= set(jobs)
+    assert not {
+        "preprocess_capture",
+        "fuse_capture",
+        "stereo_calibration",
+        "master_white",
+        "simulate_session",
+    } & set(jobs), jobs
+
+
+def test_adding_a_scene_builds_only_it(built, tmp_path):
+    # a raw session copied from the synthetic one, built once, then given one more scene
+    raw = tmp_path / "session"
+    shutil.copytree(built / "results" / "synthetic" / "raw", raw)
+    workdir = tmp_path / "wd"
+    shutil.copytree(built / "results", workdir / "results", symlinks=True)
+    shutil.rmtree(workdir / "results" / "release")
+    cfg = ["--config", "source=raw", f"raw_dir={raw}"]
+    snakemake(workdir, "products", CONFIG, *cfg, "--cores", "2", "--touch")
+    first = sorted((raw / "scenes").iterdir())[0]
+    shutil.copytree(first, raw / "scenes" / "added_scene")
+    jobs = planned_jobs(workdir, "products", CONFIG, *cfg)
+    assert jobs.get("scene_products") == 1 and jobs.get("fuse_capture") == 1, jobs
+    assert jobs.get("preprocess_capture") == 2, jobs
+    assert set(jobs) - AGGREGATES == SCENE_CHAIN, jobs
+
+
+def test_published_round_trip(built, tmp_path):
+    """Export in the published layout, run source=published on it: same Stokes/reflectance."""
+    export = built / "results" / "release" / "published_layout"
+    workdir = tmp_path / "pub"
+    snakemake(
+        workdir,
+        "products",
+        CONFIG,
+        "--config",
+        "source=published",
+        f"published_dir={export}",
+        "products={intensity: half_sum, recipe: standard}",
+        "--cores",
+        "2",
+    )
+    for scene in sorted(p.name for p in (built / "results" / "products").iterdir()):
+        direct = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
+        again = read_zarr(workdir / "results" / "products" / scene / "stokes.zarr")
+        valid = np.isfinite(direct["S0"].values)
+        for var in ("S0", "S1", "S2", "U"):
+            np.testing.assert_allclose(
+                again[var].values[valid],
+                direct[var].values[valid],
+                rtol=1e-5,
+                atol=1e-6,
+                err_msg=f"{scene} {var}",
+            )
+        r_direct = read_zarr(built / "results" / "products" / scene / "reflectance.zarr")
+        r_again = read_zarr(workdir / "results" / "products" / scene / "reflectance.zarr")
+        a, b = r_direct["reflectance"].values, r_again["reflectance"].values
+        both = np.isfinite(a)
+        np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=1e-5)
+
+
+def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
+    """SIGKILL a build mid-way; the rerun completes to the same checksums as the reference."""
+    workdir = tmp_path / "killed"
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(REPO / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "publish",
+        CONFIG,
+        "--cores",
+        "2",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    cubes = workdir / "results" / "cubes" / "scenes"
+    deadline = time.time() + 600
+    while time.time() < deadline and not (cubes.exists() and any(cubes.glob("*/*.zarr"))):
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (workdir / "results" / "release").exists()
+    snakemake(workdir, "--unlock", CONFIG)
+    snakemake(workdir, "publish", CONFIG, "--cores", "2", "--rerun-incomplete")
+    reference = tree_digest(built / "results")
+    resumed = tree_digest(workdir / "results")
+    assert resumed.keys() == reference.keys()
+    differ = [k for k in reference if reference[k] != resumed[k]]
+    assert not differ, differ[:10]
