@@ -147,3 +147,26 @@ def test_patches_outside_the_cube_are_input_errors(session, tmp_path):
     ref = read_reference(root / "train" / "reference.csv")
     with pytest.raises(InputError, match="leaves the"):
         measure_chart(tmp_path / "cam" / "bg.zarr", ref, {"patches": "csv"}, patches_csv=csv)
+
+
+def test_rule_inputs_follow_the_plan(tmp_path):
+    from spectropol.spectral.workflow_io import chart_inputs, chart_truth, spectral_settings
+    from spectropol.workflow import Plan
+
+    plan = Plan("raw", tmp_path, {"left": "y", "right": "bg"})
+    per_cam = chart_inputs(plan, "train", fused=False)
+    assert per_cam["cubes"] == ["results/cubes/charts/train/y.zarr",
+                                "results/cubes/charts/train/bg.zarr"]  # fmt: skip
+    assert "patches" not in per_cam and "stereo" not in per_cam and "truth" not in per_cam
+    (tmp_path / "charts" / "train").mkdir(parents=True)
+    (tmp_path / "charts" / "train" / "patches.csv").write_text("name,u,v\n")
+    fused = chart_inputs(plan, "train", fused=True)
+    assert fused["cubes"] == ["results/cubes/charts/train.zarr"]
+    assert fused["stereo"] == "results/calibration/stereo.json"
+    assert fused["patches"].endswith("charts/train/patches.csv")
+    assert chart_truth(plan, "train") is None
+    synthetic = Plan("synthetic", tmp_path, {"left": "bg", "right": "y"})
+    assert chart_truth(synthetic, "test").endswith("truth/charts/test.zarr")
+    assert "truth" in chart_inputs(synthetic, "test", fused=True)
+    cfg = {"spectral": {"method": None, "window_px": 7, "train_chart": "train"}}
+    assert spectral_settings(cfg) == {"method": None, "window_px": 7}
