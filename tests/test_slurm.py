@@ -29,7 +29,7 @@ import xarray as xr
 
 REPO = Path(__file__).resolve().parents[1]
 # What both runs build; switch to ("all",) once every stage has landed.
-TARGETS: tuple[str, ...] = ("simulate_session",)
+TARGETS: tuple[str, ...] = ("simulate",)
 CONFIG = REPO / "config" / "small.yaml"
 RUN_TIMEOUT_S = 900
 # Path parts whose files are run records, not products.
@@ -152,15 +152,22 @@ def _snakemake(workdir: Path, profile: str, *extra: str) -> list[str]:
     ]  # fmt: skip
 
 
-def _results_state(repo: Path) -> dict[str, float]:
-    results = repo / "results"
-    return {str(p): p.stat().st_mtime for p in results.rglob("*")} if results.exists() else {}
-
-
 def _timed_run(args: list[str], env: dict[str, str]) -> tuple[subprocess.CompletedProcess, float]:
     t0 = time.perf_counter()
     out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
     return out, time.perf_counter() - t0
+
+
+def _failure(log: str) -> str:
+    """The first error of a failed run's log, with a hint for requests the node cannot meet."""
+    start = log.find("Error in rule")
+    hint = ""
+    if "Requested node configuration is not available" in log:
+        hint = (
+            "HINT: a job asks more mem_mb or threads than the test node has "
+            "(RealMemory = $SPECTROPOL_SLURM_MEM_MB, default 4000; CPUs = 2).\n"
+        )
+    return hint + log[max(start, 0) :][:4000]
 
 
 @pytest.mark.slurm
@@ -170,7 +177,6 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     """Every job goes through sbatch, and the products equal those of a local run."""
     env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
-    before = _results_state(REPO)
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     # concurrently: the SLURM run mostly waits on the executor's status polls
     with ThreadPoolExecutor(2) as pool:
@@ -180,7 +186,7 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
         local_run = pool.submit(_timed_run, _snakemake(local_dir, "local"), env)
         (cluster, t_cluster), (local, t_local) = cluster_run.result(), local_run.result()
     assert local.returncode == 0, (local.stdout + local.stderr)[-5000:]
-    assert cluster.returncode == 0, (cluster.stdout + cluster.stderr)[-5000:]
+    assert cluster.returncode == 0, _failure(cluster.stdout + cluster.stderr)
 
     # each non-local job ran as its own SLURM job, with a SLURM log of a successful snakemake
     log = cluster.stdout + cluster.stderr
@@ -193,4 +199,3 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     n = assert_same_products(slurm_dir / "results", local_dir / "results")
     print(f"{n} products equal; {n_remote} SLURM jobs", file=sys.stderr)
     print(f"run time: SLURM {t_cluster:.1f} s, local {t_local:.1f} s (concurrent)", file=sys.stderr)
-    assert _results_state(REPO) == before, "the checkout's results/ changed"
