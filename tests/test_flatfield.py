@@ -7,9 +7,14 @@ import warnings
 import numpy as np
 import pytest
 
-from spectropol.demosaic import demosaic
 from spectropol.errors import InputError
-from spectropol.flatfield import correct, master_dark, master_white, preprocess_frame
+from spectropol.flatfield import (
+    correct,
+    demosaic_frame,
+    master_dark,
+    master_white,
+    preprocess_frame,
+)
 from spectropol.layouts import mosaic
 
 FULL = 4095.0
@@ -46,7 +51,7 @@ def test_flat_field_removes_vignetting(method):
     """A flat grey scene seen through vignetting and channel gains comes out flat."""
     master = _master(method=method)
     assert master.attrs["n_masked"] == 0 and bool(master["valid"].all())
-    scene = demosaic(_frames(0.4, 1, 2, noise=0.0)[0], method)
+    scene = demosaic_frame(_frames(0.4, 1, 2, noise=0.0)[0], master)
     out = correct(scene, master)
     values = out["intensity"].values
     # expected: the same scene seen without vignetting and at the mean channel level
@@ -58,9 +63,23 @@ def test_flat_field_removes_vignetting(method):
     assert np.abs(raw_rel).max() > 0.2  # ... and it was there before the correction
 
 
+@pytest.mark.parametrize("method", ["bilinear", "eari"])
+def test_hot_pixels_removed_before_interpolation(method):
+    """Hot pixels of the dark frames leave no trace in a corrected flat scene."""
+    darks, whites, scene = _frames(0.0, 4, 0), _frames(0.9, 4, 1), _frames(0.4, 1, 2)
+    for stack in (darks, whites, scene):
+        stack[:, 21, 33] += 900  # the same hot pixel (dark current) in every frame
+        stack[:, 40, 70] += 300
+    master = master_white(whites, master_dark(darks, method), 0.98)
+    assert master.attrs["dark_pedestal_dn"] == pytest.approx(DARK_DN, abs=1)
+    out = correct(demosaic_frame(scene[0], master), master)["intensity"].values
+    expected = (master["white_mean"] - master["dark_mean"]).values * (0.4 / 0.9)
+    assert np.abs(out / expected - 1).max() < 0.03
+
+
 def test_corrected_white_equals_channel_mean():
     master = _master()
-    white = demosaic(_frames(0.9, 1, 3)[0], "bilinear")
+    white = demosaic_frame(_frames(0.9, 1, 3)[0], master)
     out = correct(white, master)["intensity"].values
     np.testing.assert_allclose(
         out.mean(axis=(0, 1)), (master["white_mean"] - master["dark_mean"]).values, rtol=5e-3
@@ -75,7 +94,7 @@ def test_nonpositive_white_is_masked_without_inf_or_warnings():
     valid = master["valid"].values
     assert not valid[22:26, 42:46].any() and valid[:10, :10].all()
     assert master.attrs["n_masked_nonpositive"] > 0
-    scene = demosaic(_frames(0.4, 1, 2)[0], "bilinear")
+    scene = demosaic_frame(_frames(0.4, 1, 2)[0], master)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out = correct(scene, master)
@@ -108,7 +127,7 @@ def test_unusable_white_set_raises(white_level, match):
 
 def test_method_mismatch_raises():
     master = _master(method="bilinear")
-    scene = demosaic(_frames(0.4, 1, 2)[0], "eari")
+    scene = demosaic_frame(_frames(0.4, 1, 2)[0], master, "eari")
     with pytest.raises(InputError, match="method"):
         correct(scene, master)
 
@@ -134,7 +153,7 @@ def test_sample_session_white_flattens(sample_session):
     master = master_white(
         read_raw_stack(frames[1:]), master_dark(read_raw_stack(darks), "bilinear"), 0.98
     )
-    out = correct(demosaic(read_raw_stack(frames[:1])[0], "bilinear"), master)
+    out = correct(demosaic_frame(read_raw_stack(frames[:1])[0], master), master)
     values = out["intensity"].values[16:-16, 16:-16]
     spread = np.nanstd(values, axis=(0, 1)) / np.nanmean(values, axis=(0, 1))
     assert spread.max() < 0.05  # residual: noise of one frame, not vignetting

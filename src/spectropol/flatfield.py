@@ -1,8 +1,11 @@
 """Dark/white flat-field of demosaicked cubes (the method's Eq. 1).
 
 Masters are built from the *averaged* raw dark and white frames of one camera, demosaicked with
-the same method and layout as the captures.  A capture cube ``rho`` is corrected per pixel and
-channel (colour, angle) as
+the same method and layout as the captures.  The dark's fixed pattern (hot pixels, DSNU, column
+offsets: the averaged raw dark minus its median, the *pedestal*) is removed from every raw frame
+before demosaicking (``demosaic_frame``), so that a hot pixel is not spread by the (non-linear)
+interpolation; the master dark is then the demosaicked pedestal.  A capture cube ``rho`` is
+corrected per pixel and channel (colour, angle) as
 
     rho' = (mean(w) - mean(d)) * (rho - d) / (w - d),
 
@@ -47,17 +50,50 @@ def average_frames(frames: np.ndarray, path: str | None = None) -> np.ndarray:
     return (acc / frames.shape[0]).astype(np.float32)
 
 
+def _pattern(master: xr.Dataset) -> np.ndarray:
+    """The dark's fixed pattern (H, W) in DN: averaged raw dark minus its pedestal."""
+    return master["dark_raw"].values - np.float32(master.attrs["dark_pedestal_dn"])
+
+
 def master_dark(
     frames: np.ndarray,
     method: str | None = None,
     layout: str | Mapping | Layout = "IMX250MYR",
     bit_depth: int = 12,
+) -> xr.Dataset:
+    """Master dark from dark frames (N, H, W) in DN.
+
+    Returns a Dataset with ``dark_raw`` (y, x), the averaged raw dark in DN, and ``dark``
+    (y, x, colour, angle), the demosaicked pattern-free dark (full scale); attrs record the
+    demosaic method, layout, bit depth, ``n_frames`` and ``dark_pedestal_dn``.
+    """
+    raw_mean = average_frames(frames)
+    pedestal = float(np.median(raw_mean))
+    dark = demosaic(np.full_like(raw_mean, pedestal), method, layout, bit_depth)
+    attrs = dict(dark.attrs, n_frames=int(len(frames)), dark_pedestal_dn=pedestal)
+    return xr.Dataset(
+        {"dark": dark.rename("dark"), "dark_raw": (("y", "x"), raw_mean, {"units": "DN"})},
+        attrs=attrs,
+    )
+
+
+def demosaic_frame(
+    raw: np.ndarray,
+    master: xr.Dataset,
+    method: str | None = None,
+    layout: str | Mapping | Layout | None = None,
 ) -> xr.DataArray:
-    """Master dark: the averaged dark frames (N, H, W) in DN, demosaicked; full-scale units."""
-    dark = demosaic(average_frames(frames), method, layout, bit_depth)
-    dark.name = "dark"
-    dark.attrs["n_frames"] = int(len(frames))
-    return dark
+    """Demosaic a raw frame (H, W) in DN as the master was made: dark pattern removed first.
+
+    ``method`` and ``layout`` default to the master's.
+    """
+    clean = raw.astype(np.float32) - _pattern(master)
+    return demosaic(
+        clean,
+        method or master.attrs["method"],
+        layout or layout_of(master.attrs),
+        int(master.attrs["bit_depth"]),
+    )
 
 
 def _saturated(raw_mean: np.ndarray, white: np.ndarray, level: float, full: float) -> np.ndarray:
@@ -68,16 +104,17 @@ def _saturated(raw_mean: np.ndarray, white: np.ndarray, level: float, full: floa
 
 def master_white(
     frames: np.ndarray,
-    dark: xr.DataArray,
+    dark: xr.Dataset,
     white_saturation: float = 0.98,
     path: str | None = None,
 ) -> xr.Dataset:
-    """Flat-field master from white frames (N, H, W) in DN and a master dark.
+    """Flat-field master from white frames (N, H, W) in DN and a master dark (``master_dark``).
 
-    Demosaicked with the dark's method, layout and bit depth; the layout's colour cells are
-    checked on the white (``check_layout``).  Returns a Dataset with ``dark``
-    and ``white`` (y, x, colour, angle), ``valid`` (y, x) and the per-channel means
-    ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked pixels.
+    Demosaicked like the dark (method, layout, bit depth, dark pattern removed); the layout's
+    colour cells are checked on the white (``check_layout``).  Returns a Dataset with ``dark``
+    and ``white`` (y, x, colour, angle), ``dark_raw`` and ``valid`` (y, x) and the per-channel
+    means ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked
+    pixels.
     InputError (naming ``path``) when no pixel is usable.
     """
     if not 0 < white_saturation <= 1:
@@ -87,16 +124,16 @@ def master_white(
         )
     attrs = dark.attrs
     raw_mean = average_frames(frames, path)
-    if raw_mean.shape != dark.shape[:2]:
+    if raw_mean.shape != dark["dark_raw"].shape:
         raise InputError(
-            f"white frames are {raw_mean.shape}, master dark is {dark.shape[:2]}",
+            f"white frames are {raw_mean.shape}, master dark is {dark['dark_raw'].shape}",
             path=path,
             fix="use dark and white frames of the same camera and size",
         )
     layout = layout_of(attrs)
     check_layout(raw_mean, layout, path=path)  # colour cells on the white target
-    white = demosaic(raw_mean, attrs["method"], layout, attrs["bit_depth"])
-    w, d = white.values, dark.values
+    white = demosaic_frame(raw_mean, dark)
+    w, d = white.values, dark["dark"].values
     full = float((1 << int(attrs["bit_depth"])) - 1)
     nonpositive = ((w - d) <= 0).any(axis=(2, 3))
     saturated = _saturated(raw_mean, w, white_saturation, full)
@@ -118,7 +155,8 @@ def master_white(
     labels = {"colour": white.colour, "angle": white.angle}
     ds = xr.Dataset(
         {
-            "dark": dark.rename("dark"),
+            "dark": dark["dark"],
+            "dark_raw": dark["dark_raw"],
             "white": white.rename("white"),
             "valid": (("y", "x"), valid),
             "dark_mean": (("colour", "angle"), d_mean),
@@ -137,6 +175,7 @@ def master_white(
             "white_saturation": float(white_saturation),
             "n_white_frames": int(len(frames)),
             "n_dark_frames": int(attrs.get("n_frames", 0)),
+            "dark_pedestal_dn": float(attrs["dark_pedestal_dn"]),
             "n_masked": int(valid.size - n_valid),
             "n_masked_nonpositive": int(nonpositive.sum()),
             "n_masked_saturated": int(saturated.sum()),
@@ -148,6 +187,7 @@ def master_white(
 def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
     """Flat-field a demosaicked cube (y, x, colour, angle) with a master from ``master_white``.
 
+    The cube should come from ``demosaic_frame`` (dark pattern removed like the master's).
     Returns a Dataset with ``intensity`` (float32, NaN where invalid) and ``valid`` (y, x);
     attrs are the cube's plus ``n_masked``.  The cube must be demosaicked like the master.
     """
@@ -205,12 +245,8 @@ def preprocess_frame(
     ``method`` and ``layout`` default to the master's and must agree with it; attrs record the
     source file and its SHA-256.
     """
-    bit_depth = int(master.attrs["bit_depth"])
-    raw = read_raw_frame(path, bit_depth, master["valid"].shape)
-    cube = demosaic(
-        raw, method or master.attrs["method"], layout or layout_of(master.attrs), bit_depth
-    )
-    out = correct(cube, master)
+    raw = read_raw_frame(path, int(master.attrs["bit_depth"]), master["valid"].shape)
+    out = correct(demosaic_frame(raw, master, method, layout), master)
     out.attrs["source"] = str(path)
     out.attrs["source_sha256"] = sha256(path)
     return out

@@ -7,8 +7,8 @@ from spectropol.io import read_raw_stack, read_zarr, write_zarr
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
 sm = snakemake  # noqa: F821
-dark = read_zarr(sm.input.dark, ("dark",))["dark"]
-frames = read_raw_stack(list(sm.input.frames), sm.params.bit_depth, dark.shape[:2])
+dark = read_zarr(sm.input.dark, ("dark", "dark_raw"))
+frames = read_raw_stack(list(sm.input.frames), sm.params.bit_depth, dark["dark_raw"].shape)
 master = master_white(frames, dark, sm.params.white_saturation, path=str(sm.input.frames[0]))
 write_zarr(master, sm.output[0], chunks={"y": 512})
 logging.info("flat-field master: %d masked pixels -> %s", master.attrs["n_masked"], sm.output[0])

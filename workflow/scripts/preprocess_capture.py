@@ -7,7 +7,7 @@ from spectropol.io import read_zarr, write_zarr
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
 sm = snakemake  # noqa: F821
-master = read_zarr(sm.input.master, ("dark", "white", "valid"))
+master = read_zarr(sm.input.master, ("dark", "dark_raw", "white", "valid"))
 cube = preprocess_frame(sm.input.raw, master, sm.params.method, sm.params.layout)
 write_zarr(cube, sm.output[0], chunks={"y": 512})
 logging.info("%s -> %s (%d masked pixels)", sm.input.raw, sm.output[0], cube.attrs["n_masked"])
