@@ -6,11 +6,13 @@ zarr) or ``spectropol.io.published.PublishedScene`` (the published Data TIFFs). 
 
 1. Stokes S0 S1 S2, DoLP, AoLP, U per channel (``spectropol.polarimetry``); pixels outside
    ``valid`` are NaN in every float product.
-2. Reflectance r = M S0 and r' = M U (36 x 6 float32 matrix product over the tile's pixels).
+2. Reflectance r = M S0 and r' = M U: one float32 (36 x 6) matrix product over the tile's pixels
+   (single-threaded BLAS), into one of two reused tile buffers.
 3. XYZ of r and r' through the recipe's (3 x 6) matrix ``weights.T @ M`` (``spectropol.colour``).
 
-Stokes and reflectance tiles are appended to their zarr stores along ``y`` (one chunk row per
-tile), so at most one tile of the 36-band cube exists at a time. Only the small whole-image
+Stokes and reflectance tiles go into their zarr stores' row ranges (one chunk row per tile),
+written by a background thread while the next tile is computed, so at most two tiles of the
+36-band cube exist at a time. Only the small whole-image
 arrays are kept: XYZ of r and r' (2 x 3 bands) and the broadband (channel-summed) Stokes used
 for the DoLP/AoLP images. Colour is finished after the last tile, which gives the published
 recipe its image-wide XYZ maximum without a second pass.
@@ -207,26 +209,6 @@ def row_slices(height: int, tile_rows: int) -> list[slice]:
     return [slice(r, min(r + tile_rows, height)) for r in range(0, height, tile_rows)]
 
 
-BLOCK_ROWS = 16
-"""Rows computed at once inside a tile (keeps the temporaries cache-sized)."""
-
-_FIELDS = ("s0", "s1", "s2", "dolp", "aolp", "u", "defined")
-
-
-def tile_buffers(rows: int, width: int) -> Tile:
-    """Uninitialised output arrays of a tile of ``rows`` x ``width`` pixels."""
-    fields = {
-        k: np.empty((6, rows, width), bool if k == "defined" else np.float32) for k in _FIELDS
-    }
-    return Tile(
-        slice(0, rows),
-        Stokes(**fields),
-        np.empty((rows, width), bool),
-        np.empty((2, len(WAVELENGTHS_NM), rows, width), np.float32),
-        np.empty((2, 3, rows, width), np.float32),
-    )
-
-
 def compute_tile(
     cube: np.ndarray,
     valid: np.ndarray,
@@ -234,26 +216,51 @@ def compute_tile(
     xyz_matrix: np.ndarray,
     mode: str,
     rows: slice | None = None,
-    out: Tile | None = None,
+    out: np.ndarray | None = None,
 ) -> Tile:
     """Stokes (6, h, W), reflectance (2, 36, h, W) and XYZ (2, 3, h, W) of one intensity tile.
 
-    ``cube`` is (6, 4, h, W) float32, ``matrix`` (36, 6), ``xyz_matrix`` (3, 6). Computed in
-    blocks of ``BLOCK_ROWS`` rows into ``out`` (buffers of at least h rows, reused across tiles
-    to avoid page faults on fresh memory) or new arrays.
+    ``cube`` is (6, 4, h, W) float32, ``matrix`` (36, 6), ``xyz_matrix`` (3, 6). ``out`` is an
+    optional flat float32 buffer of at least 2 * 36 * h * W values for the reflectance, reused
+    across tiles (fresh memory of that size would cost page faults on every tile).
     """
     h, w = valid.shape
+    n = h * w
     if not valid.all():
         cube = np.where(valid, cube, np.float32(np.nan))
-    buf = out or tile_buffers(h, w)
-    fields = {k: getattr(buf.stokes, k)[:, :h] for k in _FIELDS}
-    refl, xyz = buf.reflectance[:, :, :h], buf.xyz[:, :, :h]
-    m32 = np.asarray(matrix, dtype=np.float32)
+    st = stokes(cube, mode)
+    both = np.stack([st.s0, st.u]).reshape(2, 6, n)  # (source, channel, pixel)
+    size = 2 * matrix.shape[0] * n
+    refl = (np.empty(size, np.float32) if out is None else out[:size]).reshape(2, -1, n)
     with _single_thread_blas():
-        _compute_blocks(cube, mode, m32, xyz_matrix, fields, refl, xyz)
-    valid_out = buf.valid[:h]
-    valid_out[...] = valid
-    return Tile(rows or slice(0, h), Stokes(**fields), valid_out, refl, xyz)
+        np.matmul(np.asarray(matrix, dtype=np.float32), both, out=refl)
+        xyz = np.matmul(xyz_matrix, both)
+    return Tile(rows or slice(0, h), st, valid, refl.reshape(2, -1, h, w), xyz.reshape(2, 3, h, w))
+
+
+def iter_tiles(
+    source: TileSource,
+    matrix: np.ndarray,
+    recipe: ColourRecipe,
+    settings: ProductSettings,
+    n_buffers: int = 2,
+) -> Iterator[Tile]:
+    """Products of each row tile of ``source``, top to bottom.
+
+    The reflectance of a yielded tile lives in one of ``n_buffers`` reused buffers: finish with
+    a tile (e.g. its write) before asking for the tile ``n_buffers`` later.
+    """
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):
+        raise InputError(f"reconstruction matrix has shape {matrix.shape}, expected (36, 6)")
+    xyz_matrix = recipe.xyz_from_intensity(matrix)
+    slices = row_slices(source.shape[0], settings.tile_rows)
+    size = 2 * len(WAVELENGTHS_NM) * (slices[0].stop - slices[0].start) * source.shape[1]
+    buffers = [np.empty(size, np.float32) for _ in range(min(n_buffers, len(slices)))]
+    for i, rows in enumerate(slices):
+        cube, valid = source.tile(rows)
+        buf = buffers[i % len(buffers)]
+        yield compute_tile(cube, valid, matrix, xyz_matrix, settings.intensity, rows, buf)
 
 
 @lru_cache(maxsize=1)
@@ -272,52 +279,6 @@ def _single_thread_blas() -> contextlib.AbstractContextManager:
     if controller is None:
         return contextlib.nullcontext()
     return controller.limit(limits=1, user_api="blas")
-
-
-def _compute_blocks(
-    cube: np.ndarray,
-    mode: str,
-    m32: np.ndarray,
-    xyz_matrix: np.ndarray,
-    fields: dict[str, np.ndarray],
-    refl: np.ndarray,
-    xyz: np.ndarray,
-) -> None:
-    h, w = cube.shape[2:]
-    for r0 in range(0, h, BLOCK_ROWS):
-        b = slice(r0, min(r0 + BLOCK_ROWS, h))
-        n = (b.stop - b.start) * w
-        st = stokes(cube[:, :, b], mode)
-        for key, arr in fields.items():
-            arr[:, b] = getattr(st, key)
-        both = np.stack([st.s0, st.u]).reshape(2, 6, n)  # (source, channel, pixel)
-        refl[:, :, b] = np.matmul(m32, both).reshape(2, -1, b.stop - b.start, w)
-        xyz[:, :, b] = np.matmul(xyz_matrix, both).reshape(2, 3, b.stop - b.start, w)
-
-
-def iter_tiles(
-    source: TileSource,
-    matrix: np.ndarray,
-    recipe: ColourRecipe,
-    settings: ProductSettings,
-    n_buffers: int = 2,
-) -> Iterator[Tile]:
-    """Products of each row tile of ``source``, top to bottom.
-
-    The arrays of a yielded tile are reused ``n_buffers`` tiles later: finish with a tile
-    (e.g. its write) before asking for the tile after next.
-    """
-    matrix = np.asarray(matrix, dtype=np.float64)
-    if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):
-        raise InputError(f"reconstruction matrix has shape {matrix.shape}, expected (36, 6)")
-    xyz_matrix = recipe.xyz_from_intensity(matrix)
-    slices = row_slices(source.shape[0], settings.tile_rows)
-    rows_max = max(s.stop - s.start for s in slices)
-    buffers = [tile_buffers(rows_max, source.shape[1]) for _ in range(min(n_buffers, len(slices)))]
-    for i, rows in enumerate(slices):
-        cube, valid = source.tile(rows)
-        buf = buffers[i % len(buffers)]
-        yield compute_tile(cube, valid, matrix, xyz_matrix, settings.intensity, rows, buf)
 
 
 # --------------------------------------------------------------------------- zarr writing
@@ -531,7 +492,10 @@ def preview_image(
 # --------------------------------------------------------------------------- scene
 @dataclass
 class SceneArrays:
-    """The whole-image results kept in memory: XYZ of r and r', broadband Stokes, mean S0/U."""
+    """The whole-image results kept in memory: XYZ of r and r', broadband Stokes, mean S0/U.
+
+    Mean spectra use the pixels where S0 and U are finite in every channel.
+    """
 
     xyz: np.ndarray  # (2, 3, H, W)
     s012: np.ndarray  # (3, H, W): channel sums of S0, S1, S2
@@ -543,11 +507,13 @@ class SceneArrays:
         self.xyz[:, :, tile.rows] = tile.xyz
         for i, s in enumerate((tile.stokes.s0, tile.stokes.s1, tile.stokes.s2)):
             s.sum(axis=0, out=self.s012[i, tile.rows])
+        u_sum = tile.stokes.u.sum(axis=0)
+        finite = np.isfinite(self.s012[0, tile.rows] + u_sum)  # S0 and U finite in all channels
+        all_finite = bool(finite.all())
         for k, s in enumerate((tile.stokes.s0, tile.stokes.u)):
-            finite = np.isfinite(s).all(axis=0)
-            self.intensity_sum[k] += s[:, finite].sum(axis=1, dtype=np.float64)
-            if k == 0:
-                self.n_pixels += int(finite.sum())
+            part = s if all_finite else np.where(finite, s, np.float32(0))
+            self.intensity_sum[k] += part.sum(axis=(1, 2), dtype=np.float64)
+        self.n_pixels += int(finite.sum())
 
     def mean_spectra(self, matrix: np.ndarray) -> np.ndarray:
         """(2, 36) mean r and r' over finite pixels (= M times the mean S0 / U, by linearity)."""
