@@ -170,3 +170,40 @@ def test_rule_inputs_follow_the_plan(tmp_path):
     assert "truth" in chart_inputs(synthetic, "test", fused=True)
     cfg = {"spectral": {"method": None, "window_px": 7, "train_chart": "train"}}
     assert spectral_settings(cfg) == {"method": None, "window_px": 7}
+
+
+def test_fused_cube_crop_drops_patches_and_bad_csv_is_error(session, tmp_path):
+    import json
+
+    root, charts = session
+    train = charts["train"]
+    k = [[500.0, 0, 240], [0, 500.0, 180], [0, 0, 1]]
+    p = [[500.0, 0, 240, 0], [0, 500.0, 180, 0], [0, 0, 1, 0]]
+    eye = np.eye(3).tolist()
+    record = {"K1": k, "D1": [0.0] * 5, "K2": k, "D2": [0.0] * 5, "R": eye, "T": [-80.0, 0, 0],
+              "E": eye, "F": eye, "R1": eye, "R2": eye, "P1": p, "P2": p,
+              "Q": np.eye(4).tolist(), "image_size": [SHAPE[1], SHAPE[0]],
+              "cameras": {"left": "bg", "right": "y"}}  # fmt: skip
+    stereo = tmp_path / "stereo.json"
+    stereo.write_text(json.dumps(record))
+    # identity rectification: the fused cube is the left image cropped by 150 columns
+    crop = 150
+    ds = read_zarr(root / "train.zarr")
+    ds = ds.isel(x=slice(crop, None)).assign_attrs(crop_origin=[0, crop])
+    write_zarr(ds, tmp_path / "train.zarr")
+    truth = train["truth"]
+    csv = tmp_path / "patches.csv"
+    pd.DataFrame({"name": train["names"], "u": truth[:, 1], "v": truth[:, 0]}).to_csv(
+        csv, index=False
+    )
+    ref = read_reference(root / "train" / "reference.csv")
+    table = measure_chart(tmp_path / "train.zarr", ref, {"patches": "csv"}, csv, stereo)
+    cut = truth[:, 1] - crop < 5  # windows that leave the cropped cube
+    assert cut.any() and not cut.all()
+    assert np.all(table.loc[cut, "n_pixels"] == 0) and table.loc[cut, "R_bg"].isna().all()
+    np.testing.assert_allclose(table.loc[~cut, list(CHANNELS)].to_numpy().T,
+                               train["values"][:, ~cut], rtol=1e-4)  # fmt: skip
+    np.testing.assert_allclose(table.loc[~cut, "col"], truth[~cut, 1] - crop, atol=1e-6)
+    pd.DataFrame({"name": train["names"], "u": 9999.0, "v": 10.0}).to_csv(csv, index=False)
+    with pytest.raises(InputError, match="outside the 480x360 left raw frame"):
+        measure_chart(tmp_path / "train.zarr", ref, {"patches": "csv"}, csv, stereo)

@@ -41,7 +41,9 @@ def _measure_one(
         sources["truth"], reference, window, role,
     )  # fmt: skip
     mode = str(settings.get("intensity", "half_sum"))
-    means, counts = measure_capture(capture, centres, window, mode, names)
+    # the fused cube is cropped to the stereo overlap: patches beyond it are unmeasured
+    outside = "nan" if role == "fused" else "error"
+    means, counts = measure_capture(capture, centres, window, mode, names, outside)
     return centres, means, counts, source
 
 

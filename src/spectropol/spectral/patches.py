@@ -5,7 +5,9 @@ the method's text) or ``I0 + I90`` (``i0_i90``); both equal the Stokes S0 for id
 A pixel is excluded from a window when any of its channel/angle values is non-finite, when it
 is masked (``valid`` False) or flagged saturated, so every channel mean of a patch comes from
 the same pixels.  A window of ``w`` px covers rows ``floor(v - (w - 1) / 2 + 0.5)`` onward
-(``w`` rows) and likewise for columns; a window that leaves the image is an InputError.
+(``w`` rows) and likewise for columns; a window that leaves the image is an InputError, or
+(``outside="nan"``, used for the fused cube, whose crop keeps only what both cameras see) a
+patch without a measurement.
 
 Captures are read lazily (only the windows are loaded), from either
 
@@ -17,6 +19,7 @@ Captures are read lazily (only the windows are loaded), from either
 
 from __future__ import annotations
 
+import logging
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +30,8 @@ import xarray as xr
 from ..constants import ANGLES_DEG, CHANNELS
 from ..errors import InputError
 from ..io import read_zarr
+
+LOG = logging.getLogger(__name__)
 
 INTENSITY_MODES: tuple[str, ...] = ("half_sum", "i0_i90")
 SATURATION_VARS: tuple[str, ...] = ("saturated", "saturation")
@@ -118,12 +123,14 @@ def measure_patches(
     saturated: np.ndarray | xr.DataArray | None = None,
     names: list[str] | None = None,
     path: str | Path | None = None,
+    outside: str = "error",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Window means (C, N) of the combined intensity and the pixel count used per patch (N,).
 
     ``per_angle`` (C, 4, H, W) (numpy or lazy xarray), ``centres_rc`` (N, 2) as (row, col)
     in its pixel grid, ``valid`` (H, W) True = usable, ``saturated`` (H, W) or (..., H, W)
-    True = saturated.  Patches without a usable pixel get NaN and count 0.
+    True = saturated.  Patches without a usable pixel get NaN and count 0; so do windows
+    leaving the image when ``outside="nan"`` (default ``"error"``: InputError).
     """
     centres = np.asarray(centres_rc, dtype=np.float64).reshape(-1, 2)
     n_ch, _, height, width = per_angle.shape
@@ -136,6 +143,17 @@ def measure_patches(
         c0, c1 = window_bounds(col, window)
         if r0 < 0 or c0 < 0 or r1 > height or c1 > width:
             label = names[k] if names else str(k)
+            if outside == "nan":
+                LOG.warning(
+                    "patch %r at (row %.1f, col %.1f) is outside the %dx%d cube %s",
+                    label,
+                    row,
+                    col,
+                    height,
+                    width,
+                    path or "",
+                )
+                continue
             raise InputError(
                 f"patch {label!r} at (row {row:.1f}, col {col:.1f}) with a {window}-px window "
                 f"leaves the {height}x{width} image",
@@ -161,6 +179,7 @@ def measure_capture(
     window: int = 10,
     mode: str = "half_sum",
     names: list[str] | None = None,
+    outside: str = "error",
 ) -> tuple[np.ndarray, np.ndarray]:
     """``measure_patches`` on an opened capture (centres in the capture's pixel grid)."""
     return measure_patches(
@@ -172,6 +191,7 @@ def measure_capture(
         capture.saturated,
         names,
         capture.path,
+        outside,
     )
 
 
