@@ -122,16 +122,16 @@ def main() -> None:
     print("mean over patches (then over seeds); p95 = 95th percentile over patches")
     print(table.to_string(float_format=lambda v: f"{v:.4f}"))
     base = table.loc[("test", 6, "pinv"), "rmse"]
-    default = table.loc[("test", 6, DEFAULT_METHOD), "rmse"]
-    gain = 1 - default / base
+    gains = {m: 1 - table.loc[("test", 6, m), "rmse"] / base for m in METHODS}
     de = table.loc[("test", 6, DEFAULT_METHOD), "de2000"]
-    print(f"default {DEFAULT_METHOD}: test RMSE {gain:.1%} below pinv (goal >= 30%), "
-          f"mean CIEDE2000 {de:.3f} (goal < 1.2)")  # fmt: skip
+    print("test-chart mean RMSE reduction vs pinv (6 channels): "
+          + ", ".join(f"{m} {g:+.1%}" for m, g in gains.items()) + " (goal >= 30%)")  # fmt: skip
+    print(f"default {DEFAULT_METHOD}: mean CIEDE2000 on the test chart {de:.3f} (goal < 1.2)")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     out = {
         "size": args.size, "seeds": args.seeds, "window_px": args.window,
         "elapsed_s": elapsed, "loadavg": load, "default_method": DEFAULT_METHOD,
-        "test_rmse_reduction_vs_pinv": gain, "test_de2000_default": de,
+        "test_rmse_reduction_vs_pinv": gains, "test_de2000_default": de,
         "goals": {"rmse_reduction": 0.30, "de2000": 1.2},
         "rows": [{"evaluation": k[0], "channels": int(k[1]), "method": k[2], **row.to_dict()}
                  for k, row in table.iterrows()],

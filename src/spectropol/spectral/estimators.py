@@ -19,14 +19,16 @@ normalised so a white patch reads ~1) of N chart patches -- and their reference 
     Markov (smooth-spectrum) prior, ``K_r = (1 - beta) R R^T / N + beta Q``; beta and the noise
     level sigma^2 are chosen by leave-one-out reflectance error on the training patches.
 
-Default (``DEFAULT_METHOD = "ridge"``), by measurement (``benchmarks/bench_spectral.py``,
-synthetic rig ``small``, 5 sessions, sensor noise, EARI + flat-field, 10 px windows): mean
-test-chart RMSE pinv 0.0428, ridge 0.0428, wiener 0.0427; leave-one-out RMSE pinv 0.0312,
-ridge 0.0299, wiener 0.0301; mean CIEDE2000 (test) pinv 1.89, ridge 1.93, wiener 1.93.
-Ridge is never worse in RMSE and wins where noise matters (LOO; 2 px windows: test 0.0455 vs
-0.0459); pinv keeps a ~2 % lower CIEDE2000.  The test-chart error is dominated by the
-chart-wide illumination difference between the two chart captures (one gain per chart removes
-it: RMSE 0.030, CIEDE2000 0.67-0.75 for every method), which no estimator of M can undo.
+Default (``DEFAULT_METHOD = "pinv"``), by measurement on the independent test chart
+(``benchmarks/bench_spectral.py``: synthetic rig ``small``, 5 sessions, sensor noise, EARI +
+flat-field, 10 px windows): mean test RMSE pinv 0.0428, ridge 0.0428, wiener 0.0427, mean
+CIEDE2000 pinv 1.89, ridge 1.93, wiener 1.93; on the independent sample session (fused cubes,
+27 test patches) pinv 0.065 / 2.87, ridge 0.069 / 3.10, wiener 0.068 / 3.07.  Regularisation
+wins only by leave-one-out on the training chart (rig: pinv 0.0312, ridge 0.0299, wiener
+0.0301) and with much noisier means (2 px windows: test 0.0459 vs ridge 0.0455), so the
+method's own estimator stays the default.  Test-chart error is dominated by the chart-wide
+illumination difference between the two chart captures (one gain per chart removes it: RMSE
+0.030, CIEDE2000 0.67-0.75 for every method), which no estimator of M can undo.
 
 ``fit_matrix`` / ``reconstruct`` are the public entry points; ``loo_predict`` gives honest
 leave-one-out predictions (hyper-parameters re-selected inside every fold).
@@ -46,7 +48,7 @@ from ..errors import InputError
 METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener")
 """Estimators selectable as ``spectral.method``."""
 
-DEFAULT_METHOD = "ridge"
+DEFAULT_METHOD = "pinv"
 """The project default (chosen by measurement on the synthetic rig, see the module docstring)."""
 
 RIDGE_GRID = np.logspace(-8, 0, 49)
