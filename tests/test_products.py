@@ -231,3 +231,18 @@ def test_peak_memory_grows_far_slower_than_the_36_band_cube(tmp_path):
     cube_growth = 2 * 36 * 4 * (h2 - h1) * w
     print(f"peak growth / cube growth = {(large - small) / cube_growth:.3f}")
     assert (large - small) < 0.25 * cube_growth, (large - small) / cube_growth
+
+
+def test_scene_inputs_follow_the_source(tmp_path):
+    from spectropol.workflow import Plan
+
+    pub = products.scene_inputs(Plan("published", tmp_path, {}), "pens")
+    assert pub["bg"] == str(tmp_path / "Data" / "bg_pens.tif")
+    assert pub["y"] == str(tmp_path / "Data" / "y_pens.tif")
+    assert pub["norm_factors"] == str(tmp_path / "Misc" / "norm_factors.mat")
+    assert set(pub) == {"bg", "y", "M_s", "norm_factors", "cmfs"}
+    raw = products.scene_inputs(Plan("raw", tmp_path, {}), "pens")
+    assert raw == {
+        "cube": "results/cubes/scenes/pens.zarr",
+        "matrix": "results/calibration/spectral/M.csv",
+    }

@@ -42,7 +42,7 @@ import pandas as pd
 import xarray as xr
 
 from .colour import ColourRecipe, cmfs, published_recipe, standard_recipe
-from .constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
+from .constants import ANGLES_DEG, CAMERAS, CHANNELS, WAVELENGTHS_NM
 from .errors import InputError
 from .io import atomic_path, read_zarr, write_png
 from .io.zarrio import COMPLETE_ATTR
@@ -114,6 +114,20 @@ def resolve_settings(cfg: Mapping[str, Any] | None, source: str) -> ProductSetti
 def product_paths(scene: str, root: str | Path = "results/products") -> dict[str, str]:
     """Output paths of one scene's products, keyed as in ``PRODUCT_FILES``."""
     return {key: str(Path(root) / scene / name) for key, name in PRODUCT_FILES.items()}
+
+
+def scene_inputs(plan: Any, scene: str) -> dict[str, str]:
+    """Inputs of rule ``scene_products`` for ``scene`` of a ``spectropol.workflow.Plan``:
+    the published pair + Misc files in published mode, else the fused cube and M.csv."""
+    if plan.source == "published":
+        from .io.published import data_path, misc_paths
+
+        inputs = {cam: str(data_path(plan.raw_dir, cam, scene)) for cam in CAMERAS}
+        return inputs | {k: str(v) for k, v in misc_paths(plan.raw_dir).items()}
+    return {
+        "cube": f"results/cubes/scenes/{scene}.zarr",
+        "matrix": "results/calibration/spectral/M.csv",
+    }
 
 
 def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) -> ColourRecipe:
