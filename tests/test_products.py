@@ -154,6 +154,8 @@ def test_settings_resolution():
     )
     auto = products.resolve_settings({"intensity": "auto", "recipe": None}, "raw")
     assert (auto.intensity, auto.recipe) == ("half_sum", "standard")
+    fitted = products.resolve_settings({"intensity": "auto"}, "synthetic", "i0_i90")
+    assert fitted.intensity == "i0_i90"  # auto follows the intensity M was fitted with
     given = products.resolve_settings({"intensity": "half_sum", "tile_rows": 64}, "published")
     assert (given.intensity, given.recipe, given.tile_rows) == ("half_sum", "published", 64)
     with pytest.raises(InputError, match="products.intensity"):

@@ -76,16 +76,20 @@ class ProductSettings:
     tile_rows: int = 256
 
 
-def resolve_settings(cfg: Mapping[str, Any] | None, source: str) -> ProductSettings:
+def resolve_settings(
+    cfg: Mapping[str, Any] | None, source: str, spectral_intensity: str | None = None
+) -> ProductSettings:
     """Settings from config ``products:``; missing / ``auto`` values follow the source.
 
-    In published mode ``auto`` means the published scripts (i0_i90, published recipe),
-    otherwise the method's text (half_sum, standard recipe).
+    In published mode ``auto`` means the published scripts (i0_i90, published recipe);
+    otherwise the intensity M was fitted with (``spectral_intensity``, default half_sum, the
+    method's text) and the standard recipe. An explicit intensity other than M's is logged.
     """
     cfg = dict(cfg or {})
     published = source == "published"
+    fitted = spectral_intensity or "half_sum"
     auto = {
-        "intensity": "i0_i90" if published else "half_sum",
+        "intensity": "i0_i90" if published else fitted,
         "recipe": "published" if published else "standard",
     }
     for key, value in auto.items():
@@ -108,6 +112,13 @@ def resolve_settings(cfg: Mapping[str, Any] | None, source: str) -> ProductSetti
         )
     if settings.tile_rows < 1:
         raise InputError("config products.tile_rows must be positive")
+    if not published and settings.intensity != fitted:
+        log.warning(
+            "products.intensity %s differs from spectral.intensity %s that M was fitted with: "
+            "reflectance scales differ",
+            settings.intensity,
+            fitted,
+        )
     return settings
 
 
@@ -617,15 +628,17 @@ def build_scene_products(
     products_cfg: Mapping[str, Any] | None,
     source: str,
     scene: str,
+    spectral_intensity: str | None = None,
 ) -> dict[str, Any]:
     """The ``scene_products`` rule: open the inputs of ``source`` mode and write the products.
 
     Published mode inputs: ``bg``, ``y``, ``M_s``, ``norm_factors``, ``cmfs`` (database files);
-    otherwise ``cube`` (fused cube zarr) and ``matrix`` (M.csv).
+    otherwise ``cube`` (fused cube zarr) and ``matrix`` (M.csv, fitted with
+    ``spectral_intensity``).
     """
     from .io import published
 
-    settings = resolve_settings(products_cfg, source)
+    settings = resolve_settings(products_cfg, source, spectral_intensity)
     if source == "published":
         misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
         scene_src: TileSource = published.PublishedScene(

@@ -24,6 +24,7 @@ rule scene_products:
     params:
         products=config.get("products", {}),
         source=PLAN.source,
+        spectral_intensity=config.get("spectral", {}).get("intensity"),
     script:
         "../scripts/scene_products.py"
 

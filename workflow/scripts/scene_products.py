@@ -12,5 +12,6 @@ summary = build_scene_products(
     sm.params.products,
     sm.params.source,
     sm.wildcards.scene,
+    sm.params.spectral_intensity,
 )
 logging.info("scene %s: %s", sm.wildcards.scene, summary)
