@@ -2,11 +2,13 @@
 
 A session fixture starts SLURM on localhost through `.ci/slurm_up.sh` (installing slurm-wlm
 and munge when missing) and stops what it started through `.ci/slurm_down.sh`. The workflow
-then runs twice into fresh working directories (`--directory`, so the checkout's results/ is
-untouched): with `--profile profiles/slurm` (every job submitted with sbatch) and, at the same
-time, with `--profile profiles/local`. Products are compared by content: arrays of zarr stores,
-pixels of PNG/TIFF pages, parsed CSV/JSON, bytes of anything else; logs and benchmarks are
-excluded. Without SLURM the test skips, unless CI_REQUIRE_SLURM=1, where it fails.
+and package are copied to a temporary snapshot (both runs see the same code even while the
+checkout is edited), then the workflow runs twice, concurrently, into fresh working
+directories (`--directory`; the checkout's results/ is untouched): with `--profile
+profiles/slurm` (every job submitted with sbatch) and with `--profile profiles/local`.
+Products are compared by content: arrays of zarr stores, pixels of PNG/TIFF pages, parsed
+CSV/JSON, bytes of anything else; logs and benchmarks are excluded. Without SLURM the test
+skips, unless CI_REQUIRE_SLURM=1, where it fails.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -30,7 +33,8 @@ import xarray as xr
 REPO = Path(__file__).resolve().parents[1]
 # What both runs build; switch to ("all",) once every stage has landed.
 TARGETS: tuple[str, ...] = ("simulate",)
-CONFIG = REPO / "config" / "small.yaml"
+CONFIG = Path("config", "small.yaml")
+SNAPSHOT = ("Snakefile", "workflow", "config", "profiles", "src")
 RUN_TIMEOUT_S = 900
 # Path parts whose files are run records, not products.
 VOLATILE_PARTS = {"logs", "benchmarks", ".snakemake"}
@@ -141,13 +145,27 @@ def slurm_cluster():
         subprocess.run(["bash", str(REPO / ".ci" / "slurm_down.sh")], check=True, timeout=60)
 
 
-def _snakemake(workdir: Path, profile: str, *extra: str) -> list[str]:
+def _snapshot(dest: Path) -> Path:
+    """Copy the workflow and package to ``dest``: both runs then see the same code, even while
+    the checkout is being edited (the package is imported from here through PYTHONPATH)."""
+    skip = shutil.ignore_patterns("__pycache__", "*.egg-info", ".snakemake")
+    dest.mkdir(parents=True)
+    for name in SNAPSHOT:
+        src = REPO / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=skip)
+        else:
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _snakemake(code: Path, workdir: Path, profile: str, *extra: str) -> list[str]:
     return [
         sys.executable, "-m", "snakemake",
-        "-s", str(REPO / "Snakefile"),
+        "-s", str(code / "Snakefile"),
         "--directory", str(workdir),
-        "--configfile", str(CONFIG),
-        "--profile", str(REPO / "profiles" / profile),
+        "--configfile", str(code / CONFIG),
+        "--profile", str(code / "profiles" / profile),
         *extra, *TARGETS,
     ]  # fmt: skip
 
@@ -175,15 +193,17 @@ def _failure(log: str) -> str:
 @pytest.mark.filterwarnings("ignore:Object at .snakemake_timestamp:UserWarning")
 def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     """Every job goes through sbatch, and the products equal those of a local run."""
+    code = _snapshot(tmp_path / "code")
     env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
-    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(code / "src"), env.get("PYTHONPATH", "")])
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     # concurrently: the SLURM run mostly waits on the executor's status polls
     with ThreadPoolExecutor(2) as pool:
         cluster_run = pool.submit(
-            _timed_run, _snakemake(slurm_dir, "slurm", "--slurm-keep-successful-logs"), env
+            _timed_run, _snakemake(code, slurm_dir, "slurm", "--slurm-keep-successful-logs"), env
         )
-        local_run = pool.submit(_timed_run, _snakemake(local_dir, "local"), env)
+        local_run = pool.submit(_timed_run, _snakemake(code, local_dir, "local"), env)
         (cluster, t_cluster), (local, t_local) = cluster_run.result(), local_run.result()
     assert local.returncode == 0, (local.stdout + local.stderr)[-5000:]
     assert cluster.returncode == 0, _failure(cluster.stdout + cluster.stderr)
