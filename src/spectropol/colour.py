@@ -60,8 +60,7 @@ class ColourRecipe:
         """Divisor of XYZ: its finite maximum over the image, or 1 (standard recipe)."""
         if not self.normalise_by_max:
             return 1.0
-        finite = xyz[np.isfinite(xyz)]
-        peak = float(finite.max()) if finite.size else np.nan
+        peak = float(np.max(xyz, where=np.isfinite(xyz), initial=-np.inf))
         if not peak > 0:
             raise ValueError(f"XYZ maximum is {peak}; the image has no positive colour signal")
         return peak
@@ -132,8 +131,8 @@ def _srgb8_lut() -> np.ndarray:
 
 def encode_srgb8(linear: np.ndarray) -> np.ndarray:
     """8-bit sRGB from linear sRGB (any shape): clip to [0, 1], OETF, round; NaN -> 0."""
-    idx = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
+    idx = np.fmax(np.asarray(linear, dtype=np.float32), np.float32(0.0))  # fmax: NaN -> 0
+    np.fmin(idx, np.float32(1.0), out=idx)
     idx *= np.float32(_LUT_SIZE - 1)
     idx += np.float32(0.5)
-    idx[np.isnan(idx)] = 0.0
     return _srgb8_lut()[idx.astype(np.uint16)]

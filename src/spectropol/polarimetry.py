@@ -62,19 +62,22 @@ def dolp_aolp(
     s0: np.ndarray, s1: np.ndarray, s2: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(DoLP in 1, AoLP in deg in [-90, 90), defined mask); NaN where S0 <= 0 or not finite."""
-    with np.errstate(invalid="ignore", over="ignore"):
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         return _dolp_aolp(s0, s1, s2, np.hypot(s1, s2))
 
 
 def _dolp_aolp(
     s0: np.ndarray, s1: np.ndarray, s2: np.ndarray, pol: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    with np.errstate(invalid="ignore", divide="ignore"):
-        defined = (s0 > 0) & np.isfinite(s0) & np.isfinite(pol)
-    dolp = np.divide(pol, s0, out=np.full(s0.shape, np.nan, np.float32), where=defined)
-    aolp = np.arctan2(s2, s1) * np.float32(90.0 / np.pi)  # 0.5 * atan2 in deg
-    aolp = np.where(aolp >= AOLP_RANGE_DEG[1], aolp - np.float32(180.0), aolp)  # +90 -> -90
-    aolp = np.where(defined, aolp, np.float32(np.nan))
+    defined = np.asarray(s0 > 0)
+    defined &= np.isfinite(s0 + pol)  # both finite
+    undefined = ~defined
+    dolp = np.asarray(pol / s0, dtype=np.float32)
+    np.copyto(dolp, np.float32(np.nan), where=undefined)
+    aolp = np.asarray(np.arctan2(s2, s1), dtype=np.float32)
+    aolp *= np.float32(90.0 / np.pi)  # 0.5 * atan2 in deg
+    aolp[aolp >= AOLP_RANGE_DEG[1]] -= np.float32(180.0)  # atan2 = +pi maps to -90
+    np.copyto(aolp, np.float32(np.nan), where=undefined)
     return dolp, aolp, defined
 
 
@@ -83,7 +86,7 @@ def stokes_from_angles(
 ) -> Stokes:
     """All polarization quantities from the four polarizer-angle intensities (same shape)."""
     i0, i45, i90, i135 = (np.asarray(a, dtype=np.float32) for a in (i0, i45, i90, i135))
-    with np.errstate(invalid="ignore", over="ignore"):  # inf/NaN inputs propagate silently
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):  # inf/NaN propagate
         s0 = total_intensity(i0, i45, i90, i135, mode)
         s1 = i0 - i90
         s2 = i45 - i135
