@@ -8,25 +8,32 @@ match at s = 2 or 4) and return full-resolution disparity (px, float32, NaN = un
 ``sgbm`` - the method's semi-global matching on the grey (G 0 deg) images stretched to 8 bit,
 OpenCV's own uniqueness, left-right (``disp12MaxDiff``) and speckle checks, upsampled.
 
-``robust`` (default) - the same optimiser on inputs that survive a change of spectral band:
+``robust`` (default) - several SGBM passes on inputs with different invariances, strict
+confidence tests, and edge-anchored filling:
 
-1. each image is *locally normalised*: ``n = (I - mean_w(I)) / std_w(I)`` over a
-   ``norm_window`` box, so gain, offset and slowly varying shading differences vanish;
-2. the matching channels are *sign-free*: ``|n|`` (weight 2) and the edge strength ``|grad n|``
-   (weight 1), each normalised again.  Where an edge's contrast flips between the filters ``n``
-   inverts but ``|n|`` and ``|grad n|`` do not, so the SGBM cost keeps its minimum at the true
-   shift (on a fully inverted texture, matching ``n`` loses ~20 % of the pixels; these lose none);
-3. SGBM runs left->right and right->left (mirrored images); pixels failing the left-right check
-   (> ``lr_tol_px``), low-texture pixels (``std_w(I)`` below ``min_contrast`` of the image
-   median) and small speckles are rejected;
-4. confidence-aware hole filling: a run of rejected pixels along a row or column is filled by
-   linear interpolation only when it is short (<= ``max_fill_px``) and the valid disparities at
-   both ends agree within ``fill_tol_px`` - i.e. inside a smooth surface, never across an
-   occlusion edge;
-5. at s > 1 the upsampled disparity is refined at full resolution: the normalised images are
-   compared at ``d0 + k`` (k = -s..s) with a windowed ZNCC whose absolute value is used (again
-   invariant to contrast sign), and a parabola through the best score and its neighbours gives
-   the sub-pixel value.
+1. passes (``passes``, in order; each fills only the pixels the earlier ones left unknown):
+   ``raw`` - the grey image itself (most precise where both filters see the same contrast);
+   ``eq`` - histogram-equalised grey levels (ranks: monotone gain, offset and gamma differences
+   between the filters vanish), ``|n|`` and ``|grad I|``; ``free`` - only sign-free channels
+   (``|n|``, ``|grad I|`` twice), for regions whose contrast is inverted as a whole.  ``n`` is
+   the locally normalised image ``(I - mean_9) / (std_9 + median std)``; ``|n|`` and the
+   Gaussian-gradient magnitude keep an edge's place and strength when its contrast flips;
+2. every pass runs left->right and right->left (mirrored images) with stronger smoothness
+   (``smooth`` = P1, P2 per channel and block pixel; 16, 96) and keeps a pixel only when the two
+   agree within ``lr_tol_px``;
+3. a pixel is kept only if its 7 x 7 local std exceeds ``texture_snr`` times the image noise
+   (MAD of the Laplacian) - flat-region matches are guesses - and speckles (connected blobs
+   < ``speckle_px``) are removed;
+4. confidence-aware hole filling: a run of unknown pixels along a row, then a column, is filled
+   by linear interpolation only when both ends are known and agree within ``fill_tol_px +
+   0.05 * run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
+   ``max_fill_frac`` of the width are fillable, the rest stays NaN;
+5. the result (SGBM's 1/16-px sub-pixel values) is upsampled to full resolution.
+
+On the synthetic scenes (large flat colour regions, contrast flips) steps 3-4 raise the fraction
+of correct pixels most.  Tried and dropped: SGBM on locally normalised, rank or census-like
+inputs alone (amplify noise in flat regions), and a full-resolution ZNCC sub-pixel refinement
+(raised the 2-px error rate at full size).
 """
 
 from __future__ import annotations
@@ -79,41 +86,55 @@ def to_uint8(img: np.ndarray, lo_pct: float = 0.5, hi_pct: float = 99.5) -> np.n
     return np.clip(out, 0, 255).astype(np.uint8)
 
 
-def local_normalise(img: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(I - mean) / std`` over a ``window`` box, and the local std (both float32)."""
+def local_normalise(
+    img: np.ndarray, window: int, floor: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(I - mean) / (std + floor * median(std))`` over a ``window`` box, and the local std.
+
+    The floor keeps flat, noisy regions near 0 instead of amplifying their noise to unit size.
+    """
     k = (window, window)
     mean = cv2.boxFilter(img, cv2.CV_32F, k)
     var = cv2.boxFilter(img * img, cv2.CV_32F, k) - mean * mean
     std = np.sqrt(np.maximum(var, 0))
-    eps = 1e-3 * float(np.median(std)) + 1e-12
+    eps = floor * float(np.median(std)) + 1e-12
     return (img - mean) / (std + eps), std
 
 
-def robust_features(img: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sign-free 3-channel uint8 matching image (|n|, |n|, |grad n|) and the local std of img.
+def robust_features(img: np.ndarray, window: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """Two 3-channel uint8 matching images: (eq, |n|, |grad|) and the sign-free (|n|, |grad| x2).
 
-    ``|n|`` is weighted twice (it carries the texture), ``|grad n|`` once (it pins edges).
+    ``eq``: histogram-equalised grey levels (ranks: monotone gain, offset and gamma differences
+    between the filters vanish).  ``|n|``: magnitude of the locally normalised image (noise floor
+    = median local std).  ``|grad|``: Gaussian-gradient magnitude.  The last two are sign-free,
+    so an edge or texture whose contrast flips between the filters keeps its shape.
     """
-    n, std = local_normalise(img, window)
-    mag, _ = local_normalise(np.abs(n), window)
-    smooth = cv2.GaussianBlur(n, (0, 0), 1.0)
+    eq = cv2.equalizeHist(to_uint8(img))
+    n, _ = local_normalise(img, window, 1.0)
+    mag, _ = local_normalise(np.abs(n), window, 1.0)
+    mag8 = np.clip(mag * 50 + 128, 0, 255).astype(np.uint8)
+    smooth = cv2.GaussianBlur(img, (0, 0), 1.0)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
-    edge, _ = local_normalise(np.sqrt(gx * gx + gy * gy), window)
-    mag8 = np.clip(mag * 40 + 128, 0, 255)
-    feats = np.stack([mag8, mag8, np.clip(edge * 40 + 128, 0, 255)], -1)
-    return feats.astype(np.uint8), std
+    edge = to_uint8(np.sqrt(gx * gx + gy * gy))
+    return np.stack([eq, mag8, edge], -1), np.stack([mag8, edge, edge], -1)
+
+
+def noise_sigma(img: np.ndarray) -> float:
+    """Robust noise estimate: MAD of the 3x3 Laplacian, scaled to one pixel's std."""
+    lap = cv2.Laplacian(img, cv2.CV_32F)
+    return float(1.4826 * np.median(np.abs(lap)) / np.sqrt(20.0)) + 1e-12
 
 
 def _sgbm(
-    left: np.ndarray, right: np.ndarray, d_min: int, n_disp: int, block: int, channels: int
+    d_min: int, n_disp: int, block: int, channels: int, smooth: tuple[int, int]
 ) -> cv2.StereoSGBM:
     return cv2.StereoSGBM_create(
         minDisparity=d_min,
         numDisparities=n_disp,
         blockSize=block,
-        P1=8 * channels * block * block,
-        P2=32 * channels * block * block,
+        P1=smooth[0] * channels * block * block,
+        P2=smooth[1] * channels * block * block,
         disp12MaxDiff=1,
         uniquenessRatio=10,
         speckleWindowSize=100,
@@ -141,12 +162,13 @@ def _match(
     s: int,
     block: int,
     both: bool,
+    smooth: tuple[int, int] = (8, 32),
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """SGBM at the matching scale: left disparity and (if ``both``) right disparity, px."""
     d_min, n_disp = _range_at(search, s)
     pad = d_min + n_disp  # pad left so every disparity of the range has a source column
     channels = 1 if left8.ndim == 2 else left8.shape[2]
-    sgbm = _sgbm(left8, right8, d_min, n_disp, block, channels)
+    sgbm = _sgbm(d_min, n_disp, block, channels, smooth)
     widths = [(0, 0), (pad, 0)] + ([(0, 0)] if left8.ndim == 3 else [])
     dl = _to_float(
         sgbm.compute(np.pad(left8, widths, mode="edge"), np.pad(right8, widths, mode="edge"))[
@@ -173,7 +195,7 @@ def lr_check(dl: np.ndarray, dr: np.ndarray, tol: float) -> np.ndarray:
     return inside & (np.abs(back - dl) <= tol)
 
 
-def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float) -> np.ndarray:
+def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float, slope: float) -> np.ndarray:
     """Fill NaN runs along axis 1 between agreeing valid ends (see module doc, step 4)."""
     h, w = d.shape
     valid = np.isfinite(d)
@@ -181,21 +203,22 @@ def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float) -> np.ndarray:
     left_i = np.maximum.accumulate(idx, axis=1)
     idx_r = np.where(valid, np.arange(w)[None, :], w)
     right_i = np.minimum.accumulate(idx_r[:, ::-1], axis=1)[:, ::-1]
-    ok = (~valid) & (left_i >= 0) & (right_i < w) & (right_i - left_i - 1 <= max_len)
+    run = right_i - left_i - 1
+    ok = (~valid) & (left_i >= 0) & (right_i < w) & (run <= max_len)
     li, ri = np.clip(left_i, 0, w - 1), np.clip(right_i, 0, w - 1)
     dl = np.take_along_axis(d, li, axis=1)
     dr = np.take_along_axis(d, ri, axis=1)
-    ok &= np.abs(dl - dr) <= tol
+    ok &= np.abs(dl - dr) <= tol + slope * run
     t = (np.arange(w)[None, :] - li) / np.maximum(ri - li, 1)
     out = d.copy()
     out[ok] = (dl + (dr - dl) * t)[ok]
     return out
 
 
-def fill_holes(d: np.ndarray, max_len: int, tol: float) -> np.ndarray:
-    """Confidence-aware hole filling along rows, then columns."""
-    out = _fill_runs_1d(d, max_len, tol)
-    return _fill_runs_1d(out.T, max_len, tol).T
+def fill_holes(d: np.ndarray, max_len: int, tol: float, slope: float = 0.05) -> np.ndarray:
+    """Confidence-aware hole filling along rows, then columns (module doc, step 4)."""
+    out = _fill_runs_1d(d, max_len, tol, slope)
+    return _fill_runs_1d(out.T, max_len, tol, slope).T
 
 
 def filter_speckles(d: np.ndarray, max_size: int, max_diff: float) -> np.ndarray:
@@ -218,48 +241,6 @@ def upsample(d: np.ndarray, shape: tuple[int, int], s: int) -> np.ndarray:
     return up.astype(np.float32)
 
 
-def _shift(img: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """``img`` sampled at (x - d, y): the right image warped onto the left grid."""
-    h, w = d.shape
-    mx = np.arange(w, dtype=np.float32)[None, :] - d
-    my = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w))
-    return cv2.remap(
-        img,
-        mx.astype(np.float32),
-        np.ascontiguousarray(my),
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-
-
-def refine(
-    left_n: np.ndarray, right_n: np.ndarray, d0: np.ndarray, radius: int, window: int
-) -> np.ndarray:
-    """Full-resolution refinement of ``d0`` by |ZNCC| over offsets -radius..radius (step 5)."""
-    k = (window, window)
-    base = np.nan_to_num(d0, nan=0.0).astype(np.float32)
-    lm = cv2.boxFilter(left_n, cv2.CV_32F, k)
-    lv = np.maximum(cv2.boxFilter(left_n * left_n, cv2.CV_32F, k) - lm * lm, 1e-6)
-    scores = []
-    for off in range(-radius, radius + 1):
-        r = _shift(right_n, base + off)
-        rm = cv2.boxFilter(r, cv2.CV_32F, k)
-        rv = np.maximum(cv2.boxFilter(r * r, cv2.CV_32F, k) - rm * rm, 1e-6)
-        cov = cv2.boxFilter(left_n * r, cv2.CV_32F, k) - lm * rm
-        scores.append(np.abs(cov) / np.sqrt(lv * rv))
-    sc = np.stack(scores)
-    best = np.argmax(sc, axis=0)
-    inner = np.clip(best, 1, 2 * radius - 1)
-    c0 = np.take_along_axis(sc, inner[None] - 1, 0)[0]
-    c1 = np.take_along_axis(sc, inner[None], 0)[0]
-    c2 = np.take_along_axis(sc, inner[None] + 1, 0)[0]
-    denom = c0 - 2 * c1 + c2
-    frac = np.where(denom < -1e-9, 0.5 * (c0 - c2) / np.where(denom < -1e-9, denom, -1), 0.0)
-    frac = np.clip(frac, -0.5, 0.5)
-    out = base + (inner - radius).astype(np.float32) + frac.astype(np.float32)
-    return np.where(np.isfinite(d0), out, np.nan).astype(np.float32)
-
-
 def disparity(
     left: np.ndarray,
     right: np.ndarray,
@@ -268,18 +249,19 @@ def disparity(
     search: tuple[float, float],
     scale: int | None = None,
     block: int = 5,
-    norm_window: int = 9,
     lr_tol_px: float = 1.0,
-    min_contrast: float = 0.05,
-    max_fill_px: int = 24,
+    texture_snr: float = 5.0,
+    max_fill_frac: float = 0.33,
     fill_tol_px: float = 2.0,
     speckle_px: int = 150,
+    smooth: tuple[int, int] = (16, 96),
+    passes: tuple[str, ...] = ("raw", "eq", "free"),
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
     ``search`` = (min, max) disparity px at full resolution (:func:`rectify.search_range`);
-    ``scale`` overrides the matching reduction.  Hole sizes and tolerances are in px at the
-    matching scale.
+    ``scale`` overrides the matching reduction.  Tolerances are px at the matching scale;
+    holes up to ``max_fill_frac`` of the width are fillable.
     """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
@@ -291,15 +273,17 @@ def disparity(
     if name == "sgbm":
         dl, _ = _match(to_uint8(lo), to_uint8(ro), search, s, block, both=False)
         return upsample(dl, left.shape, s)
-    lf, lstd = robust_features(lo, norm_window)
-    rf, _ = robust_features(ro, norm_window)
-    dl, dr = _match(lf, rf, search, s, block, both=True)
-    ok = lr_check(dl, dr, lr_tol_px) & (lstd > min_contrast * float(np.median(lstd)))
-    d = filter_speckles(np.where(ok, dl, np.nan), speckle_px, 1.0)
-    d = fill_holes(d, max_fill_px, fill_tol_px)
-    d = upsample(d, left.shape, s)
-    if s > 1:
-        ln, _ = local_normalise(fill_nan(left), norm_window * s)
-        rn, _ = local_normalise(fill_nan(right), norm_window * s)
-        d = refine(ln, rn, d, radius=s, window=2 * s + 1)
-    return d
+    (la, lb), (ra, rb) = robust_features(lo), robust_features(ro)
+    d = np.full(lo.shape, np.nan, np.float32)
+    feats = {"raw": (to_uint8(lo), to_uint8(ro)), "eq": (la, ra), "free": (lb, rb)}
+    for k in passes:  # later passes fill what earlier ones reject
+        lf, rf = feats[k]
+        dl, dr = _match(lf, rf, search, s, block, both=True, smooth=smooth)
+        d = np.where(np.isfinite(d), d, np.where(lr_check(dl, dr, lr_tol_px), dl, np.nan))
+    std = np.sqrt(
+        np.maximum(cv2.boxFilter(lo * lo, -1, (7, 7)) - cv2.boxFilter(lo, -1, (7, 7)) ** 2, 0)
+    )
+    d = np.where(std > texture_snr * noise_sigma(lo), d, np.nan)
+    d = filter_speckles(d, speckle_px, 1.0)
+    d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
+    return upsample(d, left.shape, s)

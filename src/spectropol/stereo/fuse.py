@@ -1,7 +1,8 @@
 """Fusion of the two cameras' 12-channel cubes into one 24-channel cube on the left grid.
 
-1. The left cube is rectified (R1/P1).  Disparity is computed on the rectified pair of the G
-   channel (``sgbm``: G 0 deg; ``robust``: G averaged over the four angles, i.e. S0 / 2).
+1. The left cube is rectified (R1/P1).  Disparity is computed on the rectified pair of the
+   G 0 deg channel by either method (on the synthetic scenes G 0 deg matched better than G
+   averaged over the angles).
 2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
    is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
    (x - d, y) <- raw right pixel), so no image is interpolated twice.
@@ -11,7 +12,8 @@
    (occluded, unmatched and masked pixels are False).
 
 The channel order is always CHANNELS (R_bg G_bg B_bg R_y G_y B_y); the camera roles only choose
-the reference grid.  Channels are processed four at a time into the output (bounded memory).
+the reference grid.  Each camera's 12 channels are resampled in one ``cv2.remap`` call; peak
+memory is about five full-size cubes (input pair, rectified left, warped right, output).
 """
 
 from __future__ import annotations
@@ -122,13 +124,12 @@ def fuse(
     name = method or DEFAULT_METHOD
     g = COLOURS.index("G")
     search = search_range(p, depth_range_mm)
-    rect_g_l = rectify(left[:, :, g], p, "left")
+    rect_l = rectify(left, p, "left")
+    del left
+    rect_g_l = rect_l[:, :, g]
     if disparity_map is None:
-        rect_g_r = rectify(right[:, :, g], p, "right")
-        if name == "sgbm":
-            d = disparity(rect_g_l[..., 0], rect_g_r[..., 0], "sgbm", search=search, **disparity_kw)
-        else:
-            d = disparity(rect_g_l.mean(-1), rect_g_r.mean(-1), name, search=search, **disparity_kw)
+        rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right")
+        d = disparity(rect_g_l[..., 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
         del rect_g_r
     else:
         d = np.asarray(disparity_map, np.float32)
@@ -146,14 +147,11 @@ def fuse(
     valid &= remap(valid_r.astype(np.float32), mx, my) > 0.999
     valid &= np.isfinite(d)
     out = np.empty((len(CHANNELS), len(ANGLES_DEG), r1 - r0, c1 - c0), np.float32)
-    for cam, arr, side in ((p.left, left, "left"), (p.right, right, "right")):
+    h, w = p.shape
+    warped_r = remap(right.reshape(h, w, -1), mx, my).reshape(h, w, len(COLOURS), -1)
+    for cam, rect in ((p.left, rect_l), (p.right, warped_r)):
         first = CHANNELS.index(channel_labels(cam)[0])
-        for ci in range(len(COLOURS)):
-            if side == "left":
-                chunk = rectify(arr[:, :, ci], p, "left")[crop]
-            else:
-                chunk = remap(np.ascontiguousarray(arr[:, :, ci]), mx, my)[crop]
-            out[first + ci] = np.moveaxis(chunk, -1, 0)
+        out[first : first + len(COLOURS)] = np.moveaxis(rect[crop], (2, 3), (0, 1))
     d_crop, v_crop = d[crop], valid[crop]
     units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")
     return xr.Dataset(

@@ -2,7 +2,7 @@
 
 Rectification resamples each camera's image onto the common rectified grid
 (``cv2.initUndistortRectifyMap`` with R1/P1 for the left camera, R2/P2 for the right one, then
-``cv2.remap``, bilinear).  Any number of channels is remapped, four at a time (a cube
+``cv2.remap``, bilinear).  All channels go through one ``cv2.remap`` call (a cube
 (H, W, 3, 4) is viewed as (H, W, 12)).  Pixels mapped from outside the source image become
 NaN, and NaN (invalid) source pixels spread to the rectified pixels they touch.
 
@@ -59,7 +59,7 @@ def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
 def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
     """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
 
-    Trailing dims are flattened into channels, remapped four at a time and restored.
+    Trailing dims are flattened into channels (one ``cv2.remap`` call) and restored.
     """
     h, w = params.shape
     if image.shape[:2] != (h, w):
@@ -67,9 +67,7 @@ def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.n
     mx, my = rectify_maps(params, side)
     trailing = image.shape[2:]
     flat = np.ascontiguousarray(image, dtype=np.float32).reshape(h, w, -1)
-    chunks = [remap(flat[..., i : i + 4], mx, my) for i in range(0, flat.shape[2], 4)]
-    out = np.concatenate([c.reshape(h, w, -1) for c in chunks], axis=2)
-    return out.reshape(h, w, *trailing)
+    return remap(flat, mx, my).reshape(h, w, *trailing)
 
 
 def rectify_mask(mask: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:

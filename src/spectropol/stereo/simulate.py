@@ -156,6 +156,16 @@ def shifted_pair(image: np.ndarray, disparity_px: int) -> tuple[np.ndarray, np.n
     return image, right
 
 
+def patchwork(shape: tuple[int, int], seed: int = 0, patch_px: int = 24) -> np.ndarray:
+    """Flat colour patches (random levels 0.1..0.9, ``patch_px`` squares) plus weak detail."""
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    levels = rng.uniform(0.1, 0.9, (h // patch_px + 1, w // patch_px + 1)).astype(np.float32)
+    blocks = np.kron(levels, np.ones((patch_px, patch_px), np.float32))[:h, :w]
+    blocks = cv2.GaussianBlur(blocks, (0, 0), 0.8)
+    return blocks + 0.04 * (texture(shape, seed + 7) - 0.5)
+
+
 def layered_pair(
     shape: tuple[int, int],
     d_back: float,
@@ -163,29 +173,31 @@ def layered_pair(
     flip: bool = True,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Rectified pair of a textured background and a front rectangle, with truth.
+    """Rectified pair of a background and a front rectangle of colour patches, with truth.
 
-    The front rectangle's texture is contrast-inverted in the right image when ``flip``
-    (a colour edge seen through two filters).  Returns left, right, true left disparity (px) and
-    the occlusion mask (left pixels not visible in the right image).
+    When ``flip``, the front rectangle's patch levels are inverted in the right image (colour
+    edges whose contrast flips between the two filters); the background changes only by a gain
+    and offset.  Returns left, right, true left disparity (px) and the occlusion mask (left
+    pixels not visible in the right image).
     """
     h, w = shape
-    tex_b = texture((h, w + int(d_front) + 8), seed)
-    tex_f = texture((h, w + int(d_front) + 8), seed + 1, sigma=2.0)
+    wide = (h, w + int(d_front) + 8)
+    tex_b = patchwork(wide, seed)
+    tex_f = patchwork(wide, seed + 1, patch_px=18)
+    detail_f = 0.04 * (texture(wide, seed + 9) - 0.5)
     y0, y1, x0, x1 = h // 4, 3 * h // 4, int(w * 0.45), int(w * 0.8)
     xs = np.arange(w, dtype=np.float32)
+    ys = np.ascontiguousarray(np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)))
+
+    def sample(img: np.ndarray, shift: float) -> np.ndarray:
+        xb = np.ascontiguousarray(np.broadcast_to(xs + shift, (h, w)))
+        return cv2.remap(img, xb, ys, cv2.INTER_LINEAR)
 
     def view(shift_back: float, shift_front: float, inverted: bool) -> tuple:
-        xb = np.broadcast_to(xs + shift_back, (h, w))
-        xf = np.broadcast_to(xs + shift_front, (h, w))
-        ys = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w))
-        back = cv2.remap(
-            tex_b, np.ascontiguousarray(xb), np.ascontiguousarray(ys), cv2.INTER_LINEAR
-        )
-        front = cv2.remap(
-            tex_f, np.ascontiguousarray(xf), np.ascontiguousarray(ys), cv2.INTER_LINEAR
-        )
-        front = 1 - front if inverted else front
+        back = sample(tex_b, shift_back)
+        base = sample(tex_f - detail_f, shift_front)
+        front = (1 - base if inverted else base) + sample(detail_f, shift_front)
+        xf = xs[None, :] + shift_front
         in_front = (xf >= x0) & (xf < x1) & (ys >= y0) & (ys < y1)
         return np.where(in_front, front, back).astype(np.float32), in_front
 
@@ -193,9 +205,8 @@ def layered_pair(
     right, _ = view(d_back, d_front, flip)
     right = 0.7 * right + 0.1  # a gain and offset change between the filters
     truth = np.where(front_l, d_front, d_back).astype(np.float32)
-    # background pixels at x whose right-image position falls on the front object
     xr = xs[None, :] - truth  # right-image column of each left pixel
-    hidden = (xr + d_front >= x0) & (xr + d_front < x1) & ~front_l
-    hidden &= (np.arange(h)[:, None] >= y0) & (np.arange(h)[:, None] < y1)
+    rows = (np.arange(h)[:, None] >= y0) & (np.arange(h)[:, None] < y1)
+    hidden = (xr + d_front >= x0) & (xr + d_front < x1) & ~front_l & rows
     occluded = hidden | (xr < 0)
     return left, right, truth, occluded

@@ -1,0 +1,240 @@
+"""Stereo benchmark on the synthetic rig: calibration accuracy and disparity quality.
+
+    python benchmarks/bench_stereo.py [--size small|full] [--views 14] [--scenes 4]
+
+Renders the synthetic checkerboard views and scenes (``spectropol.synth``, noisy raw frames),
+demosaics them with the project default and flat-fields them ideally (dark level and the true
+vignetting), then measures, against the rig's true K, D, R, T:
+
+* calibration: RMS reprojection error, focal length (%), principal point (px), baseline (%),
+  and the rectified row error of held-out points (true 3-D points over the left image at
+  400..900 mm, projected by the true rig, rectified with the estimate; mean and 95th pct);
+* per scene, for ``sgbm`` and the default in the same run: bad-1px and bad-2px rates over the
+  non-occluded pixels with an estimate (pixels whose true depth lies outside the configured
+  ``stereo.depth_range_mm`` are not scored; e.g. the table's near edge), density (estimated / non-occluded), the dense score
+  (fraction of non-occluded pixels estimated within 2 px: missing counts as bad), and seconds per
+  pair for ``fuse`` (rectify + disparity + warp of all 24 channels).
+
+True disparity lives on the rectified-left grid of the *estimated* calibration: each rectified
+pixel's raw-left source and true depth give a 3-D point, the true rig projects it into the right
+camera, and the estimated rectification of that point gives x_right.  A pixel is occluded when
+the right camera's true depths around that point (3 x 3 pixels) do not bracket its depth
+there (0.5 % tolerance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from spectropol.demosaic import demosaic_array
+from spectropol.stereo import calibrate, fuse, rectify_points
+from spectropol.stereo.board import board_from_rig
+from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps
+from spectropol.synth import make_capture, make_rig, render_capture, scene_names, session_plan
+
+OUT = Path(__file__).parent / "out" / "stereo.json"
+METHODS = ("sgbm", "robust")
+DEPTH_RANGE_MM = (350.0, 1000.0)
+"""config stereo.depth_range_mm default; pixels whose true depth lies outside are not scored."""
+
+
+def flat_cube(rendered) -> np.ndarray:
+    """Demosaicked, ideally flat-fielded cube (H, W, 3, 4) of one rendered frame."""
+    cube = demosaic_array(rendered.raw, None, rendered.layout, 12)
+    return (cube - np.float32(rendered.dark_level)) / rendered.vignetting[..., None, None]
+
+
+def calibration_metrics(rig, params, n_points: int = 4000, seed: int = 1) -> dict:
+    """Errors of the estimated calibration against the true rig (see module doc)."""
+    lc, rc = rig.cameras[rig.left], rig.cameras[rig.right]
+    out = {"rms_px": params.rms}
+    for tag, k_est, cam in (("left", params.K1, lc), ("right", params.K2, rc)):
+        out[f"focal_err_pct_{tag}"] = float(
+            100 * np.abs(np.diag(k_est)[:2] / np.diag(cam.K)[:2] - 1).max()
+        )
+        out[f"pp_err_px_{tag}"] = float(np.abs(k_est[:2, 2] - cam.K[:2, 2]).max())
+    out["baseline_err_pct"] = float(100 * abs(np.linalg.norm(params.T) / np.linalg.norm(rig.T) - 1))
+    rot_err = cv2.Rodrigues(params.R @ rig.R.T)[0]
+    out["rotation_err_deg"] = float(np.rad2deg(np.linalg.norm(rot_err)))
+    w, h = params.image_size
+    rng = np.random.default_rng(seed)
+    uv = rng.uniform([0, 0], [w - 1, h - 1], (n_points, 2))
+    rays = cv2.undistortPoints(uv.reshape(-1, 1, 2), lc.K, lc.D, criteria=UNDISTORT_CRITERIA)
+    z = rng.uniform(400, 900, n_points)
+    pts = np.column_stack([rays.reshape(-1, 2) * z[:, None], z])
+    uv_r, _ = cv2.projectPoints(pts, cv2.Rodrigues(rig.R)[0], rig.T, rc.K, rc.D)
+    uv_r = uv_r.reshape(-1, 2)
+    seen = ((uv_r >= 0) & (uv_r <= [w - 1, h - 1])).all(1)
+    dy = np.abs(
+        rectify_points(uv[seen], params, "left")[:, 1]
+        - rectify_points(uv_r[seen], params, "right")[:, 1]
+    )
+    out["row_err_mean_px"] = float(dy.mean())
+    out["row_err_p95_px"] = float(np.percentile(dy, 95))
+    return out
+
+
+def true_disparity(rig, params, depth_left, depth_right) -> tuple[np.ndarray, np.ndarray]:
+    """True disparity (H, W) on the estimated rectified-left grid and the occlusion mask."""
+    lc, rc = rig.cameras[rig.left], rig.cameras[rig.right]
+    h, w = depth_left.shape
+    mx, my = rectify_maps(params, "left")
+    z = cv2.remap(depth_left, mx, my, cv2.INTER_NEAREST, borderValue=np.nan)
+    raw = np.stack([mx, my], -1).reshape(-1, 1, 2).astype(np.float64)
+    rays = cv2.undistortPoints(raw, lc.K, lc.D, criteria=UNDISTORT_CRITERIA).reshape(-1, 2)
+    pts = np.column_stack([rays * z.reshape(-1, 1), z.reshape(-1)])
+    ok = np.isfinite(pts).all(1)
+    uv_r = np.full((len(pts), 2), np.nan)
+    proj, _ = cv2.projectPoints(pts[ok], cv2.Rodrigues(rig.R)[0], rig.T, rc.K, rc.D)
+    uv_r[ok] = proj.reshape(-1, 2)
+    z_r = np.full(len(pts), np.nan)
+    z_r[ok] = (pts[ok] @ rig.R.T + rig.T.reshape(1, 3))[:, 2]
+    x_rect = np.full(len(pts), np.nan)
+    x_rect[ok] = rectify_points(uv_r[ok], params, "right")[:, 0]
+    d = np.arange(w)[None, :] - x_rect.reshape(h, w)
+    ui, vi = np.rint(uv_r[:, 0]), np.rint(uv_r[:, 1])
+    inside = ok & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    # visible when z_r lies within the right depths of the 3x3 pixels around the projection
+    kernel = np.ones((3, 3), np.uint8)
+    z_lo = cv2.erode(np.nan_to_num(depth_right, nan=np.inf), kernel)
+    z_hi = cv2.dilate(np.nan_to_num(depth_right, nan=-np.inf), kernel)
+    yi, xi = vi[inside].astype(int), ui[inside].astype(int)
+    tol = 0.005 * z_r[inside]
+    visible = np.zeros(len(pts), bool)
+    visible[inside] = (z_r[inside] >= z_lo[yi, xi] - tol) & (z_r[inside] <= z_hi[yi, xi] + tol)
+    return d.astype(np.float32), ~visible.reshape(h, w) | ~np.isfinite(d)
+
+
+def disparity_metrics(ds, d_true: np.ndarray, domain: np.ndarray) -> dict:
+    """Bad-pixel rates, density and dense score of a fused dataset over ``domain`` pixels."""
+    r0, c0 = ds.attrs["crop_origin"]
+    est = np.full(d_true.shape, np.nan, np.float32)
+    hh, ww = ds["disparity"].shape
+    est[r0 : r0 + hh, c0 : c0 + ww] = np.where(ds["valid"].values, ds["disparity"].values, np.nan)
+    have = domain & np.isfinite(est)
+    err = np.abs(est - d_true)
+    n = int(domain.sum())
+    return {
+        "bad1_pct": float(100 * (err[have] > 1).mean()) if have.any() else float("nan"),
+        "bad2_pct": float(100 * (err[have] > 2).mean()) if have.any() else float("nan"),
+        "density_pct": float(100 * have.sum() / n),
+        "dense_score_pct": float(100 * (have & (err <= 2)).sum() / n),
+    }
+
+
+def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
+    cfg = {"size": size, "seed": seed, "n_checkerboard": n_views, "n_scenes": n_scenes}
+    rig = make_rig(cfg)
+    plan = session_plan(cfg)
+    board = board_from_rig({"checkerboard": {"columns": 9, "rows": 6, "square_mm": 25.0}})
+    images: dict[str, dict[str, np.ndarray]] = {rig.left: {}, rig.right: {}}
+    t0 = time.perf_counter()
+    for view in plan["checkerboard"]:
+        cap = make_capture("checkerboard", view, rig, seed)
+        for cam in images:
+            cube = flat_cube(render_capture(rig, cap, cam, noise=True))
+            images[cam][view] = cube[:, :, 1].mean(-1)
+    t_render = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    params = calibrate(
+        images[rig.left], images[rig.right], board, left=rig.left, right=rig.right, min_views=8
+    )
+    result = {
+        "size": size,
+        "calibration": calibration_metrics(rig, params),
+        "calibration_seconds": time.perf_counter() - t0,
+        "render_seconds": t_render,
+        "views_skipped": params.extra.get("views_skipped"),
+        "scenes": {},
+    }
+    for name in scene_names(cfg)[:n_scenes]:
+        cap = make_capture("scenes", name, rig, seed)
+        rend = {cam: render_capture(rig, cap, cam, noise=True) for cam in (rig.left, rig.right)}
+        cubes = {cam: flat_cube(r) for cam, r in rend.items()}
+        d_true, occ = true_disparity(rig, params, rend[rig.left].depth_mm, rend[rig.right].depth_mm)
+        near, far = DEPTH_RANGE_MM
+        in_range = (d_true >= params.disparity_px(far)) & (d_true <= params.disparity_px(near))
+        domain = ~occ & in_range
+        scene = {
+            "occluded_pct": float(100 * occ.mean()),
+            "out_of_depth_range_pct": float(100 * (~occ & ~in_range).mean()),
+        }
+        for method in METHODS:
+            t0 = time.perf_counter()
+            ds = fuse(cubes, params, method=method, depth_range_mm=DEPTH_RANGE_MM)
+            seconds = time.perf_counter() - t0
+            scene[method] = dict(disparity_metrics(ds, d_true, domain), seconds=seconds)
+        result["scenes"][name] = scene
+        print(
+            f"  {name}: "
+            + ", ".join(f"{m} dense {scene[m]['dense_score_pct']:.2f} %" for m in METHODS),
+            flush=True,
+        )
+    return result
+
+
+def table(result: dict) -> str:
+    cal = result["calibration"]
+    lines = [
+        f"stereo benchmark, size {result['size']}, load {os.getloadavg()[0]:.2f}",
+        "calibration: " + ", ".join(f"{k} {v:.4g}" for k, v in cal.items()),
+        f"{'scene':<14}{'method':<8}{'bad1 %':>8}{'bad2 %':>8}{'dens %':>8}"
+        f"{'dense %':>9}{'s/pair':>8}",
+    ]
+    for name, scene in result["scenes"].items():
+        for m in METHODS:
+            r = scene[m]
+            lines.append(
+                f"{name:<14}{m:<8}{r['bad1_pct']:>8.2f}{r['bad2_pct']:>8.2f}"
+                f"{r['density_pct']:>8.1f}{r['dense_score_pct']:>9.2f}"
+                f"{r['seconds']:>8.2f}"
+            )
+    return "\n".join(lines)
+
+
+def goals(result: dict) -> dict:
+    """The issue's goals, evaluated on this run."""
+    cal, scenes = result["calibration"], result["scenes"]
+    flip = [s for n, s in scenes.items() if n.startswith("flip")]
+    out = {
+        "rms<=0.1px": cal["rms_px"] <= 0.1,
+        "baseline<=0.1%": cal["baseline_err_pct"] <= 0.1,
+        "row_p95<=0.3px": cal["row_err_p95_px"] <= 0.3,
+        "dense_better_every_scene": all(
+            s["robust"]["dense_score_pct"] > s["sgbm"]["dense_score_pct"] for s in scenes.values()
+        ),
+        "seconds<=6": max(s["robust"]["seconds"] for s in scenes.values()) <= 6.0,
+    }
+    if flip:
+        out["flip_bad2<=sgbm/3_at_no_lower_density"] = all(
+            s["robust"]["bad2_pct"] <= s["sgbm"]["bad2_pct"] / 3
+            and s["robust"]["density_pct"] >= s["sgbm"]["density_pct"]
+            for s in flip
+        )
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--size", choices=("small", "full"), default="full")
+    ap.add_argument("--views", type=int, default=14)
+    ap.add_argument("--scenes", type=int, default=4)
+    args = ap.parse_args()
+    result = run(args.size, args.views, args.scenes)
+    result["goals"] = goals(result)
+    result["load_avg_1min"] = os.getloadavg()[0]
+    print(table(result))
+    print("goals:", json.dumps(result["goals"]))
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

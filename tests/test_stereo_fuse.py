@@ -1,0 +1,172 @@
+"""Rectification geometry, disparity methods and the fused cube on pairs with known disparity."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import xarray as xr
+
+from spectropol.constants import ANGLES_DEG, CHANNELS, COLOURS
+from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
+from spectropol.stereo.fuse import inner_rectangle
+from spectropol.stereo.rectify import rectify_maps
+from spectropol.stereo.simulate import layered_pair, make_rig, relative_pose, texture
+
+SHAPE = (256, 320)
+D_TRUE = 37
+
+
+def identity_params(left: str = "bg", right: str = "y", f: float = 400.0):
+    """A rectified rig: identical pinholes, no distortion, baseline along -x (T in mm)."""
+    k = np.array([[f, 0, SHAPE[1] / 2], [0, f, SHAPE[0] / 2], [0, 0, 1.0]])
+    return from_rig(
+        k,
+        np.zeros(5),
+        k,
+        np.zeros(5),
+        np.eye(3),
+        [-80.0, 0, 0],
+        (SHAPE[1], SHAPE[0]),
+        left=left,
+        right=right,
+    )
+
+
+def cube_of(scene: np.ndarray, gains: np.ndarray) -> xr.Dataset:
+    """Per-camera cube (y, x, colour, angle) = gain[colour, angle] * scene."""
+    data = (scene[:, :, None, None] * gains[None, None]).astype(np.float32)
+    da = xr.DataArray(
+        data,
+        dims=("y", "x", "colour", "angle"),
+        coords={"colour": list(COLOURS), "angle": list(ANGLES_DEG)},
+    )
+    return xr.Dataset({"intensity": da, "valid": (("y", "x"), np.ones(SHAPE, bool))})
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return texture((SHAPE[0], SHAPE[1] + D_TRUE), seed=5)
+
+
+def test_identity_rectification_is_exact(scene):
+    p = identity_params()
+    img = scene[:, : SHAPE[1]]
+    out = rectify(img, p, "left")
+    np.testing.assert_allclose(out[..., 0] if out.ndim == 3 else out, img, atol=1e-5)
+
+
+@pytest.mark.parametrize("method", ["robust", "sgbm"])
+def test_constant_disparity_pair_fuses_exactly(scene, method):
+    p = identity_params()
+    gl = np.linspace(0.5, 1.0, 12).reshape(3, 4)
+    gr = np.linspace(1.2, 0.3, 12).reshape(3, 4)
+    left = scene[:, : SHAPE[1]]
+    right = scene[:, D_TRUE : D_TRUE + SHAPE[1]]  # right(x) = left(x + d)
+    depth = p.focal_px * p.baseline_mm / D_TRUE
+    ds = fuse(
+        {"bg": cube_of(left, gl), "y": cube_of(right, gr)},
+        p,
+        method=method,
+        depth_range_mm=(0.7 * depth, 1.5 * depth),
+    )
+    assert list(ds["intensity"].dims) == ["channel", "angle", "y", "x"]
+    assert list(ds["channel"].values) == list(CHANNELS)
+    r0, c0 = ds.attrs["crop_origin"]
+    assert c0 >= D_TRUE - 1  # columns the right camera cannot see are cropped
+    valid = ds["valid"].values
+    assert valid.mean() > 0.9
+    d = ds["disparity"].values[valid]
+    assert np.mean(np.abs(d - D_TRUE) <= 0.25) > 0.995 and np.abs(d - D_TRUE).max() <= 2
+    assert np.median(d) == pytest.approx(D_TRUE, abs=0.01)
+    truth = left[r0 : r0 + valid.shape[0], c0 : c0 + valid.shape[1]]
+    for ci, colour in enumerate(COLOURS):
+        got = ds["intensity"].sel(channel=f"{colour}_y").values[:, valid]
+        assert np.median(np.abs(got - gr[ci][:, None] * truth[valid])) < 2e-3
+        got = ds["intensity"].sel(channel=f"{colour}_bg").values[:, valid]
+        np.testing.assert_allclose(got, gl[ci][:, None] * truth[valid], atol=1e-5)
+
+
+def test_given_disparity_warps_exactly(scene):
+    p = identity_params()
+    gains = np.ones((3, 4))
+    left, right = scene[:, : SHAPE[1]], scene[:, D_TRUE : D_TRUE + SHAPE[1]]
+    ds = fuse(
+        {"bg": cube_of(left, gains), "y": cube_of(right, gains)},
+        p,
+        disparity_map=np.full(SHAPE, D_TRUE, np.float32),
+    )
+    v = ds["valid"].values
+    fused = ds["intensity"].values
+    np.testing.assert_allclose(fused[3:][:, :, v], fused[:3][:, :, v], atol=1e-5)
+    assert ds.attrs["method"] == "given"
+
+
+def test_camera_roles_swap_cleanly(scene):
+    """left = y: y is the reference grid, channel order stays R_bg G_bg B_bg R_y G_y B_y."""
+    gains_bg, gains_y = np.full((3, 4), 0.5), np.full((3, 4), 2.0)
+    view_y, view_bg = scene[:, : SHAPE[1]], scene[:, D_TRUE : D_TRUE + SHAPE[1]]
+    cubes = {"bg": cube_of(view_bg, gains_bg), "y": cube_of(view_y, gains_y)}
+    ds = fuse(
+        cubes,
+        identity_params(left="y", right="bg"),
+        disparity_map=np.full(SHAPE, D_TRUE, np.float32),
+    )
+    assert list(ds["channel"].values) == list(CHANNELS)
+    assert ds.attrs["left"] == "y" and ds.attrs["right"] == "bg"
+    v = ds["valid"].values
+    r0, c0 = ds.attrs["crop_origin"]
+    ref = view_y[r0 : r0 + v.shape[0], c0 : c0 + v.shape[1]][v]
+    np.testing.assert_allclose(
+        ds["intensity"].sel(channel="G_y").values[:, v], 2.0 * ref[None].repeat(4, 0), atol=1e-5
+    )
+    np.testing.assert_allclose(
+        ds["intensity"].sel(channel="R_bg").values[:, v], 0.5 * ref[None].repeat(4, 0), atol=1e-5
+    )
+
+
+def test_robust_beats_sgbm_on_contrast_flip():
+    left, right, truth, occluded = layered_pair((256, 320), 40.0, 65.0, flip=True, seed=2)
+    scores = {}
+    for method in ("sgbm", "robust"):
+        d = disparity(left, right, method, search=(30.0, 80.0))
+        ok = ~occluded
+        good = np.isfinite(d) & ok & (np.abs(d - truth) <= 2)
+        scores[method] = good.sum() / ok.sum()
+    assert scores["robust"] > 0.92
+    assert scores["robust"] > scores["sgbm"] + 0.1
+
+
+def test_raw_to_fused_matches_rectification_maps():
+    left, right = make_rig((512, 612))
+    rot, t = relative_pose(left, right)
+    p = from_rig(left.K, left.D, right.K, right.D, rot, t, (612, 512))
+    mx, my = rectify_maps(p, "left")
+    rect = np.array([[100.0, 80.0], [300.5, 250.25], [500.0, 400.0]])
+    raw = np.column_stack(
+        [
+            cv2.remap(
+                mx, rect[:, :1].astype(np.float32), rect[:, 1:].astype(np.float32), cv2.INTER_LINEAR
+            ).ravel(),
+            cv2.remap(
+                my, rect[:, :1].astype(np.float32), rect[:, 1:].astype(np.float32), cv2.INTER_LINEAR
+            ).ravel(),
+        ]
+    )
+    fused = raw_to_fused(raw, p, crop_origin=[7, 90])
+    np.testing.assert_allclose(fused, rect - [90, 7], atol=0.02)
+
+
+def test_search_range_from_depth():
+    p = identity_params(f=400.0)
+    lo, hi = search_range(p, (400.0, 1000.0), margin=0.0)
+    assert lo == pytest.approx(400 * 80 / 1000) and hi == pytest.approx(400 * 80 / 400)
+
+
+def test_inner_rectangle_holds_only_true():
+    mask = np.zeros((60, 80), bool)
+    mask[5:50, 10:75] = True
+    mask[5:9, 10:14] = False  # a notch
+    r0, r1, c0, c1 = inner_rectangle(mask)
+    assert mask[r0:r1, c0:c1].all()
+    assert (r1 - r0) * (c1 - c0) >= 0.85 * 45 * 65
