@@ -11,9 +11,10 @@ vignetting), then measures, against the rig's true K, D, R, T:
   400..900 mm, projected by the true rig, rectified with the estimate; mean and 95th pct);
 * per scene, for ``sgbm`` and the default in the same run: bad-1px and bad-2px rates over the
   non-occluded pixels with an estimate (pixels whose true depth lies outside the configured
-  ``stereo.depth_range_mm`` are not scored; e.g. the table's near edge), density (estimated / non-occluded), the dense score
-  (fraction of non-occluded pixels estimated within 2 px: missing counts as bad), and seconds per
-  pair for ``fuse`` (rectify + disparity + warp of all 24 channels).
+  ``stereo.depth_range_mm`` are not scored; e.g. the table's near edge), density (estimated /
+  non-occluded), the dense score (fraction of non-occluded pixels estimated within 2 px:
+  missing counts as bad), and seconds per pair for ``fuse`` (rectify + disparity + warp of all
+  24 channels).
 
 True disparity lives on the rectified-left grid of the *estimated* calibration: each rectified
 pixel's raw-left source and true depth give a 3-D point, the true rig projects it into the right
