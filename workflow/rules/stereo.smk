@@ -2,13 +2,6 @@
 STEREO_JSON = "results/calibration/stereo.json"
 
 
-def _checkerboard_frames():
-    return {
-        cam: {v: PLAN.frame("checkerboard", v, cam) for v in PLAN.checkerboard}
-        for cam in CAMERAS
-    }
-
-
 rule stereo_calibration:
     input:
         frames=[
@@ -27,7 +20,10 @@ rule stereo_calibration:
     params:
         views=PLAN.checkerboard,
         cameras=CAMERAS,
-        frame_paths=_checkerboard_frames(),
+        frame_paths={
+            cam: {v: PLAN.frame("checkerboard", v, cam) for v in PLAN.checkerboard}
+            for cam in CAMERAS
+        },
         rig=PLAN.rig,
         stereo=config.get("stereo", {}),
     script:
