@@ -21,14 +21,14 @@ normalised so a white patch reads ~1) of N chart patches -- and their reference 
 
 Default (``DEFAULT_METHOD = "pinv"``), by measurement on the independent test chart
 (``benchmarks/bench_spectral.py``: synthetic rig ``small``, 5 sessions, sensor noise, EARI +
-flat-field, 10 px windows): mean test RMSE pinv 0.0428, ridge 0.0428, wiener 0.0427, mean
-CIEDE2000 pinv 1.89, ridge 1.93, wiener 1.93; on the independent sample session (fused cubes,
+flat-field, 10 px windows): mean test RMSE pinv 0.0432, ridge 0.0430, wiener 0.0428, mean
+CIEDE2000 pinv 1.90, ridge 1.95, wiener 1.94; on the independent sample session (fused cubes,
 27 test patches) pinv 0.065 / 2.87, ridge 0.069 / 3.10, wiener 0.068 / 3.07.  Regularisation
-wins only by leave-one-out on the training chart (rig: pinv 0.0312, ridge 0.0299, wiener
-0.0301) and with much noisier means (2 px windows: test 0.0459 vs ridge 0.0455), so the
+wins only by leave-one-out on the training chart (rig: pinv 0.0312, ridge 0.0298, wiener
+0.0300) and with much noisier means (2 px windows: test 0.0459 vs ridge 0.0455), so the
 method's own estimator stays the default.  Test-chart error is dominated by the chart-wide
 illumination difference between the two chart captures (one gain per chart removes it: RMSE
-0.030, CIEDE2000 0.67-0.75 for every method), which no estimator of M can undo.
+0.030, CIEDE2000 0.68-0.78 for every method), which no estimator of M can undo.
 
 ``fit_matrix`` / ``reconstruct`` are the public entry points; ``loo_predict`` gives honest
 leave-one-out predictions (hyper-parameters re-selected inside every fold).
