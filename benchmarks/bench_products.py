@@ -189,6 +189,7 @@ def main() -> None:
         rows = [_run_worker(m, root, args.repeat) for m in METHODS]
     by = {r["method"]: r for r in rows}
     speedup = by["float64"]["seconds_min"] / by["chunked"]["seconds_min"]
+    speedup_median = by["float64"]["seconds_median"] / by["chunked"]["seconds_median"]
     goals = {
         "chunked_seconds_le_3": by["chunked"]["seconds_min"] <= 3.0,
         "chunked_peak_rss_le_1500mb": by["chunked"]["peak_rss_mb"] <= 1500,
@@ -202,7 +203,8 @@ def main() -> None:
             f"{r['method']:<15} {r['seconds_min']:8.2f} {r['seconds_median']:11.2f} "
             f"{r['peak_rss_mb']:12.0f} {load:6.2f}"
         )
-    print(f"speedup float64 / chunked: {speedup:.1f}x; goals: {goals}")
+    print(f"speedup float64 / chunked: {speedup:.1f}x (min), {speedup_median:.1f}x (median)")
+    print(f"goals (min times): {goals}")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     result = {
         "benchmark": "products",
@@ -213,6 +215,7 @@ def main() -> None:
         "repeat": args.repeat,
         "methods": rows,
         "speedup_float64_over_chunked": speedup,
+        "speedup_float64_over_chunked_median": speedup_median,
         "goals": goals,
     }
     OUT.write_text(json.dumps(result, indent=2) + "\n")
