@@ -17,7 +17,8 @@ arrays are kept: XYZ of r and r' (2 x 3 bands) and the broadband (channel-summed
 for the DoLP/AoLP images. Colour is finished after the last tile, which gives the published
 recipe its image-wide XYZ maximum without a second pass.
 
-Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / r');
+Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / r'; with the
+published recipe each is divided by its own XYZ maximum, as the recipe is applied to r');
 ``dolp.png``: broadband DoLP (from the channel-summed Stokes) mapped linearly 0..1 onto viridis
 (values above 1 saturate); ``aolp.png``: broadband AoLP, -90..90 deg mapped onto the cyclic
 twilight map; both with a labelled colour bar below the image and undefined pixels black;
