@@ -30,7 +30,7 @@ from .rig import WHITE_TARGET_MM, Rig, stable_seed
 
 KINDS: tuple[str, ...] = ("checkerboard", "charts", "scenes", "dark", "white")
 BOARD = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_mm": 22.0}
-TABLE_Y_MM = 75.0
+TABLE_Y_MM = 125.0
 """Height of the table plane below the left camera's axis (y points down)."""
 
 

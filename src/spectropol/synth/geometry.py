@@ -28,6 +28,8 @@ Texture = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.nd
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dot products of (3, n) (or (3,)) vectors."""
+    if a.ndim == 2 and b.ndim == 2:
+        return np.einsum("ij,ij->j", a, b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 

@@ -63,6 +63,21 @@ def project(cam: Camera, p_world: np.ndarray) -> np.ndarray:
     return np.stack([u, v], axis=1)
 
 
+def project_fast(cam: Camera, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``project`` for many world points (3, n) in float32 (error < 1e-3 px): u, v each (n,)."""
+    r = cam.R_world.astype(np.float32)
+    t = cam.t_world.astype(np.float32)
+    pc = [r[i, 0] * p[0] + r[i, 1] * p[1] + r[i, 2] * p[2] + t[i] for i in range(3)]
+    x, y = pc[0] / pc[2], pc[1] / pc[2]
+    k1, k2, p1, p2, k3 = (float(v) for v in cam.D[:5])
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    fx, s, cx, fy, cy = (float(cam.K[i, j]) for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2)))
+    return fx * xd + s * yd + cx, fy * yd + cy
+
+
 def sample_positions(n: int, supersample: int = 1) -> np.ndarray:
     """Pixel coordinates of ``s`` samples per pixel along an axis of ``n`` pixels, (n*s,)."""
     offs = (np.arange(supersample) + 0.5) / supersample - 0.5
@@ -101,14 +116,12 @@ def camera_rays(cam: Camera, supersample: int = 1) -> np.ndarray:
     iv, fv = _lerp_weights(sample_positions(h, supersample), -1.0, step)
     out = np.empty((3, len(iv), len(iu)), np.float32)
     for c in range(2):
-        g = nodes[c]
-        top = g[iv][:, iu] * (1 - fu) + g[iv][:, iu + 1] * fu
-        bot = g[iv + 1][:, iu] * (1 - fu) + g[iv + 1][:, iu + 1] * fu
-        out[c] = top * (1 - fv)[:, None] + bot * fv[:, None]
-    norm = np.sqrt(out[0] ** 2 + out[1] ** 2 + 1.0)
+        rows = nodes[c][:, iu] * (1 - fu) + nodes[c][:, iu + 1] * fu  # along x, on node rows
+        out[c] = rows[iv] * (1 - fv)[:, None] + rows[iv + 1] * fv[:, None]
+    norm = np.sqrt(out[0] * out[0] + out[1] * out[1] + np.float32(1.0))
     out[0] /= norm
     out[1] /= norm
-    out[2] = 1.0 / norm
+    np.divide(np.float32(1.0), norm, out=out[2])
     out.flags.writeable = False
     return out
 

@@ -125,6 +125,13 @@ def _job_capture(rig: Rig, raw_dir: Path, truth_dir: Path, kind: str, name: str,
         write_csv(raw_dir / kind / name / "patches.csv", patches, index=False, float_format="%.3f")
 
 
+def _worker_init() -> None:
+    """Pool workers: one OpenCV thread each (the pool already fills the cores)."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
 def _run(job: tuple) -> Any:
     func, args = job
     return func(*args)
@@ -157,7 +164,7 @@ def simulate_session(
     workers = workers or min(2, os.cpu_count() or 1)
     log.info("simulating %d jobs (%s, seed %d) with %d workers", len(jobs), rig.size, seed, workers)
     if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
+        with ProcessPoolExecutor(workers, initializer=_worker_init) as pool:
             results = list(pool.map(_run, jobs))
     else:
         results = [_run(job) for job in jobs]

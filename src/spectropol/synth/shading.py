@@ -29,6 +29,9 @@ import numpy as np
 
 from .geometry import dot
 
+LOBE_CUTOFF = 1e-5
+"""Lamp lobe weights below this (full scale per unit Fresnel) are skipped (< 0.1 DN)."""
+
 
 @dataclass
 class Surface:
@@ -131,23 +134,26 @@ def shade(
     spec1 = env * 0.5 * (rs - rp) * keep * ec
     spec2 = env * 0.5 * (rs - rp) * keep * es
 
-    # lamp highlights
+    # lamp highlights, evaluated only where the lobe is not negligible
     alpha2 = np.maximum(s.roughness, 0.02) ** 2
     for l_dir, power, lit in zip(light.to_light, light.power, light.lit, strict=True):
         h, _ = unit(l_dir + v)
         cos_h = np.clip(dot(nrm, h), 1e-3, 1.0)
-        cos_d = np.clip(dot(l_dir, h), 0.0, 1.0)
         c2 = cos_h * cos_h
         d = np.exp(-(1.0 - c2) / (c2 * alpha2)) / (alpha2 * c2 * c2)  # pi * Beckmann D
         facing = (dot(nrm, l_dir) > 0) & lit
         k = np.where(facing, s.specular * power * d / (4.0 * cos_vc), 0.0)
-        rs, rp = fresnel(cos_d, s.ior)
-        sh_dir, sh_len = unit(cross(h, v))
+        sel = np.flatnonzero(k > LOBE_CUTOFF)
+        if not len(sel):
+            continue
+        k, hs_, vs_ = k[sel], h[:, sel], v[:, sel]
+        rs, rp = fresnel(np.clip(dot(l_dir[:, sel], hs_), 0.0, 1.0), s.ior[sel])
+        sh_dir, sh_len = unit(cross(hs_, vs_))
         hc, hs = _angle_terms(sh_dir, r_world)
         pol = k * 0.5 * (rs - rp) * (sh_len > 1e-6)
-        spec0 = spec0 + k * 0.5 * (rs + rp)
-        spec1 = spec1 + pol * hc
-        spec2 = spec2 + pol * hs
+        spec0[sel] += k * 0.5 * (rs + rp)
+        spec1[sel] += pol * hc
+        spec2[sel] += pol * hs
 
     white = np.asarray(white, np.float32)[:, None]
     out = np.empty((3, 3, s.p.shape[1]), np.float32)

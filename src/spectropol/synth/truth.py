@@ -11,8 +11,9 @@ grid (y = row, x = column):
   frame, or no surface);
 * ``material_a``, ``material_b``, ``mix`` + ``reflectance`` (material, wavelength): the pixel's
   reflectance is ``(1 - mix) * R[a] + mix * R[b]`` (``truth_reflectance``);
-* ``stokes`` (component = S0 S1 S2, channel, y, x) - incident Stokes of the six channels
-  R_bg..B_y in full-scale units (after the lens PSF, before vignetting and polarizers): the
+* ``stokes`` (component = S0 S1 S2, channel, y, x; 12 mantissa bits) - incident Stokes of
+  the six channels R_bg..B_y in full-scale units (after the lens PSF, before vignetting and
+  polarizers): the
   left camera's from its own render, the right camera's as the light the right camera
   receives from the same surface point (its view direction, its polarizer frame), on the
   left grid;
@@ -31,7 +32,7 @@ import xarray as xr
 from ..constants import CHANNELS, COLOURS, WAVELENGTHS_NM
 from .captures import Capture
 from .materials import library
-from .optics import project
+from .optics import project, project_fast
 from .render import camera_vignetting, cast
 from .rig import Rig
 from .sensor import fixed_pattern
@@ -42,6 +43,19 @@ ANGLE_CONVENTION = (
     "AoLP and polarizer angles are counter-clockwise from the +x (column) axis of each "
     "camera's image with rows pointing down: I(theta) = 0.5 (S0 + S1 cos 2theta + S2 sin 2theta)"
 )
+
+
+MANTISSA_BITS = 12
+"""Stokes truth keeps this many float32 mantissa bits (relative error < 1.3e-4): ~6x smaller."""
+
+
+def round_mantissa(a: np.ndarray, keep: int = MANTISSA_BITS) -> np.ndarray:
+    """Round float32 values to ``keep`` mantissa bits (so they compress well), in place."""
+    drop = 23 - keep
+    u = a.view(np.uint32)
+    u += np.uint32(1 << (drop - 1))
+    u &= np.uint32((0xFFFFFFFF << drop) & 0xFFFFFFFF)
+    return a
 
 
 def _coarse(values: np.ndarray) -> np.ndarray:
@@ -63,11 +77,10 @@ def visibility(
     idx = np.flatnonzero(ok)
     if len(idx):
         pts = flat[:, idx]
-        uv = project(right, pts.T.astype(np.float64))
-        rx[idx], ry[idx] = uv[:, 0], uv[:, 1]
+        u, v = project_fast(right, pts)
+        rx[idx], ry[idx] = u, v
         rw, rh = right.image_size
-        inside = (uv[:, 0] >= -0.5) & (uv[:, 0] <= rw - 0.5) & (uv[:, 1] >= -0.5)
-        inside &= uv[:, 1] <= rh - 0.5
+        inside = (u >= -0.5) & (u <= rw - 0.5) & (v >= -0.5) & (v <= rh - 0.5)
         origin = right.centre.astype(np.float32)
         vec = pts - origin[:, None]
         dist = np.sqrt(np.sum(vec * vec, axis=0))
@@ -90,6 +103,7 @@ def capture_truth(
     for ci, ch in enumerate(CHANNELS):
         colour, cam = ch.split("_")
         stokes[:, ci] = planes[cam][COLOURS.index(colour)]
+    round_mantissa(stokes)
     lib = library()
     refl = _coarse(np.stack([lib[m] for m in capture.materials]))
     yx = ("y", "x")
@@ -106,7 +120,11 @@ def capture_truth(
             "stokes": (
                 ("component", "channel", "y", "x"),
                 stokes,
-                {"units": "full scale", "convention": ANGLE_CONVENTION},
+                {
+                    "units": "full scale",
+                    "convention": ANGLE_CONVENTION,
+                    "precision": f"float32 rounded to {MANTISSA_BITS} mantissa bits",
+                },
             ),
         },
         coords={
