@@ -14,8 +14,10 @@ Metrics over the pixels whose truth is valid (all 12 channels above the black le
 
 * CPSNR: 10 log10(1 / MSE) over the 12 channels;  S0 PSNR: the same for S0 = sum(I) / 2;
 * DoLP RMSE where the true S0 > 0.02;  AoLP MAE (deg) where also the true DoLP > 0.1;
-* seconds per frame (median; the polanalyser call alone, ours ``demosaic_array``) and peak
-  RSS of a fresh subprocess demosaicking one frame (imports and the raw frame included).
+* seconds per frame (wall clock; median and minimum over all frames of both conditions; the
+  polanalyser call alone, ours ``demosaic_array``; the goal check uses the minima, which are
+  robust to the load of other processes on a shared machine) and peak RSS (VmHWM) of a fresh
+  subprocess demosaicking one frame (imports and the raw frame included).
 
 Prints one table per condition (noiseless, noisy) and the goal check of the issue (noisy,
 default vs polanalyser); writes ``benchmarks/out/demosaic.json``.
@@ -139,12 +141,20 @@ def peak_memory(method: str, raw_path: Path) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _vm_gb(key: str) -> float:
+    """A /proc/self/status memory figure (VmHWM: peak RSS, VmRSS: current) in GiB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1]) / 2**20  # kB -> GiB
+    return float(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 2**20
+
+
 def _child(method: str, raw_path: str) -> None:
     mapping = polanalyser_mapping() if method == "polanalyser" else None
     raw = np.load(raw_path)
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
+    base = _vm_gb("VmRSS")
     run_method(method, raw, mapping)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    peak = _vm_gb("VmHWM")  # per process image, not inherited across exec like ru_maxrss
     print(json.dumps({"peak_rss_gb": peak, "increase_gb": peak - base}))
 
 
@@ -164,11 +174,12 @@ def frames(size: str, n_scenes: int, cameras: list[str]):
 
 def _table(title: str, summary: dict) -> str:
     head = f"{'method':<12} {'CPSNR dB':>9} {'S0 PSNR':>8} {'DoLP RMSE':>10} {'AoLP deg':>9}"
-    lines = [title, head + f" {'s/frame':>8} {'peak GB':>8}"]
+    lines = [title, head + f" {'s/frame':>8} {'min s':>6} {'peak GB':>8}"]
     for m, s in summary.items():
         lines.append(
             f"{m:<12} {s['cpsnr_db']:9.2f} {s['s0_psnr_db']:8.2f} {s['dolp_rmse']:10.4f} "
-            f"{s['aolp_mae_deg']:9.2f} {s['s_per_frame']:8.2f} {s.get('peak_rss_gb', 0):8.2f}"
+            f"{s['aolp_mae_deg']:9.2f} {s['s_per_frame']:8.2f} {s['s_per_frame_min']:6.2f} "
+            f"{s.get('peak_rss_gb', 0):8.2f}"
         )
     return "\n".join(lines)
 
@@ -232,6 +243,7 @@ def main() -> None:
                 for k in ("cpsnr_db", "s0_psnr_db", "dolp_rmse", "aolp_mae_deg")
             }
             summary[cond][m]["s_per_frame"] = float(np.median(times[m]))
+            summary[cond][m]["s_per_frame_min"] = float(np.min(times[m]))
             summary[cond][m].update(memory[m])
         print()
         print(
@@ -242,7 +254,8 @@ def main() -> None:
         "cpsnr_gain_db": noisy["cpsnr_db"] - base["cpsnr_db"],
         "dolp_rmse_ratio": noisy["dolp_rmse"] / base["dolp_rmse"],
         "aolp_gain_deg": base["aolp_mae_deg"] - noisy["aolp_mae_deg"],
-        "time_ratio": noisy["s_per_frame"] / base["s_per_frame"],
+        "time_ratio": noisy["s_per_frame_min"] / base["s_per_frame_min"],
+        "time_ratio_median": noisy["s_per_frame"] / base["s_per_frame"],
         "peak_rss_gb": noisy["peak_rss_gb"],
     }
     passed = {

@@ -18,13 +18,13 @@ import xarray as xr
 from ..constants import ANGLES_DEG, COLOURS
 from ..errors import InputError
 from ..layouts import Layout, get_layout
-from .bilinear import bilinear
-from .eari import eari
+from .bilinear import bilinear as _bilinear
+from .eari import eari as _eari
 
 DEFAULT_METHOD = "eari"
 METHODS: dict[str, Callable[[np.ndarray, Layout], np.ndarray]] = {
-    "eari": eari,
-    "bilinear": bilinear,
+    "eari": _eari,
+    "bilinear": _bilinear,
 }
 
 

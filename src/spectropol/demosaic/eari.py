@@ -20,22 +20,24 @@ pitch-4 lattice (R, B: 1/16 of the pixels) or a pitch-4 quincunx (G: 1/8).  Thre
    half-resolution Bayer *cell grid*; on it, masked box means over (2R+1)^2 cells of the
    channel's samples give ``a = cov(G, p) / (var(G) + eps)``, ``b = mean(p) - a mean(G)``
    (then box-averaged); the residuals ``p - (a G + b)`` at the samples are interpolated
-   bilinearly (tent kernel for R, B; cross kernel for the G quincunx).  Only ``a`` and
-   ``b + residual`` are upsampled 2x (with the angle's sub-cell phase) to give
-   ``I = a G + b + r`` at full resolution; it reproduces every raw sample exactly.
-3. **Polarization-aware step** per colour.  The four estimates give the pair sums
-   ``A = I0 + I90``, ``B = I45 + I135`` (Malus: A = B = S0) and the normalised Stokes
+   bilinearly (tent kernel for R, B; cross kernel for the G quincunx) and added to ``b``.
+   This gives every channel densely on its cell grid (exact at its samples).  The four angles
+   of a colour are resampled by a quarter cell onto the common grid of cell centres; there
+   their estimates feed step 3, and the sums of their ``a`` and ``b`` give the sharp
+   full-resolution ``S0 = (sum(a) G + sum(b)) / 2`` with one 2x upsampling per colour.
+3. **Polarization-aware step** per colour.  From the half-resolution estimates: the pair sums
+   ``A = I0 + I90``, ``B = I45 + I135`` (Malus: A = B = S0), the normalised Stokes
    ``s1 = (I0 - I90) / A``, ``s2 = (I45 - I135) / B`` and the pair imbalance
    ``d = (A - B) / (A + B)``.  These ratios carry no shading or texture, only polarization
-   (and, for d, sensor-level angle gain differences, kept for the flat-field), so s1 and s2 are
-   smoothed by a guided filter steered by the sharp ``S0 = (A + B) / 2`` (fast guided filter:
-   statistics at half resolution, coefficients upsampled), and d by a box filter.  The guided
+   (and, for d, sensor-level angle gain differences, kept for the flat-field), so s1 and s2
+   are smoothed by a guided filter steered by S0 (statistics at half resolution, coefficients
+   upsampled and applied to the full-resolution S0), and d by a box filter.  The guided
    filter is noise-adaptive: a wide (``pol_radius``) and a narrow (``pol_radius_min``) filter
    are blended by a Wiener-like weight, so flat polarization is averaged widely while true
-   polarization edges, detected as structure above the local noise, stay sharp.  Edges of S0
-   stay sharp while the noise and the per-angle interpolation phase errors that create false
-   polarization at edges are averaged out; the channels are rebuilt as
-   ``I0 = S0 (1 + d) (1 + s1) / 2`` etc.
+   polarization edges, detected as structure above the local noise, stay sharp.  This removes
+   the noise and the per-angle interpolation phase errors that create false polarization at
+   edges; the channels are rebuilt at full resolution as ``I0 = S0 (1 + d) (1 + s1) / 2``,
+   ``I90 = S0 (1 + d) (1 - s1) / 2``, ``I45 = S0 (1 - d) (1 + s2) / 2``, ...
 
 Everything is float32 OpenCV box / separable filters; a constant image is reproduced exactly.
 """
@@ -49,7 +51,7 @@ import numpy as np
 
 from ..constants import ANGLES_DEG, COLOURS
 from ..layouts import Layout
-from ._grid import BORDER, angle_offset, box, colour_masks, interpolate, upsample
+from ._grid import BORDER, angle_offset, box, colour_masks, interpolate, to_centres
 
 _PPI = np.array([1, 2, 2, 2, 1], np.float32) / 8
 _DIFF = np.array([-1, 0, 1], np.float32)
@@ -92,9 +94,16 @@ def _unphases(ph: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(ph.transpose(2, 0, 3, 1).reshape(h4 * 4, w4 * 4))
 
 
-def _line_mean(img: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
-    k = (2 * r + 1, 1) if horizontal else (1, 2 * r + 1)
-    return cv2.boxFilter(img, cv2.CV_32F, k, normalize=True, borderType=BORDER)
+def _line_mean(ph: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
+    """Mean over 2r+1 samples along rows (or columns) of each of the 16 lattices (4, 4, h, w),
+    in one filter call on the lattices packed so that the filter never crosses them."""
+    n, _, h, w = ph.shape
+    if horizontal:
+        out = cv2.boxFilter(ph.reshape(n * n * h, w), cv2.CV_32F, (2 * r + 1, 1), borderType=BORDER)
+        return out.reshape(ph.shape)
+    packed = np.ascontiguousarray(ph.transpose(2, 0, 1, 3)).reshape(h, n * n * w)
+    out = cv2.boxFilter(packed, cv2.CV_32F, (1, 2 * r + 1), borderType=BORDER)
+    return out.reshape(h, n, n, w).transpose(1, 2, 0, 3)
 
 
 def _ppi(img: np.ndarray) -> np.ndarray:
@@ -112,8 +121,7 @@ def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
     r = p.gain_radius
     gains = []
     for horizontal in (True, False):
-        m = np.stack([[_line_mean(ph[i, j], r, horizontal) for j in range(4)] for i in range(4)])
-        lm = np.stack([[_line_mean(lph[i, j], r, horizontal) for j in range(4)] for i in range(4)])
+        m, lm = _line_mean(ph, r, horizontal), _line_mean(lph, r, horizontal)
         gains.append((lm + _TINY) / (m + _TINY))
     lum = lph.mean(axis=(0, 1))
     # gradient across each estimation direction, on the lattice (4 px per step)
@@ -143,29 +151,31 @@ def _guided_on_cells(
     return box(a, r), box(b, r)
 
 
-def residual_interpolation(
-    raw: np.ndarray, guide: np.ndarray, layout: Layout, p: EariParams
-) -> np.ndarray:
-    """Guided residual interpolation of every channel, channel-first (3, 4, H, W) float32."""
-    shape = raw.shape
-    out = np.empty((len(COLOURS), len(ANGLES_DEG), *shape), dtype=np.float32)
-    masks = counts = None
-    for ai, angle in enumerate(ANGLES_DEG):
-        off = angle_offset(layout, angle)
-        cell = np.ascontiguousarray(raw[off[0] :: 2, off[1] :: 2])
-        gcell = np.ascontiguousarray(guide[off[0] :: 2, off[1] :: 2])
-        if masks is None:
-            masks = colour_masks(layout, cell.shape)
-            counts = [box(m, p.gf_radius) for m in masks]
-        for ci, colour in enumerate(COLOURS):
-            a, b = _guided_on_cells(cell, gcell, masks[ci], counts[ci], p)
-            resid = masks[ci] * (cell - a * gcell - b)
-            b += interpolate(resid, masks[ci], quincunx=colour == "G")
-            plane = out[ci, ai]
-            np.multiply(upsample(a, off, shape), guide, out=plane)
-            plane += upsample(b, off, shape)
-            np.maximum(plane, 0, out=plane)
-    return out
+def _colour_estimates(
+    cells: list[np.ndarray],
+    guides: list[np.ndarray],
+    offsets: list[tuple[int, int]],
+    mask: np.ndarray,
+    count: np.ndarray,
+    quincunx: bool,
+    p: EariParams,
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Residual interpolation of the four angles of one colour on their cell grids.
+
+    Returns, on the common half-resolution grid of cell centres, the sums over angles of the
+    guided-filter slopes ``a`` and offsets ``b + residual`` (for S0 at full resolution) and
+    the four dense per-angle estimates (for the polarization ratios).
+    """
+    sum_a = np.zeros_like(cells[0])
+    sum_b = np.zeros_like(cells[0])
+    halves = []
+    for cell, gcell, off in zip(cells, guides, offsets, strict=True):
+        a, b = _guided_on_cells(cell, gcell, mask, count, p)
+        b += interpolate(mask * (cell - a * gcell - b), mask, quincunx)
+        halves.append(to_centres(np.maximum(a * gcell + b, 0), off))
+        sum_a += to_centres(a, off)
+        sum_b += to_centres(b, off)
+    return sum_a, sum_b, halves
 
 
 def _half(img: np.ndarray) -> np.ndarray:
@@ -192,17 +202,17 @@ def _apply(a: np.ndarray, b: np.ndarray, s0: np.ndarray) -> np.ndarray:
 
 
 def _smooth_ratio(
-    s0: np.ndarray, g: np.ndarray, stats: dict, ratio: np.ndarray, p: EariParams
+    s0: np.ndarray, g: np.ndarray, stats: dict, q: np.ndarray, p: EariParams
 ) -> np.ndarray:
-    """Noise-adaptive guided filter of one ratio image steered by ``s0`` (half-res stats).
+    """Noise-adaptive guided filter of one half-resolution ratio image ``q`` steered by S0.
 
-    Two guided filters (radius ``pol_radius_min`` and ``pol_radius``) are blended per pixel
-    by a Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of
+    ``g`` is S0 at half resolution, ``s0`` at full resolution (the output's guide).  Two
+    guided filters (radius ``pol_radius_min`` and ``pol_radius``) are blended per pixel by a
+    Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of
     ``f_small - f_big``, ``v / n`` the noise of ``f_small`` (``v`` the local variance of the
     ratio about it, ``n`` its window size).
     """
     r, r_small = p.pol_radius, p.pol_radius_min
-    q = _half(ratio)
     a_b, b_b = _gf_coeffs(g, *stats[r], q, r)
     a_s, b_s = _gf_coeffs(g, *stats[r_small], q, r_small)
     f_s = a_s * g + b_s
@@ -218,36 +228,39 @@ def _clip1(x: np.ndarray) -> np.ndarray:
     return np.minimum(x, 1, out=x)
 
 
-def polarization_step(cube: np.ndarray, p: EariParams) -> np.ndarray:
-    """Smooth s1, s2 (adaptive, guided by S0) and the pair imbalance (box), in place on
-    the channel-first cube (3, 4, H, W)."""
-    for planes in cube:
-        i0, i45, i90, i135 = planes
-        pa = np.maximum(i0 + i90, _TINY)
-        pb = np.maximum(i45 + i135, _TINY)
-        s1 = _clip1(np.divide(i0 - i90, pa))
-        s2 = _clip1(np.divide(i45 - i135, pb))
-        s0 = pa + pb
-        imbalance = _half(np.divide(pa - pb, s0))
-        s0 *= 0.5
-        g = _half(s0)
-        stats = {}
-        for rad in (p.pol_radius_min, p.pol_radius):
-            mg = box(g, rad)
-            stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(p.pol_eps))
-        f1 = _smooth_ratio(s0, g, stats, s1, p)
-        f2 = _smooth_ratio(s0, g, stats, s2, p)
-        f3 = _full(box(imbalance, p.pol_radius), s0.shape)
-        # pair sums A = S0 (1 + d), B = S0 (1 - d); halves of each pair from s1, s2
-        np.multiply(s0, 1 + f3, out=pa)
-        np.multiply(s0, 1 - f3, out=pb)
-        pa *= 0.5
-        pb *= 0.5
-        np.multiply(pa, 1 + f1, out=i0)
-        np.multiply(pa, 1 - f1, out=i90)
-        np.multiply(pb, 1 + f2, out=i45)
-        np.multiply(pb, 1 - f2, out=i135)
-    return cube
+def _split(half: np.ndarray, ratio: np.ndarray, plus: np.ndarray, minus: np.ndarray) -> None:
+    """``plus = half (1 + ratio)``, ``minus = half (1 - ratio)``; ``ratio`` is overwritten and
+    ``half`` may be the same buffer as ``plus``."""
+    np.multiply(half, ratio, out=ratio)
+    np.subtract(half, ratio, out=minus)
+    np.add(half, ratio, out=plus)
+
+
+def _polarization(halves: list[np.ndarray], s0: np.ndarray, out: np.ndarray, p: EariParams) -> None:
+    """Smooth s1, s2 (adaptive, guided by S0) and the pair imbalance (box) of one colour and
+    write its four full-resolution channels into ``out`` (4, H, W); ``s0`` is overwritten."""
+    h0, h45, h90, h135 = halves
+    pa_h = np.maximum(h0 + h90, _TINY)
+    pb_h = np.maximum(h45 + h135, _TINY)
+    s1 = _clip1((h0 - h90) / pa_h)
+    s2 = _clip1((h45 - h135) / pb_h)
+    g = 0.5 * (pa_h + pb_h)  # S0 at half resolution
+    imbalance = (pa_h - pb_h) / (pa_h + pb_h)
+    stats = {}
+    for rad in (p.pol_radius_min, p.pol_radius):
+        mg = box(g, rad)
+        stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(p.pol_eps))
+    f1 = _smooth_ratio(s0, g, stats, s1, p)
+    f2 = _smooth_ratio(s0, g, stats, s2, p)
+    f3 = _full(box(imbalance, p.pol_radius), s0.shape)
+    # pair halves A / 2 = S0 (1 + d) / 2, B / 2 = S0 (1 - d) / 2; then I = half (1 +- s)
+    i0, i45, i90, i135 = out
+    s0 *= 0.5
+    np.multiply(s0, f3, out=f3)
+    np.add(s0, f3, out=i0)  # A / 2, in the I0 plane
+    np.subtract(s0, f3, out=s0)  # B / 2
+    _split(i0, f1, i0, i90)
+    _split(s0, f2, i45, i135)
 
 
 def eari(raw: np.ndarray, layout: Layout, params: EariParams | None = None) -> np.ndarray:
@@ -256,8 +269,22 @@ def eari(raw: np.ndarray, layout: Layout, params: EariParams | None = None) -> n
     Returns a view of a channel-first buffer (each (colour, angle) plane contiguous).
     """
     p = params or EariParams()
+    shape = raw.shape
     guide = intensity_guide(raw, p)
-    cube = residual_interpolation(raw, guide, layout, p)
-    del guide
-    polarization_step(cube, p)
+    offsets = [angle_offset(layout, a) for a in ANGLES_DEG]
+    cells = [np.ascontiguousarray(raw[ay::2, ax::2]) for ay, ax in offsets]
+    guides = [np.ascontiguousarray(guide[ay::2, ax::2]) for ay, ax in offsets]
+    masks = colour_masks(layout, cells[0].shape)
+    cube = np.empty((len(COLOURS), len(ANGLES_DEG), *shape), dtype=np.float32)
+    for ci, colour in enumerate(COLOURS):
+        count = box(masks[ci], p.gf_radius)
+        sum_a, sum_b, halves = _colour_estimates(
+            cells, guides, offsets, masks[ci], count, colour == "G", p
+        )
+        s0 = _full(sum_a, shape)  # S0 = (sum_a G + sum_b) / 2 at full resolution
+        s0 *= guide
+        s0 += _full(sum_b, shape)
+        s0 *= 0.5
+        np.maximum(s0, _TINY, out=s0)
+        _polarization(halves, s0, cube[ci], p)
     return np.moveaxis(cube, (0, 1), (2, 3))
