@@ -47,7 +47,7 @@ spectral:
   test_chart: test
 
 products:
-  intensity: half_sum      # half_sum | i0_i90
-  recipe: standard         # standard | published
+  intensity: auto          # auto (published: i0_i90, else as M was fitted) | half_sum | i0_i90
+  recipe: auto             # auto (published mode: published, else standard) | standard | published
   illuminant: D65
   tile_rows: 256

@@ -80,8 +80,8 @@ properties:
   products:
     type: object
     properties:
-      intensity: {type: string, enum: [half_sum, i0_i90]}
-      recipe: {type: string, enum: [standard, published]}
+      intensity: {type: string, enum: [auto, half_sum, i0_i90]}
+      recipe: {type: string, enum: [auto, standard, published]}
       illuminant: {type: string}
       tile_rows: {type: integer, minimum: 16}
     additionalProperties: true
