@@ -63,6 +63,8 @@ fi
 
 # --- configuration -------------------------------------------------------------------------
 t0=$(now)
+# daemons of an earlier run that no longer answer: stop them by their PID files
+bash "$(dirname "$0")/slurm_down.sh"
 if [[ -f "$CONF" ]] && ! grep -qxF "$MARK" "$CONF"; then
     fail "$CONF exists and was not written by this script (a site SLURM?); not overwriting"
 fi
@@ -102,8 +104,6 @@ PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
 
 # --- daemons -------------------------------------------------------------------------------
-# daemons of an earlier run that no longer answer: stop them by their PID files
-bash "$(dirname "$0")/slurm_down.sh"
 if [[ -S /run/munge/munge.socket.2 ]] \
     && timeout 3 munge -n 2>/dev/null | timeout 3 unmunge >/dev/null 2>&1; then
     log "reusing the running munged"
