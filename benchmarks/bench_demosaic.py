@@ -267,7 +267,8 @@ def main() -> None:
     }
     print("\ngoals (noisy, eari vs polanalyser):")
     for k, v in goals.items():
-        print(f"  {k:<16} {v:8.3f}  {'PASS' if passed[k] else 'FAIL'}")
+        verdict = ("PASS" if passed[k] else "FAIL") if k in passed else "(info)"
+        print(f"  {k:<18} {v:8.3f}  {verdict}")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     from spectropol.io import write_json
 

@@ -41,8 +41,11 @@ def colour_masks(layout: Layout, shape: tuple[int, int]) -> np.ndarray:
 
 
 def box(img: np.ndarray, radius: int) -> np.ndarray:
-    """Mean over a (2r+1)^2 window (float32)."""
+    """Mean over a (2r+1)^2 window (float32); separable taps for wide windows (faster)."""
     k = 2 * radius + 1
+    if k >= 7:
+        taps = np.full(k, 1.0 / k, dtype=np.float32)
+        return cv2.sepFilter2D(img, cv2.CV_32F, taps, taps, borderType=BORDER)
     return cv2.boxFilter(img, cv2.CV_32F, (k, k), normalize=True, borderType=BORDER)
 
 
