@@ -8,7 +8,8 @@ vignetting), then measures, against the rig's true K, D, R, T:
 
 * calibration: RMS reprojection error, focal length (%), principal point (px), baseline (%),
   and the rectified row error of held-out points (true 3-D points over the left image at
-  400..900 mm, projected by the true rig, rectified with the estimate; mean and 95th pct);
+  400..900 mm, projected by the true rig, rectified with the estimate; mean and 95th pct, and
+  the 95th pct within half the half-diagonal of the centre, where the boards' corners reach);
 * per scene, for ``sgbm`` and the default in the same run: bad-1px and bad-2px rates over the
   non-occluded pixels with an estimate (pixels whose true depth lies outside the configured
   ``stereo.depth_range_mm`` are not scored; e.g. the table's near edge), density (estimated /
@@ -79,6 +80,8 @@ def calibration_metrics(rig, params, n_points: int = 4000, seed: int = 1) -> dic
     )
     out["row_err_mean_px"] = float(dy.mean())
     out["row_err_p95_px"] = float(np.percentile(dy, 95))
+    radius = np.hypot(uv[seen, 0] - w / 2, uv[seen, 1] - h / 2) / np.hypot(w / 2, h / 2)
+    out["row_err_p95_px_inner"] = float(np.percentile(dy[radius < 0.5], 95))
     return out
 
 

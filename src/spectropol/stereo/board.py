@@ -4,7 +4,9 @@ The board has ``columns x rows`` inner corners spaced ``square_mm``; object poin
 ``(k % columns, k // columns, 0) * square_mm``.  Detection runs OpenCV's sector-based detector
 (``findChessboardCornersSB``, accurate to a small fraction of a pixel) on an 8-bit stretch of a
 grey image (falling back to the classic detector), then refined by ``cornerSubPix`` on the
-slightly blurred float image.
+slightly blurred float image.  Corners are checked against a RANSAC homography
+of the board: outliers are re-seeded at the homography prediction, and a board that stays
+inconsistent is reported as not found.
 
 A detector may return the grid starting from either end, or mirrored.  Both cameras must label
 the same physical corner with the same index, so the order is made canonical from the image:
@@ -31,6 +33,8 @@ from ..errors import InputError
 
 REFINE_SIGMA_PX = 1.5
 """Gaussian blur (px) applied before the final sub-pixel corner refinement."""
+OUTLIER_PX = 4.0
+"""A corner farther than this from the board homography is re-seeded (then the view dropped)."""
 
 
 @dataclass(frozen=True)
@@ -143,6 +147,29 @@ def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
         )
         if not found:
             return None
-    corners = np.asarray(corners, np.float32).reshape(-1, 2)
-    corners = refine_corners(stretched, corners, board)
-    return canonical_order(corners, img8, board)
+    corners = refine_corners(stretched, np.asarray(corners, np.float32).reshape(-1, 2), board)
+    corners = consistent_corners(stretched, corners, board)
+    return None if corners is None else canonical_order(corners, img8, board)
+
+
+def consistent_corners(
+    image: np.ndarray, corners: np.ndarray, board: Board, tol_px: float = OUTLIER_PX
+) -> np.ndarray | None:
+    """Check corners against a board homography (RANSAC); re-seed outliers, None if still off.
+
+    A highlight or hot pixel can pull single corners several px away; lens distortion moves
+    corners from the homography by much less than ``tol_px`` at this rig's distortion.
+    """
+    obj = board.object_points()[:, :2]
+    hom, _ = cv2.findHomography(obj, corners, cv2.RANSAC, tol_px)
+    if hom is None:
+        return None
+    pred = cv2.perspectiveTransform(obj.reshape(-1, 1, 2).astype(np.float64), hom).reshape(-1, 2)
+    bad = np.linalg.norm(corners - pred, axis=1) > tol_px
+    if not bad.any():
+        return corners
+    fixed = corners.copy()
+    fixed[bad] = refine_corners(image, pred.astype(np.float32), board)[bad]
+    if (np.linalg.norm(fixed - pred, axis=1) > tol_px).any():
+        return None
+    return fixed

@@ -3,7 +3,9 @@
 1. Corners are found per view and camera (:func:`spectropol.stereo.board.find_corners`, sub-pixel,
    camera-independent order); a view is used only when both cameras see the whole board, the
    others are listed with the reason.
-2. Each camera's intrinsics (K, 5-term distortion) are fitted on its own views
+2. Each camera's intrinsics (K; distortion k1, k2, p1, p2 - k3 is fixed at 0 by default, since
+   with views that do not reach the image corners it only extrapolates badly there) are fitted
+   on its own views
    (``cv2.calibrateCameraExtended``), views whose error is far above the median are dropped once.
 3. ``cv2.stereoCalibrateExtended`` starts from those intrinsics and refines everything jointly
    (``CALIB_USE_INTRINSIC_GUESS``), giving R, T (mm), E, F and per-view errors.
@@ -51,7 +53,7 @@ def calibrate_corners(
     left: str = "bg",
     right: str = "y",
     min_views: int = 8,
-    flags: int = 0,
+    flags: int = cv2.CALIB_FIX_K3,
 ) -> StereoParams:
     """Calibrate from per-view corner arrays (N, 2) keyed by view name (present in both).
 
