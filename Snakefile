@@ -5,6 +5,9 @@
 configfile: f"{workflow.basedir}/config/config.yaml"
 
 
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/preprocess.smk"
@@ -12,12 +15,14 @@ include: "workflow/rules/stereo.smk"
 include: "workflow/rules/spectral.smk"
 include: "workflow/rules/products.smk"
 include: "workflow/rules/publish.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
     default_target: True
     input:
         all_targets(),
+        REPORT_TARGETS,
 
 
 rule calibrate:

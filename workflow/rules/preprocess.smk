@@ -1,14 +1,6 @@
 # preprocess stage: master dark/white per camera, then demosaicked flat-fielded 12-channel cubes.
 
 
-def _demosaic_params():
-    return {
-        "method": config.get("demosaic", {}).get("method", "eari"),
-        "layout": PLAN.rig.get("layout", "IMX250MYR"),
-        "bit_depth": int(PLAN.rig.get("bit_depth", 12)),
-    }
-
-
 rule master_dark:
     input:
         frames=lambda wc: PLAN.dark[wc.camera],
@@ -16,10 +8,16 @@ rule master_dark:
         directory("results/calibration/flatfield/{camera}_dark.zarr"),
     log:
         "results/logs/master_dark/{camera}.log",
+    benchmark:
+        "results/benchmarks/master_dark/{camera}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=lambda wc: mem_mb("master_dark"),
+        runtime=lambda wc: runtime_min("master_dark"),
     params:
-        **_demosaic_params(),
+        **demosaic_params(),
     script:
         "../scripts/master_dark.py"
 
@@ -32,11 +30,17 @@ rule master_white:
         directory("results/calibration/flatfield/{camera}.zarr"),
     log:
         "results/logs/master_white/{camera}.log",
+    benchmark:
+        "results/benchmarks/master_white/{camera}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=lambda wc: mem_mb("master_white"),
+        runtime=lambda wc: runtime_min("master_white"),
     params:
         white_saturation=config.get("flatfield", {}).get("white_saturation", 0.98),
-        bit_depth=_demosaic_params()["bit_depth"],
+        bit_depth=demosaic_params()["bit_depth"],
     script:
         "../scripts/master_white.py"
 
@@ -49,10 +53,16 @@ rule preprocess_capture:
         directory("results/cubes/{kind}/{name}/{camera}.zarr"),
     log:
         "results/logs/preprocess_capture/{kind}/{name}/{camera}.log",
+    benchmark:
+        "results/benchmarks/preprocess_capture/{kind}/{name}/{camera}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=lambda wc: mem_mb("preprocess_capture"),
+        runtime=lambda wc: runtime_min("preprocess_capture"),
     params:
-        **_demosaic_params(),
+        **demosaic_params(),
     script:
         "../scripts/preprocess_capture.py"
 

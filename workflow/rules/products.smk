@@ -11,16 +11,41 @@ rule scene_products:
     output:
         stokes=directory(f"{PRODUCTS}/{{scene}}/stokes.zarr"),
         reflectance=directory(f"{PRODUCTS}/{{scene}}/reflectance.zarr"),
-        srgb=f"{PRODUCTS}/{{scene}}/srgb.png",
+        srgb=report(
+            f"{PRODUCTS}/{{scene}}/srgb.png",
+            caption="../report/scene.rst",
+            category="Scenes",
+            subcategory="{scene}",
+        ),
         srgb_unpolarized=f"{PRODUCTS}/{{scene}}/srgb_unpolarized.png",
-        dolp=f"{PRODUCTS}/{{scene}}/dolp.png",
-        aolp=f"{PRODUCTS}/{{scene}}/aolp.png",
-        preview=f"{PRODUCTS}/{{scene}}/preview.png",
+        dolp=report(
+            f"{PRODUCTS}/{{scene}}/dolp.png",
+            caption="../report/scene.rst",
+            category="Scenes",
+            subcategory="{scene}",
+        ),
+        aolp=report(
+            f"{PRODUCTS}/{{scene}}/aolp.png",
+            caption="../report/scene.rst",
+            category="Scenes",
+            subcategory="{scene}",
+        ),
+        preview=report(
+            f"{PRODUCTS}/{{scene}}/preview.png",
+            caption="../report/scene.rst",
+            category="Scenes",
+            subcategory="{scene}",
+        ),
     log:
         "results/logs/scene_products/{scene}.log",
+    benchmark:
+        "results/benchmarks/scene_products/{scene}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
     threads: 2
     resources:
-        mem_mb=2000,
+        mem_mb=lambda wc: mem_mb("scene_products"),
+        runtime=lambda wc: runtime_min("scene_products"),
     params:
         products=config.get("products", {}),
         source=PLAN.source,

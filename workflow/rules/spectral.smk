@@ -16,8 +16,14 @@ rule spectral_calibration:
         patches=f"{SPECTRAL}/patches_{TRAIN_CHART}.csv",
     log:
         "results/logs/spectral_calibration.log",
+    benchmark:
+        "results/benchmarks/spectral_calibration/spectral_calibration.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=lambda wc: mem_mb("spectral_calibration"),
+        runtime=lambda wc: runtime_min("spectral_calibration"),
     params:
         settings=spectral_settings(config),
         truth=chart_truth(PLAN, TRAIN_CHART),
@@ -33,14 +39,36 @@ rule spectral_evaluation:
     output:
         metrics=f"{SPECTRAL}/metrics.csv",
         patches=f"{SPECTRAL}/patches_{TEST_CHART}.csv",
-        spectra_train=f"{SPECTRAL}/spectra_train.png",
-        spectra_test=f"{SPECTRAL}/spectra_test.png",
-        metrics_train=f"{SPECTRAL}/metrics_train.png",
-        metrics_test=f"{SPECTRAL}/metrics_test.png",
+        spectra_train=report(
+            f"{SPECTRAL}/spectra_train.png",
+            caption="../report/spectral.rst",
+            category="Spectral calibration",
+        ),
+        spectra_test=report(
+            f"{SPECTRAL}/spectra_test.png",
+            caption="../report/spectral.rst",
+            category="Spectral calibration",
+        ),
+        metrics_train=report(
+            f"{SPECTRAL}/metrics_train.png",
+            caption="../report/spectral.rst",
+            category="Spectral calibration",
+        ),
+        metrics_test=report(
+            f"{SPECTRAL}/metrics_test.png",
+            caption="../report/spectral.rst",
+            category="Spectral calibration",
+        ),
     log:
         "results/logs/spectral_evaluation.log",
+    benchmark:
+        "results/benchmarks/spectral_evaluation/spectral_evaluation.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=lambda wc: mem_mb("spectral_evaluation"),
+        runtime=lambda wc: runtime_min("spectral_evaluation"),
     params:
         settings=spectral_settings(config),
         truth=chart_truth(PLAN, TEST_CHART),

@@ -12,11 +12,21 @@ rule stereo_calibration:
         flatfield=expand("results/calibration/flatfield/{camera}.zarr", camera=CAMERAS),
     output:
         json=STEREO_JSON,
-        figure="results/calibration/stereo_errors.png",
+        figure=report(
+            "results/calibration/stereo_errors.png",
+            caption="../report/stereo_errors.rst",
+            category="Stereo calibration",
+        ),
     log:
         "results/logs/stereo_calibration.log",
+    benchmark:
+        "results/benchmarks/stereo_calibration/stereo_calibration.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 2
     resources:
-        mem_mb=4000,
+        mem_mb=lambda wc: mem_mb("stereo_calibration"),
+        runtime=lambda wc: runtime_min("stereo_calibration"),
     params:
         views=PLAN.checkerboard,
         cameras=CAMERAS,
@@ -36,11 +46,22 @@ rule fuse_capture:
         stereo=STEREO_JSON,
     output:
         cube=directory("results/cubes/{kind}/{name}.zarr"),
-        preview="results/cubes/{kind}/{name}_disparity.png",
+        preview=report(
+            "results/cubes/{kind}/{name}_disparity.png",
+            caption="../report/disparity.rst",
+            category="Disparity maps",
+            subcategory="{kind}",
+        ),
     log:
         "results/logs/fuse_capture/{kind}/{name}.log",
+    benchmark:
+        "results/benchmarks/fuse_capture/{kind}/{name}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=lambda wc: mem_mb("fuse_capture"),
+        runtime=lambda wc: runtime_min("fuse_capture"),
     params:
         cameras=CAMERAS,
         stereo=config.get("stereo", {}),

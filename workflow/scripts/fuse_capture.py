@@ -3,10 +3,11 @@
 import logging
 
 from spectropol.io import write_zarr
+from spectropol.runtime import job_setup
 from spectropol.stereo.figures import disparity_preview
 from spectropol.stereo.session import check_fused, fuse_files
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 cubes = dict(zip(sm.params.cameras, sm.input.cubes, strict=True))
 fused = fuse_files(cubes, sm.input.stereo, sm.params.stereo)

@@ -4,8 +4,9 @@ import logging
 
 from spectropol.flatfield import master_dark
 from spectropol.io import read_raw_stack, write_zarr
+from spectropol.runtime import job_setup
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 frames = read_raw_stack(list(sm.input.frames), sm.params.bit_depth)
 dark = master_dark(frames, sm.params.method, sm.params.layout, sm.params.bit_depth)

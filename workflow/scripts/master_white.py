@@ -4,8 +4,9 @@ import logging
 
 from spectropol.flatfield import master_white
 from spectropol.io import read_raw_stack, read_zarr, write_zarr
+from spectropol.runtime import job_setup
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 dark = read_zarr(sm.input.dark, ("dark", "dark_raw"))
 frames = read_raw_stack(list(sm.input.frames), sm.params.bit_depth, dark["dark_raw"].shape)

@@ -4,8 +4,9 @@ import logging
 
 from spectropol.flatfield import preprocess_frame
 from spectropol.io import read_zarr, write_zarr
+from spectropol.runtime import job_setup
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 master = read_zarr(sm.input.master, ("dark", "dark_raw", "white", "valid"))
 cube = preprocess_frame(sm.input.raw, master, sm.params.method, sm.params.layout)

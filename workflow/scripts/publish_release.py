@@ -3,9 +3,10 @@
 import logging
 
 from spectropol.publish import build_release
+from spectropol.runtime import job_setup
 
 sm = snakemake  # noqa: F821 - injected by Snakemake
-logging.basicConfig(filename=sm.log[0], level=logging.INFO)
+job_setup(snakemake)  # noqa: F821
 table = build_release(
     sm.output[0],
     sm.params.scenes,
@@ -14,7 +15,7 @@ table = build_release(
     sm.config,
     sm.params.repo,
     fused=sm.params.fused,
-    matrix_path=sm.params.matrix,
+    matrix_path=sm.input.matrix[0] if sm.input.matrix else None,
     left=sm.params.left,
 )
 logging.info("release %s: %d catalogued products", sm.output[0], len(table))

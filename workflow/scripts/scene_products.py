@@ -3,8 +3,9 @@
 import logging
 
 from spectropol.products import build_scene_products
+from spectropol.runtime import job_setup
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 summary = build_scene_products(
     dict(sm.input.items()),

@@ -1,10 +1,9 @@
 """Rule spectral_calibration: measure the training chart and fit M (36 x 6)."""
 
-import logging
-
+from spectropol.runtime import job_setup
 from spectropol.spectral import calibrate_chart
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 calibrate_chart(
     list(sm.input.cubes),

@@ -1,10 +1,9 @@
 """Rule spectral_evaluation: every estimator on the test chart and by leave-one-out."""
 
-import logging
-
+from spectropol.runtime import job_setup
 from spectropol.spectral import evaluate_charts
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 evaluate_charts(
     sm.input.train_patches,

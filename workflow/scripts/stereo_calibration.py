@@ -3,10 +3,11 @@
 import logging
 
 from spectropol.io import write_json
+from spectropol.runtime import job_setup
 from spectropol.stereo.figures import error_figure
 from spectropol.stereo.session import calibrate_session
 
-logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)  # noqa: F821
+job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 views, cameras = list(sm.params.views), list(sm.params.cameras)
 frames = {cam: {v: sm.params.frame_paths[cam][v] for v in views} for cam in cameras}
