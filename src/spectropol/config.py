@@ -46,15 +46,18 @@ def _read_yaml(path: Path) -> dict[str, Any]:
 
 
 def validate_config(config: Mapping[str, Any], source: str | Path = "config") -> None:
-    """Raise InputError naming the key path of the first schema violation."""
+    """Raise one InputError naming the key path of every schema violation (sorted by path)."""
     schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
     validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(dict(config)), key=lambda e: list(e.absolute_path))
+    errors = sorted(validator.iter_errors(dict(config)), key=lambda e: [str(p) for p in e.path])
     if errors:
-        err = errors[0]
-        key = ".".join(str(p) for p in err.absolute_path) or "<top level>"
+        lines = [
+            f"config key '{'.'.join(str(p) for p in err.absolute_path) or '<top level>'}': "
+            f"{err.message}"
+            for err in errors
+        ]
         raise InputError(
-            f"config key '{key}': {err.message}",
+            "; ".join(dict.fromkeys(lines)),
             path=source,
             fix="see workflow/schemas/config.schema.yaml and config/README.md",
         )

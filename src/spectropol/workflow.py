@@ -12,8 +12,9 @@ from typing import Any
 
 from .constants import CAMERAS
 from .errors import InputError
-from .io.session import load_rig, scan_session
+from .io.session import collect_session, load_rig
 from .synth.plan import session_plan
+from .validate import frame_problems, raise_problems, session_frames
 
 SYNTHETIC_RAW = "results/synthetic/raw"
 SYNTHETIC_TRUTH = "results/synthetic/truth"
@@ -37,8 +38,34 @@ class Plan:
     charts: list[str] = field(default_factory=list)
     scenes: list[str] = field(default_factory=list)
 
+    def check_name(self, kind: str, name: str) -> None:
+        """InputError when ``name`` is not a capture of ``kind`` (checkerboard, charts, scenes).
+
+        Input functions call this (through ``frame``), so that a target of an unknown scene,
+        e.g. ``results/products/nope/srgb.png``, fails at once with the names that exist.
+        """
+        names = getattr(self, kind, None)
+        if names is None:
+            raise InputError(
+                f"unknown capture kind {kind!r}", fix="use checkerboard, charts, scenes"
+            )
+        if name not in names:
+            where = {"raw": f"{self.raw_dir}/{kind}", "published": f"{self.raw_dir}/Data"}
+            single = {"checkerboard": "checkerboard view", "charts": "chart", "scenes": "scene"}
+            raise InputError(
+                f"{single[kind]} {name!r} is not in the {self.source} session "
+                f"(it has {kind}: {', '.join(names) or 'none'})",
+                path=where.get(self.source),
+                fix=f"ask for one of those, or add the capture {name!r} "
+                + ("(synthetic.scene_names)" if self.source == "synthetic" else "to the session"),
+            )
+
     def frame(self, kind: str, name: str, camera: str) -> str:
-        """Raw frame path of capture ``kind/name`` (kind: checkerboard, charts, scenes)."""
+        """Raw frame path of capture ``kind/name`` (kind: checkerboard, charts, scenes).
+
+        InputError when the capture is not in the plan (``check_name``).
+        """
+        self.check_name(kind, name)
         if kind == "checkerboard":
             return str(self.raw_dir / "checkerboard" / camera / f"{name}.tif")
         return str(self.raw_dir / kind / name / f"{camera}.tif")
@@ -84,6 +111,8 @@ def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
 
 
 def _raw_plan(config: Mapping[str, Any]) -> Plan:
+    """Plan of a raw session, validated before any work: folders, rig.yaml and every frame's
+    TIFF header (``spectropol.validate``); one InputError lists all problems."""
     raw_dir = config.get("raw_dir")
     if not raw_dir:
         raise InputError(
@@ -91,8 +120,13 @@ def _raw_plan(config: Mapping[str, Any]) -> Plan:
         )
     spectral = config.get("spectral", {})
     charts = (spectral.get("train_chart", "train"), spectral.get("test_chart", "test"))
-    session = scan_session(raw_dir, required_charts=charts)
-    rig = load_rig(raw_dir, config.get("rig"))
+    session, problems = collect_session(raw_dir, required_charts=charts)
+    try:
+        rig = load_rig(raw_dir, config.get("rig"))
+    except InputError as exc:
+        problems.append(exc)
+    problems += frame_problems(session_frames(session), root=raw_dir)
+    raise_problems(problems, raw_dir)
     plan = Plan(
         "raw",
         Path(raw_dir),

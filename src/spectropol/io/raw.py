@@ -9,6 +9,7 @@ import numpy as np
 import tifffile
 
 from ..errors import InputError
+from ..validate import CORRUPT_FIX, frame_header, raise_problems
 
 
 def read_raw_frame(
@@ -16,53 +17,26 @@ def read_raw_frame(
 ) -> np.ndarray:
     """Read one raw mosaic (H, W) uint16 and check it against the raw contract.
 
-    Raises InputError naming the file when it is missing, unreadable, multi-page, not 2-D,
-    not uint16, has values >= 2**bit_depth, has odd size, or differs from ``shape``.
+    Raises InputError naming the file when it is missing, unreadable or truncated, multi-page,
+    not 2-D, not uint16, has values >= 2**bit_depth, a size not a multiple of 4, or differs
+    from ``shape``.  The header checks are ``spectropol.validate.frame_header``'s.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError("raw frame is missing", path=path, fix="check the session folder layout")
+    _, problems = frame_header(path)  # pages, 2-D, uint16, 4x4 multiple, not truncated
+    raise_problems(problems, path, title="problems in this raw frame")
     try:
-        with tifffile.TiffFile(path) as tif:
-            n_pages = len(tif.pages)
-            if n_pages == 0:
-                raise InputError(
-                    "cannot read TIFF: it holds no image page",
-                    path=path,
-                    fix="the file is truncated or corrupt; copy it again from the camera",
-                )
-            if n_pages != 1:
-                raise InputError(
-                    f"raw frame has {n_pages} pages, expected exactly one",
-                    path=path,
-                    fix="store one 2-D mosaic per file",
-                )
-            data = tif.pages[0].asarray()
-    except InputError:
-        raise
+        data = tifffile.imread(path, key=0)
     except Exception as exc:  # tifffile raises many types on corrupt files
         raise InputError(
-            f"cannot read TIFF ({type(exc).__name__}: {exc})",
-            path=path,
-            fix="the file is truncated or corrupt; copy it again from the camera",
+            f"cannot read TIFF ({type(exc).__name__}: {exc})", path=path, fix=CORRUPT_FIX
         ) from None
-    if data.ndim != 2:
+    if data.ndim != 2 or data.dtype != np.uint16:  # header and data disagree: corrupt
         raise InputError(
-            f"raw frame has shape {data.shape}, expected a 2-D mosaic",
+            f"TIFF data is {data.dtype} {data.shape}, its header promised a 2-D uint16 frame",
             path=path,
-            fix="store the undemosaicked sensor image, one channel",
-        )
-    if data.dtype != np.uint16:
-        raise InputError(
-            f"raw frame has dtype {data.dtype}, expected uint16",
-            path=path,
-            fix="save the sensor values as 16-bit unsigned integers",
-        )
-    if data.shape[0] % 4 or data.shape[1] % 4:
-        raise InputError(
-            f"raw frame size {data.shape} is not a multiple of the 4x4 super-pixel",
-            path=path,
-            fix="do not crop raw frames, or crop to multiples of 4",
+            fix=CORRUPT_FIX,
         )
     limit = (1 << int(bit_depth)) - 1
     peak = int(data.max()) if data.size else 0

@@ -20,6 +20,7 @@ import yaml
 
 from ..constants import CAMERAS
 from ..errors import InputError
+from ..validate import raise_problems
 
 RIG_KEYS = ("left", "bit_depth", "layout", "checkerboard")
 
@@ -91,65 +92,106 @@ class Session:
         return "\n".join(lines)
 
 
-def _frames(folder: Path, what: str) -> list[Path]:
+README = "see config/README.md (raw session layout)"
+
+
+def _frames(folder: Path, what: str, problems: list[InputError]) -> list[Path]:
     if not folder.is_dir():
-        raise InputError(f"{what} folder is missing", path=folder, fix="see config/README.md")
+        problems.append(InputError(f"{what} folder is missing", path=folder, fix=README))
+        return []
     frames = sorted(folder.glob("*.tif")) + sorted(folder.glob("*.tiff"))
     if not frames:
-        raise InputError(f"{what} folder holds no .tif frames", path=folder)
+        problems.append(
+            InputError(
+                f"{what} folder holds no .tif frames",
+                path=folder,
+                fix=f"put the {what} frames there as .tif files ({README})",
+            )
+        )
     return frames
 
 
-def _capture_names(folder: Path, what: str) -> list[str]:
+def _capture_names(folder: Path, what: str, problems: list[InputError]) -> list[str]:
     if not folder.is_dir():
-        raise InputError(f"{what} folder is missing", path=folder, fix="see config/README.md")
+        problems.append(InputError(f"{what} folder is missing", path=folder, fix=README))
+        return []
     names = sorted(p.name for p in folder.iterdir() if p.is_dir() and not p.name.startswith("."))
     if not names:
-        raise InputError(f"{what} folder holds no captures", path=folder)
+        problems.append(
+            InputError(
+                f"{what} folder holds no captures",
+                path=folder,
+                fix=f"add one sub-folder per capture holding bg.tif and y.tif ({README})",
+            )
+        )
     for name in names:
         for cam in CAMERAS:
             if not (folder / name / f"{cam}.tif").is_file():
-                raise InputError(
-                    f"{what} capture {name!r} has no frame for camera {cam!r}",
-                    path=folder / name / f"{cam}.tif",
-                    fix="each capture needs bg.tif and y.tif",
+                problems.append(
+                    InputError(
+                        f"{what} capture {name!r} has no frame for camera {cam!r}",
+                        path=folder / name / f"{cam}.tif",
+                        fix="each capture needs bg.tif and y.tif",
+                    )
                 )
     return names
 
 
-def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> Session:
-    """Discover a raw session; InputError names the first missing or inconsistent part."""
+def collect_session(
+    raw_dir: str | Path, required_charts: tuple[str, ...] = ()
+) -> tuple[Session, list[InputError]]:
+    """Discover a raw session; returns it with every missing or inconsistent part found.
+
+    Folders only (no file is opened); ``spectropol.validate`` checks the frames themselves.
+    """
     root = Path(raw_dir)
     if not root.is_dir():
-        raise InputError("raw session folder does not exist", path=root, fix="set raw_dir")
+        return Session(root=root), [
+            InputError("raw session folder does not exist", path=root, fix="set raw_dir")
+        ]
+    problems: list[InputError] = []
     session = Session(root=root)
     for cam in CAMERAS:
-        session.dark[cam] = _frames(root / "dark" / cam, "dark")
-        session.white[cam] = _frames(root / "white" / cam, "white")
-    views = {}
-    for cam in CAMERAS:
-        views[cam] = sorted(p.stem for p in _frames(root / "checkerboard" / cam, "checkerboard"))
-    if views["bg"] != views["y"]:
+        session.dark[cam] = _frames(root / "dark" / cam, "dark", problems)
+        session.white[cam] = _frames(root / "white" / cam, "white", problems)
+    views = {
+        cam: [p.stem for p in _frames(root / "checkerboard" / cam, "checkerboard", problems)]
+        for cam in CAMERAS
+    }
+    if all(views.values()) and sorted(views["bg"]) != sorted(views["y"]):
         only = sorted(set(views["bg"]) ^ set(views["y"]))
-        raise InputError(
-            f"checkerboard views differ between cameras: {only} are in one camera only",
-            path=root / "checkerboard",
-            fix="keep the same view names for both cameras",
+        problems.append(
+            InputError(
+                f"checkerboard views differ between cameras: {only} are in one camera only",
+                path=root / "checkerboard",
+                fix="keep the same view names for both cameras",
+            )
         )
-    session.checkerboard = views["bg"]
-    session.charts = _capture_names(root / "charts", "charts")
-    for chart in required_charts:
+    session.checkerboard = sorted(set(views["bg"]) & set(views["y"]))
+    session.charts = _capture_names(root / "charts", "charts", problems)
+    for chart in required_charts if (root / "charts").is_dir() else ():
         if chart not in session.charts:
-            raise InputError(
-                f"chart {chart!r} is missing (have {session.charts})",
-                path=root / "charts",
-                fix="capture it or set spectral.train_chart / spectral.test_chart",
+            problems.append(
+                InputError(
+                    f"chart {chart!r} is missing (have {session.charts})",
+                    path=root / "charts" / chart,
+                    fix="capture it or set spectral.train_chart / spectral.test_chart",
+                )
             )
-        if not (root / "charts" / chart / "reference.csv").is_file():
-            raise InputError(
-                f"chart {chart!r} has no reference.csv",
-                path=root / "charts" / chart / "reference.csv",
-                fix="add the spectrometer reflectances (header wavelength_nm,<patch>,...)",
+        elif not (root / "charts" / chart / "reference.csv").is_file():
+            problems.append(
+                InputError(
+                    f"chart {chart!r} has no reference.csv",
+                    path=root / "charts" / chart / "reference.csv",
+                    fix="add the spectrometer reflectances (header wavelength_nm,<patch>,...)",
+                )
             )
-    session.scenes = _capture_names(root / "scenes", "scenes")
+    session.scenes = _capture_names(root / "scenes", "scenes", problems)
+    return session, problems
+
+
+def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> Session:
+    """Discover a raw session; one InputError lists every missing or inconsistent part."""
+    session, problems = collect_session(raw_dir, required_charts)
+    raise_problems(problems, raw_dir)
     return session

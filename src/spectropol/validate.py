@@ -1,0 +1,182 @@
+"""Session-level validation of a raw session before any work starts (Snakemake parse time).
+
+Every frame's TIFF header is read with tifffile, without its pixel data: page count, shape,
+dtype, and whether the image data the header points at lies inside the file (a truncated copy
+ends before it).  Frame sizes are compared within each camera (frames differing from that
+camera's most common size are listed) and between the two cameras.  Pixel values (at most
+2^bit_depth - 1) need the pixels and stay in ``spectropol.io.read_raw_frame``.
+
+Problems are collected, not raised one by one: ``raise_problems`` turns the list into one
+InputError naming every file, what is wrong with it and what to do.  Cost: one header read per
+frame (~0.5 ms), so a 140-frame session is checked in well under a second.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import tifffile
+
+from .constants import CAMERAS
+from .errors import InputError
+
+if TYPE_CHECKING:
+    from .io.session import Session
+
+CORRUPT_FIX = "the file is truncated or corrupt; copy it again from the camera"
+
+
+def raise_problems(
+    problems: Sequence[InputError],
+    path: str | Path | None = None,
+    title: str = "problems in the raw session",
+) -> None:
+    """Raise nothing for no problem, the problem itself for one, else one InputError for all.
+
+    The combined error lists each problem on its own line (``path: what -> fix``) and keeps
+    the list as its ``problems`` attribute.
+    """
+    if not problems:
+        return
+    if len(problems) == 1:
+        raise problems[0]
+    lines = "\n".join(f"  - {p}" for p in problems)
+    err = InputError(
+        f"{len(problems)} {title}:\n{lines}\n",
+        path=path,
+        fix="fix each listed file or folder, then rerun",
+    )
+    err.problems = list(problems)  # type: ignore[attr-defined]
+    raise err
+
+
+def frame_header(path: str | Path) -> tuple[tuple[int, ...] | None, list[InputError]]:
+    """Shape of a raw frame from its TIFF header, and its problems (empty when it is fine).
+
+    Checked: readable header, exactly one page, 2-D, uint16, size a multiple of 4, image data
+    inside the file.  The shape is None when the header is unreadable or the frame is not 2-D.
+    """
+    path = Path(path)
+    try:
+        with tifffile.TiffFile(path) as tif:
+            n_pages = len(tif.pages)
+            if n_pages == 0:
+                return None, [
+                    InputError(
+                        "cannot read TIFF: it holds no image page", path=path, fix=CORRUPT_FIX
+                    )
+                ]
+            page = tif.pages.first
+            shape, dtype = tuple(page.shape), page.dtype
+            end = max(
+                (o + n for o, n in zip(page.dataoffsets, page.databytecounts, strict=False)),
+                default=0,
+            )
+            size = tif.filehandle.size
+    except Exception as exc:  # tifffile raises many types on corrupt files
+        what = f"cannot read TIFF header ({type(exc).__name__}: {exc})"
+        return None, [InputError(what, path=path, fix=CORRUPT_FIX)]
+    problems = []
+    if n_pages != 1:
+        problems.append(
+            InputError(
+                f"raw frame has {n_pages} pages, expected exactly one",
+                path=path,
+                fix="store one 2-D mosaic per file",
+            )
+        )
+    if len(shape) != 2:
+        problems.append(
+            InputError(
+                f"raw frame has shape {shape}, expected a 2-D mosaic",
+                path=path,
+                fix="store the undemosaicked sensor image, one channel",
+            )
+        )
+    if dtype != np.uint16:
+        problems.append(
+            InputError(
+                f"raw frame has dtype {dtype}, expected uint16",
+                path=path,
+                fix="save the sensor values as 16-bit unsigned integers",
+            )
+        )
+    if len(shape) == 2 and (shape[0] % 4 or shape[1] % 4):
+        problems.append(
+            InputError(
+                f"raw frame size {shape} is not a multiple of the 4x4 super-pixel",
+                path=path,
+                fix="do not crop raw frames, or crop to multiples of 4",
+            )
+        )
+    if end > size:
+        problems.append(
+            InputError(
+                f"TIFF is truncated: {size} bytes, its image data ends at byte {end}",
+                path=path,
+                fix=CORRUPT_FIX,
+            )
+        )
+    return (shape if len(shape) == 2 else None), problems
+
+
+def frame_problems(
+    frames: dict[str, Iterable[str | Path]], root: str | Path | None = None
+) -> list[InputError]:
+    """Header problems of every frame, and size mismatches; ``frames`` keyed by camera.
+
+    ``root`` (the session folder) is named by the between-camera size mismatch.
+    """
+    problems: list[InputError] = []
+    shapes: dict[str, dict[Path, tuple[int, ...]]] = {}
+    for cam, paths in frames.items():
+        shapes[cam] = {}
+        for path in paths:
+            shape, found = frame_header(path)
+            problems += found
+            if shape is not None:
+                shapes[cam][Path(path)] = shape
+    common: dict[str, tuple[int, ...]] = {}
+    for cam, by_path in shapes.items():
+        if not by_path:
+            continue
+        common[cam] = Counter(by_path.values()).most_common(1)[0][0]
+        problems += [
+            InputError(
+                f"frame size {shape} differs from camera {cam!r}'s other frames "
+                f"({common[cam]}, {sum(s == common[cam] for s in by_path.values())} frames)",
+                path=path,
+                fix="all frames of both cameras must have the same size; retake or remove it",
+            )
+            for path, shape in by_path.items()
+            if shape != common[cam]
+        ]
+    if len(set(common.values())) > 1:
+        sizes = ", ".join(
+            f"{cam} {shape} (e.g. {next(p for p, s in shapes[cam].items() if s == shape)})"
+            for cam, shape in common.items()
+        )
+        problems.append(
+            InputError(
+                f"the cameras' frames differ in size: {sizes}",
+                path=root,
+                fix="both cameras must deliver full frames of the same sensor size",
+            )
+        )
+    return problems
+
+
+def session_frames(session: Session) -> dict[str, list[Path]]:
+    """Every existing frame of a scanned session, keyed by camera."""
+    out: dict[str, list[Path]] = {}
+    for cam in CAMERAS:
+        paths = list(session.dark.get(cam, [])) + list(session.white.get(cam, []))
+        paths += [session.frame("checkerboard", v, cam) for v in session.checkerboard]
+        paths += [session.frame("charts", c, cam) for c in session.charts]
+        paths += [session.frame("scenes", s, cam) for s in session.scenes]
+        out[cam] = [p for p in paths if p.is_file()]
+    return out
