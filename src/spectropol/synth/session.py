@@ -14,7 +14,9 @@ gives the same bytes whatever the worker count.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
+import time
 from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -132,9 +134,19 @@ def _worker_init() -> None:
     cv2.setNumThreads(1)
 
 
-def _run(job: tuple) -> Any:
+def _job_rig(rig: Rig, raw_dir: Path, truth_dir: Path) -> None:
+    """Rig facts (rig.yaml) and rig truth (rig.json, rig.zarr)."""
+    write_json(truth_dir / "rig.json", rig_json(rig))
+    write_zarr(rig_dataset(rig), truth_dir / "rig.zarr")
+    write_text(raw_dir / "rig.yaml", _rig_yaml(rig))
+
+
+def _run(job: tuple) -> tuple[Any, float]:
+    """Run one job; its result and the CPU seconds it took (this process, all threads)."""
     func, args = job
-    return func(*args)
+    cpu = time.process_time()
+    out = func(*args)
+    return out, time.process_time() - cpu
 
 
 def simulate_session(
@@ -145,7 +157,8 @@ def simulate_session(
 ) -> dict[str, Any]:
     """Simulate the session of config ``synthetic:`` into ``raw_dir`` (+ truth in ``truth_dir``).
 
-    ``workers`` = processes (default: min(2, CPUs)).  Returns a summary (frame counts).
+    ``workers`` = processes (default: min(2, CPUs)).  Returns a summary (frame counts and the
+    CPU seconds of all jobs, ``cpu_s``).
     """
     cfg = resolve_config(cfg)
     raw_dir, truth_dir = Path(raw_dir), Path(truth_dir)
@@ -161,22 +174,24 @@ def simulate_session(
     whites = [f"w{i:02d}" for i in range(plan["n_white"])]
     jobs += [(_job_flat, (rig, raw_dir, "white", whites, seed))]
     jobs += [(_job_flat, (rig, raw_dir, "dark", darks, seed))]
+    jobs += [(_job_rig, (rig, raw_dir, truth_dir))]
     workers = workers or min(2, os.cpu_count() or 1)
     log.info("simulating %d jobs (%s, seed %d) with %d workers", len(jobs), rig.size, seed, workers)
     if workers > 1:
-        with ProcessPoolExecutor(workers, initializer=_worker_init) as pool:
+        # forkserver: workers fork from a clean server, never from a parent whose zarr/asyncio
+        # threads hold locks (a plain fork after a zarr write can deadlock the child)
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["spectropol.synth.session"])
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init) as pool:
             results = list(pool.map(_run, jobs))
     else:
         results = [_run(job) for job in jobs]
     n_cap = len(plan["scenes"]) + len(plan["charts"])
-    boards = dict(
-        zip(plan["checkerboard"], results[n_cap : n_cap + len(plan["checkerboard"])], strict=True)
-    )
+    views = [out for out, _ in results[n_cap : n_cap + len(plan["checkerboard"])]]
+    boards = dict(zip(plan["checkerboard"], views, strict=True))
     write_json(truth_dir / "checkerboard.json", {"square_mm": BOARD["square_mm"], "views": boards})
-    write_json(truth_dir / "rig.json", rig_json(rig))
-    write_zarr(rig_dataset(rig), truth_dir / "rig.zarr")
-    write_text(raw_dir / "rig.yaml", _rig_yaml(rig))
     return {
+        "cpu_s": round(sum(cpu for _, cpu in results), 2),
         "raw_dir": str(raw_dir),
         "truth_dir": str(truth_dir),
         "size": rig.size,

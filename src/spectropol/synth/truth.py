@@ -13,10 +13,9 @@ grid (y = row, x = column):
   reflectance is ``(1 - mix) * R[a] + mix * R[b]`` (``truth_reflectance``);
 * ``stokes`` (component = S0 S1 S2, channel, y, x; 12 mantissa bits) - incident Stokes of
   the six channels R_bg..B_y in full-scale units (after the lens PSF, before vignetting and
-  polarizers): the
-  left camera's from its own render, the right camera's as the light the right camera
-  receives from the same surface point (its view direction, its polarizer frame), on the
-  left grid;
+  polarizers): the left camera's from its own render, the right camera's as the light the
+  right camera receives from the same surface point (its view direction, its polarizer
+  frame), on the left grid;
 * charts: ``patch_u``, ``patch_v`` (patch) true centres in left raw pixels, ``patch_reflectance``.
 
 ``rig.json`` / ``rig.zarr`` hold the rig (K, D, R, T, responses, vignetting, sensor constants).
