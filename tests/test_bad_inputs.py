@@ -1,0 +1,333 @@
+"""Every bad input of issue 8 gets InputError (or the documented warning) naming the file or
+config key and saying what to do.  docs/errors.md lists the messages; regenerate them with
+``BAD_INPUTS_LOG=/tmp/msgs.tsv pytest tests/test_bad_inputs.py`` (one line per test).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tifffile
+
+from spectropol.config import load_config
+from spectropol.errors import InputError
+from spectropol.flatfield import correct, demosaic_frame, master_dark, master_white
+from spectropol.io import read_raw_stack
+from spectropol.io.published import read_published_tiff, to_unit
+from spectropol.spectral.patches import measure_patches
+from spectropol.stereo import Board, calibrate
+from spectropol.stereo.simulate import board_poses, make_rig, render_board
+from spectropol.workflow import resolve_plan
+
+REPO = Path(__file__).resolve().parents[1]
+SHAPE = (16, 16)
+RIG_YAML = (
+    "left: y\nbit_depth: 12\nlayout: IMX250MYR\n"
+    "checkerboard: {columns: 9, rows: 6, square_mm: 25.0}\n"
+)
+
+
+def _check(exc: BaseException, names: str | Path, fix: str) -> str:
+    """The message names ``names`` (a file or config key) and says what to do (``fix``)."""
+    msg = str(exc)
+    assert str(names) in msg, msg
+    assert fix in msg and " -> " in msg, msg
+    log = os.environ.get("BAD_INPUTS_LOG")
+    if log:
+        test = os.environ.get("PYTEST_CURRENT_TEST", "?").split("::")[-1].split(" ")[0]
+        with open(log, "a", encoding="utf-8") as fh:
+            fh.write(f"{test}\t{msg!r}\n")
+    return msg
+
+
+def _frame(path: Path, value: int = 100, shape=SHAPE, dtype=np.uint16, pages: int = 1) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = np.full((pages, *shape) if pages > 1 else shape, value, dtype=dtype)
+    tifffile.imwrite(path, data, photometric="minisblack")
+    return path
+
+
+def _session(root: Path) -> Path:
+    """A complete tiny raw session: 16x16 frames, 2 darks/whites, 2 views, 2 charts, 1 scene."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "rig.yaml").write_text(RIG_YAML)
+    for cam in ("bg", "y"):
+        for i in range(2):
+            _frame(root / "dark" / cam / f"d{i}.tif", 60)
+            _frame(root / "white" / cam / f"w{i}.tif", 3000)
+        for v in ("v0", "v1"):
+            _frame(root / "checkerboard" / cam / f"{v}.tif")
+        for c in ("train", "test"):
+            _frame(root / "charts" / c / f"{cam}.tif")
+        _frame(root / "scenes" / "s1" / f"{cam}.tif")
+    for c in ("train", "test"):
+        (root / "charts" / c / "reference.csv").write_text("wavelength_nm,p1\n380,0.5\n")
+    return root
+
+
+def _plan_error(root: Path) -> InputError:
+    with pytest.raises(InputError) as err:
+        resolve_plan({"source": "raw", "raw_dir": str(root)})
+    return err.value
+
+
+@pytest.fixture
+def session(tmp_path: Path) -> Path:
+    root = _session(tmp_path / "session")
+    assert resolve_plan({"source": "raw", "raw_dir": str(root)}).scenes == ["s1"]  # good as is
+    return root
+
+
+# --- before any work: resolve_plan (Snakemake parse time) -----------------------------------
+
+
+def _remove(folder: Path) -> None:
+    for p in sorted(folder.rglob("*"), reverse=True):
+        p.rmdir() if p.is_dir() else p.unlink()
+    folder.rmdir()
+
+
+def _empty(folder: Path) -> None:
+    _remove(folder)
+    folder.mkdir()
+
+
+@pytest.mark.parametrize(
+    ("folder", "damage", "what"),
+    [
+        ("dark/bg", _remove, "dark folder is missing"),
+        ("dark/y", _empty, "dark folder holds no .tif frames"),
+        ("white/bg", _remove, "white folder is missing"),
+        ("white/y", _empty, "white folder holds no .tif frames"),
+        ("checkerboard/bg", _remove, "checkerboard folder is missing"),
+        ("checkerboard/y", _empty, "checkerboard folder holds no .tif frames"),
+        ("charts", _remove, "charts folder is missing"),
+        ("charts", _empty, "charts folder holds no captures"),
+        ("scenes", _remove, "scenes folder is missing"),
+        ("scenes", _empty, "scenes folder holds no captures"),
+    ],
+)
+def test_missing_or_empty_folder(session, folder, damage, what):
+    damage(session / folder)
+    err = _plan_error(session)
+    assert what in str(err)
+    _check(err, session / folder, "see config/README.md")
+
+
+def test_missing_chart_and_capture_frame(session):
+    _remove(session / "charts" / "test")
+    (session / "scenes" / "s1" / "y.tif").unlink()
+    msg = _check(_plan_error(session), session / "charts" / "test", "spectral.test_chart")
+    assert "chart 'test' is missing" in msg
+    _check(_plan_error(session), session / "scenes" / "s1" / "y.tif", "needs bg.tif and y.tif")
+
+
+def test_all_problems_are_listed_at_once(session):
+    _remove(session / "dark" / "bg")
+    _frame(session / "white" / "y" / "w1.tif", dtype=np.uint8)
+    _frame(session / "checkerboard" / "bg" / "v1.tif", pages=2)
+    (session / "rig.yaml").write_text("left: z\n")
+    err = _plan_error(session)
+    assert len(err.problems) == 4
+    msg = _check(err, session / "dark" / "bg", "fix each listed file or folder")
+    for part in (
+        "white/y/w1.tif: raw frame has dtype uint8",
+        "checkerboard/bg/v1.tif: raw frame has 2 pages",
+        "rig.yaml: rig facts missing",
+    ):
+        assert part in msg
+
+
+def test_frame_size_differs_within_a_set(session):
+    odd = _frame(session / "white" / "bg" / "w1.tif", shape=(16, 24))
+    err = _plan_error(session)
+    msg = _check(err, odd, "same size")
+    assert "frame size (16, 24) differs from camera 'bg'" in msg
+
+
+def test_frame_size_differs_between_cameras(session):
+    for path in sorted((session).rglob("y.tif")) + sorted(session.glob("*/y/*.tif")):
+        _frame(path, shape=(24, 24))
+    msg = _check(_plan_error(session), session, "same sensor size")
+    assert "the cameras' frames differ in size: bg (16, 16)" in msg and "y (24, 24)" in msg
+
+
+def test_wrong_dtype(session):
+    bad = _frame(session / "scenes" / "s1" / "bg.tif", dtype=np.float32)
+    msg = _check(_plan_error(session), bad, "16-bit unsigned integers")
+    assert "dtype float32, expected uint16" in msg
+
+
+def test_multi_page_frame(session):
+    bad = _frame(session / "charts" / "train" / "y.tif", pages=3)
+    msg = _check(_plan_error(session), bad, "one 2-D mosaic per file")
+    assert "3 pages, expected exactly one" in msg
+
+
+def test_truncated_frame(session):
+    bad = session / "dark" / "y" / "d1.tif"
+    bad.write_bytes(bad.read_bytes()[:-100])
+    msg = _check(_plan_error(session), bad, "copy it again from the camera")
+    assert "TIFF is truncated" in msg
+
+
+@pytest.mark.parametrize("content", [b"", b"II*\x00garbage", b"not a tiff at all"])
+def test_corrupt_frame(session, content):
+    bad = session / "checkerboard" / "y" / "v0.tif"
+    bad.write_bytes(content)
+    msg = _check(_plan_error(session), bad, "copy it again from the camera")
+    assert "cannot read TIFF" in msg
+
+
+def test_unknown_scene_name(session):
+    plan = resolve_plan({"source": "raw", "raw_dir": str(session)})
+    with pytest.raises(InputError) as err:
+        plan.frame("scenes", "nope", "bg")
+    msg = _check(err.value, session / "scenes", "ask for one of those")
+    assert "scene 'nope' is not in the raw session (it has scenes: s1)" in msg
+
+
+def test_unknown_scene_target_in_snakemake(tmp_path):
+    """What the user sees: Snakemake's dry run stops with the plan's message."""
+    cmd = [sys.executable, "-m", "snakemake", "-n", "-s", str(REPO / "Snakefile")]
+    cmd += ["--directory", str(tmp_path), f"--configfile={REPO / 'config' / 'small.yaml'}"]
+    cmd += ["--", "results/products/nope/srgb.png"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0
+    assert "InputError: scene 'nope' is not in the synthetic session" in run.stdout + run.stderr
+
+
+def test_config_schema_errors_name_every_key_path():
+    bad = {"source": "camera", "stereo": {"min_views": 1, "rms_policy": "maybe"}}
+    with pytest.raises(InputError) as err:
+        load_config(overrides=bad)
+    msg = _check(err.value, "config key 'stereo.min_views'", "config.schema.yaml")
+    assert "config key 'source'" in msg and "config key 'stereo.rms_policy'" in msg
+
+
+# --- in the rules: pixel values, flat-field, published pages, charts, stereo ------------------
+
+
+def test_values_above_bit_depth(session):
+    """Caught where pixels are read (rules master_dark / master_white / preprocess_capture)."""
+    bad = _frame(session / "white" / "bg" / "w1.tif", 4096)
+    paths = sorted((session / "white" / "bg").glob("*.tif"))
+    with pytest.raises(InputError) as err:
+        read_raw_stack(paths, bit_depth=12)
+    msg = _check(err.value, bad, "rig.bit_depth")
+    assert "value 4096 above 2^12-1 = 4095" in msg
+
+
+def _dark() -> object:
+    rng = np.random.default_rng(0)
+    return master_dark(60 + rng.integers(0, 3, (2, *SHAPE)).astype(np.uint16), "bilinear")
+
+
+@pytest.mark.parametrize(
+    ("level", "what", "fix"),
+    [
+        (4095, "every white pixel is saturated", "lower the exposure"),
+        (60, "no brighter than the dark frames", "dark with the cap on"),
+    ],
+)
+def test_saturated_or_dark_white(level, what, fix):
+    with pytest.raises(InputError) as err:
+        master_white(np.full((2, *SHAPE), level, np.uint16), _dark(), path="white/bg/w0.tif")
+    assert what in _check(err.value, "white/bg/w0.tif", fix)
+
+
+def test_white_not_above_dark_is_masked_and_counted():
+    white = np.full((2, *SHAPE), 2000, np.uint16)
+    white[:, 4:8, 8:12] = 20  # below the dark (~60 DN)
+    master = master_white(white, _dark())
+    assert master.attrs["n_masked_nonpositive"] == master.attrs["n_masked"] == 16
+    assert not master["valid"].values[4:8, 8:12].any() and master["valid"].values.sum() == 240
+    out = correct(demosaic_frame(np.full(SHAPE, 1000, np.uint16), master), master)
+    values = out["intensity"].values
+    assert not np.isinf(values).any()
+    assert np.isnan(values[4:8, 8:12]).all() and np.isfinite(values[~np.isnan(values)]).all()
+    assert out.attrs["n_masked"] == 16
+
+
+def test_single_page_published_file(tmp_path):
+    path = tmp_path / "Data" / "bg_scene.tif"
+    path.parent.mkdir()
+    tifffile.imwrite(path, np.zeros((8, 8, 3), np.uint16), photometric="rgb")
+    with pytest.raises(InputError) as err:
+        read_published_tiff(path)
+    msg = _check(err.value, path, "published multipage files unchanged")
+    assert "TIFF has 1 pages, expected 4" in msg
+
+
+def test_published_inf_becomes_one_and_nan_stays_nan(tmp_path):
+    """The recipe replaces +inf by 1; NaN is not turned into a number (masking it: a gap)."""
+    pages = np.full((4, 8, 8, 3), 0.25, np.float32)
+    pages[1, 2, 3, 0] = np.inf
+    pages[2, 5, 5, 2] = np.nan
+    path = tmp_path / "y_scene.tif"
+    tifffile.imwrite(path, pages, photometric="rgb")
+    unit = to_unit(read_published_tiff(path))
+    assert unit[1, 2, 3, 0] == 1.0
+    assert np.isnan(unit[2, 5, 5, 2]) and np.isnan(unit).sum() == 1
+    rest = np.ones(unit.shape, bool)
+    rest[1, 2, 3, 0] = rest[2, 5, 5, 2] = False
+    np.testing.assert_array_equal(unit[rest], np.float32(0.25))
+
+
+def test_chart_patch_outside_the_image():
+    cube = np.zeros((6, 4, 16, 16), np.float32)
+    centres = np.array([[8.0, 8.0], [15.0, 2.0]])
+    with pytest.raises(InputError) as err:
+        measure_patches(cube, centres, window=4, names=["A1", "B2"], path="charts/train.zarr")
+    msg = _check(err.value, "charts/train.zarr", "check the patch centres")
+    assert "patch 'B2' at (row 15.0, col 2.0)" in msg and "leaves the 16x16 image" in msg
+
+
+BOARD = Board(5, 4, 25.0)
+STEREO_SHAPE = (240, 320)
+
+
+@pytest.fixture(scope="module")
+def boards():
+    """Four rendered views seen by both cameras, one seen by the left camera only, one blank."""
+    rig = make_rig(STEREO_SHAPE, pixel_um=27.6)
+    rng = np.random.default_rng(0)
+    poses = board_poses(5, rig, STEREO_SHAPE, BOARD, seed=1)
+    left = {
+        f"v{i}": render_board(rig[0], *p, BOARD, STEREO_SHAPE, rng=rng) for i, p in enumerate(poses)
+    }
+    right = {
+        f"v{i}": render_board(rig[1], *p, BOARD, STEREO_SHAPE, rng=rng) for i, p in enumerate(poses)
+    }
+    right["v4"] = np.full(STEREO_SHAPE, 0.3, np.float32)
+    left["blank"] = right["blank"] = np.full(STEREO_SHAPE, 0.5, np.float32)
+    return left, right
+
+
+def test_checkerboard_not_found_in_some_views(boards):
+    params = calibrate(*boards, BOARD, left="bg", right="y", min_views=3, max_rms_px=1.0)
+    assert params.extra["views_skipped"] == {
+        "blank": "board not found in bg, y",
+        "v4": "board not found in y",
+    }
+    assert params.extra["views_used"] == ["v0", "v1", "v2", "v3"] and params.rms < 0.2
+    with pytest.raises(InputError) as err:
+        calibrate(*boards, BOARD, left="bg", right="y", min_views=8)
+    msg = _check(err.value, "stereo.min_views = 8", "capture more views")
+    assert "only 4 checkerboard views usable" in msg and "'v4': 'board not found in y'" in msg
+
+
+def test_stereo_rms_above_bound(boards, caplog):
+    with caplog.at_level(logging.WARNING, logger="spectropol.stereo.calibrate"):
+        params = calibrate(*boards, BOARD, min_views=3, max_rms_px=1e-4, rms_policy="warn")
+    warning = params.extra["rms_warning"]
+    assert "exceeds stereo.max_rms_px = 0.0001" in warning and warning in caplog.text
+    with pytest.raises(InputError) as err:
+        calibrate(*boards, BOARD, min_views=3, max_rms_px=1e-4, rms_policy="fail")
+    assert _check(err.value, "stereo.max_rms_px", "raise max_rms_px").startswith(warning)
