@@ -116,8 +116,8 @@ def _empty(folder: Path) -> None:
 def test_missing_or_empty_folder(session, folder, damage, what):
     damage(session / folder)
     err = _plan_error(session)
-    assert what in str(err)
-    _check(err, session / folder, "see config/README.md")
+    assert what in str(err) and not hasattr(err, "problems")  # one problem, reported alone
+    _check(err, session / folder, "see the raw session layout in config/README.md")
 
 
 def test_missing_chart_and_capture_frame(session):
@@ -148,7 +148,9 @@ def test_frame_size_differs_within_a_set(session):
     odd = _frame(session / "white" / "bg" / "w1.tif", shape=(16, 24))
     err = _plan_error(session)
     msg = _check(err, odd, "same size")
-    assert "frame size (16, 24) differs from camera 'bg'" in msg
+    assert (
+        "frame size (16, 24) differs from the (16, 16) of the other 8 frames of camera 'bg'" in msg
+    )
 
 
 def test_frame_size_differs_between_cameras(session):

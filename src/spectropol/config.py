@@ -70,5 +70,6 @@ def load_config(*paths: str | Path, overrides: Mapping[str, Any] | None = None) 
         config = merge(config, _read_yaml(Path(path)))
     if overrides:
         config = merge(config, overrides)
-    validate_config(config, source=paths[-1] if paths else DEFAULT_CONFIG)
+    source = str(paths[-1] if paths else DEFAULT_CONFIG)
+    validate_config(config, source=f"{source} + overrides" if overrides else source)
     return config

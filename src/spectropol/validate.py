@@ -145,10 +145,11 @@ def frame_problems(
         if not by_path:
             continue
         common[cam] = Counter(by_path.values()).most_common(1)[0][0]
+        n_common = sum(s == common[cam] for s in by_path.values())
         problems += [
             InputError(
-                f"frame size {shape} differs from camera {cam!r}'s other frames "
-                f"({common[cam]}, {sum(s == common[cam] for s in by_path.values())} frames)",
+                f"frame size {shape} differs from the {common[cam]} of the other "
+                f"{n_common} frames of camera {cam!r}",
                 path=path,
                 fix="all frames of both cameras must have the same size; retake or remove it",
             )

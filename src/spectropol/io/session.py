@@ -92,7 +92,7 @@ class Session:
         return "\n".join(lines)
 
 
-README = "see config/README.md (raw session layout)"
+README = "see the raw session layout in config/README.md"
 
 
 def _frames(folder: Path, what: str, problems: list[InputError]) -> list[Path]:
@@ -105,7 +105,7 @@ def _frames(folder: Path, what: str, problems: list[InputError]) -> list[Path]:
             InputError(
                 f"{what} folder holds no .tif frames",
                 path=folder,
-                fix=f"put the {what} frames there as .tif files ({README})",
+                fix=f"put the {what} frames there as .tif files; {README}",
             )
         )
     return frames
@@ -121,7 +121,7 @@ def _capture_names(folder: Path, what: str, problems: list[InputError]) -> list[
             InputError(
                 f"{what} folder holds no captures",
                 path=folder,
-                fix=f"add one sub-folder per capture holding bg.tif and y.tif ({README})",
+                fix=f"add one sub-folder per capture holding bg.tif and y.tif; {README}",
             )
         )
     for name in names:
@@ -169,7 +169,7 @@ def collect_session(
         )
     session.checkerboard = sorted(set(views["bg"]) & set(views["y"]))
     session.charts = _capture_names(root / "charts", "charts", problems)
-    for chart in required_charts if (root / "charts").is_dir() else ():
+    for chart in required_charts if session.charts else ():  # else reported above
         if chart not in session.charts:
             problems.append(
                 InputError(
