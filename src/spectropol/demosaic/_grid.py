@@ -79,17 +79,19 @@ def upsample(cell: np.ndarray, offset: tuple[int, int], shape: tuple[int, int]) 
     )
 
 
-def to_centres(cell: np.ndarray, offset: tuple[int, int]) -> np.ndarray:
-    """Resample a cell-grid image whose sample (Y, X) sits at pixel (2Y + ay, 2X + ax) onto the
-    common half-resolution grid of cell centres (pixel 2Y + 0.5, 2X + 0.5), the grid of
-    ``cv2.resize`` by 1/2 with INTER_AREA (bilinear, a quarter-cell shift)."""
-    ay, ax = offset
-    h, w = cell.shape
-    m = np.array([[1.0, 0.0, (0.5 - ax) / 2], [0.0, 1.0, (0.5 - ay) / 2]], dtype=np.float64)
+def to_centres(
+    img: np.ndarray, origin: tuple[int, int], pitch: int, shape: tuple[int, int]
+) -> np.ndarray:
+    """Resample a lattice image whose sample (Y, X) sits at pixel (pitch Y + oy, pitch X + ox)
+    onto the common half-resolution grid of cell centres (pixel 2Y + 0.5, 2X + 0.5; the grid
+    of ``cv2.resize`` by 1/2 with INTER_AREA), shape ``shape`` (h, w); bilinear."""
+    oy, ox = origin
+    s = 2.0 / pitch
+    m = np.array([[s, 0.0, (0.5 - ox) / pitch], [0.0, s, (0.5 - oy) / pitch]], dtype=np.float64)
     return cv2.warpAffine(
-        cell,
+        img,
         m,
-        (w, h),
+        (shape[1], shape[0]),
         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
         borderMode=cv2.BORDER_REPLICATE,
     )

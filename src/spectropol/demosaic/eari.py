@@ -71,9 +71,11 @@ class EariParams:
     """Directional-gain disagreement at which the detail confidence halves."""
     gf_radius: int = 2
     """Guided-filter window radius in cells (2: 5x5 cells = 10x10 px)."""
+    gf_radius_lattice: int = 1
+    """Guided-filter radius of R and B on their pitch-4 lattice (1: 3x3 samples = 12x12 px)."""
     gf_eps: float = 1e-4
     """Guided-filter regularisation (full scale^2)."""
-    pol_radius: int = 3
+    pol_radius: int = 2
     """Polarization guided-filter radius at half resolution (3: 14x14 px)."""
     pol_radius_min: int = 1
     """Radius of the edge-keeping polarization filter blended in where structure shows."""
@@ -108,7 +110,7 @@ def _line_mean(ph: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
 
 def _ppi(img: np.ndarray) -> np.ndarray:
     """Low-pass k * img; borders extended by whole super-pixels so the mosaic phase holds."""
-    h, w = img.shape
+    h, w = img.shape[:2]
     rows = np.concatenate([img[4:8], img, img[h - 8 : h - 4]], axis=0)
     padded = np.concatenate([rows[:, 4:8], rows, rows[:, w - 8 : w - 4]], axis=1)
     return cv2.sepFilter2D(padded, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)[4:-4, 4:-4]
@@ -137,49 +139,88 @@ def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
     return low + np.float32(p.detail) * conf * detail
 
 
-def _guided_on_cells(
-    cell: np.ndarray, guide: np.ndarray, mask: np.ndarray, count: np.ndarray, p: EariParams
+def _guided(
+    p_: np.ndarray, g: np.ndarray, r: int, eps: float, mask=None, count=None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Guided-filter coefficients (a, b) on the cell grid from the masked samples of one channel."""
-    r = p.gf_radius
-    mg = box(mask * guide, r) / count
-    mp = box(mask * cell, r) / count
-    mgg = box(mask * guide * guide, r) / count
-    mgp = box(mask * guide * cell, r) / count
-    a = (mgp - mg * mp) / (mgg - mg * mg + np.float32(p.gf_eps))
+    """Guided-filter coefficients ``a`` and ``b + residual`` of the samples ``p_`` of one channel.
+
+    Without ``mask`` the images are the channel's own lattice (every pixel a sample) and the
+    residual at each sample is kept as is; with ``mask`` (the G quincunx on the cell grid) the
+    box means are masked (``count`` the box mean of the mask) and the residuals are
+    interpolated bilinearly between the samples.
+    """
+    if mask is None:
+        gp = g * p_
+        mg, mp, mgg, mgp = box(g, r), box(p_, r), box(g * g, r), box(gp, r)
+    else:
+        mg_ = mask * g
+        mg, mp = box(mg_, r) / count, box(mask * p_, r) / count
+        mgg, mgp = box(mg_ * g, r) / count, box(mg_ * p_, r) / count
+    a = (mgp - mg * mp) / (mgg - mg * mg + np.float32(eps))
     b = mp - a * mg
-    return box(a, r), box(b, r)
+    a, b = box(a, r), box(b, r)
+    res = p_ - a * g - b
+    if mask is None:
+        return a, b + res
+    return a, b + interpolate(mask * res, mask, quincunx=True)
 
 
 def _colour_estimates(
-    cells: list[np.ndarray],
-    guides: list[np.ndarray],
-    offsets: list[tuple[int, int]],
-    mask: np.ndarray,
-    count: np.ndarray,
-    quincunx: bool,
+    raw: np.ndarray,
+    guide: np.ndarray,
+    guide_c: np.ndarray,
+    layout: Layout,
+    colour: str,
     p: EariParams,
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """Residual interpolation of the four angles of one colour on their cell grids.
+    """Residual interpolation of the four angles of one colour on their own sample grids.
 
     Returns, on the common half-resolution grid of cell centres, the sums over angles of the
     guided-filter slopes ``a`` and offsets ``b + residual`` (for S0 at full resolution) and
-    the four dense per-angle estimates (for the polarization ratios).
+    the four dense per-angle estimates ``a G + b`` (for the polarization ratios).
     """
-    sum_a = np.zeros_like(cells[0])
-    sum_b = np.zeros_like(cells[0])
+    shape = guide_c.shape
+    sum_a = np.zeros(shape, np.float32)
+    sum_b = np.zeros(shape, np.float32)
     halves = []
-    for cell, gcell, off in zip(cells, guides, offsets, strict=True):
-        a, b = _guided_on_cells(cell, gcell, mask, count, p)
-        b += interpolate(mask * (cell - a * gcell - b), mask, quincunx)
-        halves.append(to_centres(np.maximum(a * gcell + b, 0), off))
-        sum_a += to_centres(a, off)
-        sum_b += to_centres(b, off)
+    cells = [(cy, cx) for cy in range(2) for cx in range(2) if layout.colours[cy][cx] == colour]
+    if colour == "G":
+        mask = colour_masks(layout, shape)[COLOURS.index("G")]
+        count = box(mask, p.gf_radius)
+    for angle in ANGLES_DEG:
+        ay, ax = angle_offset(layout, angle)
+        if colour == "G":  # quincunx: masked statistics on the angle's cell grid (pitch 2)
+            a, b = _guided(
+                np.ascontiguousarray(raw[ay::2, ax::2]),
+                np.ascontiguousarray(guide[ay::2, ax::2]),
+                p.gf_radius,
+                p.gf_eps,
+                mask,
+                count,
+            )
+            origin, pitch = (ay, ax), 2
+        else:  # R, B: the channel's own pitch-4 lattice
+            ((cy, cx),) = cells
+            origin, pitch = (2 * cy + ay, 2 * cx + ax), 4
+            sl = (slice(origin[0], None, 4), slice(origin[1], None, 4))
+            a, b = _guided(
+                np.ascontiguousarray(raw[sl]),
+                np.ascontiguousarray(guide[sl]),
+                p.gf_radius_lattice,
+                p.gf_eps,
+            )
+        a = to_centres(a, origin, pitch, shape)
+        b = to_centres(b, origin, pitch, shape)
+        sum_a += a
+        sum_b += b
+        est = a * guide_c
+        est += b
+        halves.append(np.maximum(est, 0, out=est))
     return sum_a, sum_b, halves
 
 
 def _half(img: np.ndarray) -> np.ndarray:
-    h, w = img.shape
+    h, w = img.shape[:2]
     return cv2.resize(img, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
 
 
@@ -188,39 +229,39 @@ def _full(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _gf_coeffs(g, mg, var, q, r):
+    """Box-averaged guided-filter coefficients of ``q`` (h, w, 2) steered by ``g`` (h, w, 1)."""
     mq = box(q, r)
     a = (box(g * q, r) - mg * mq) / var
     return box(a, r), box(mq - a * mg, r)
 
 
-def _apply(a: np.ndarray, b: np.ndarray, s0: np.ndarray) -> np.ndarray:
-    """Full-resolution ``a s0 + b`` from half-resolution coefficients."""
-    out = _full(a, s0.shape)
-    out *= s0
-    out += _full(b, s0.shape)
-    return out
+def _stats(g: np.ndarray, r: int, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    mg = box(g, r)
+    return mg[..., None], (box(g * g, r) - mg * mg + np.float32(eps))[..., None]
 
 
-def _smooth_ratio(
-    s0: np.ndarray, g: np.ndarray, stats: dict, q: np.ndarray, p: EariParams
-) -> np.ndarray:
-    """Noise-adaptive guided filter of one half-resolution ratio image ``q`` steered by S0.
+def _smooth_ratios(g: np.ndarray, q: np.ndarray, p: EariParams) -> np.ndarray:
+    """Noise-adaptive guided filter of the half-resolution ratios ``q`` (h, w, 2), guide ``g``.
 
-    ``g`` is S0 at half resolution, ``s0`` at full resolution (the output's guide).  Two
-    guided filters (radius ``pol_radius_min`` and ``pol_radius``) are blended per pixel by a
-    Wiener-like weight ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of
-    ``f_small - f_big``, ``v / n`` the noise of ``f_small`` (``v`` the local variance of the
-    ratio about it, ``n`` its window size).
+    Two guided filters are blended per pixel by one Wiener-like weight for both ratios,
+    ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of ``f_small - f_big``, ``v / n``
+    the noise of ``f_small`` (``v`` the local variance of the ratios about it, ``n`` its window
+    size).  The wide filter runs at quarter resolution (its coefficients are smooth).
     """
+    h, w = g.shape
     r, r_small = p.pol_radius, p.pol_radius_min
-    a_b, b_b = _gf_coeffs(g, *stats[r], q, r)
-    a_s, b_s = _gf_coeffs(g, *stats[r_small], q, r_small)
-    f_s = a_s * g + b_s
-    diff = f_s - (a_b * g + b_b)
-    noise = box((q - f_s) ** 2, r) * np.float32(p.pol_kappa / (2 * r_small + 1) ** 2)
-    energy = box(diff * diff, r_small)
-    w = np.maximum(energy - noise, 0) / (energy + np.float32(1e-12))
-    return _apply(a_b + w * (a_s - a_b), b_b + w * (b_s - b_b), s0)
+    gq, qq = _half(g), _half(q)
+    a_b, b_b = _gf_coeffs(gq[..., None], *_stats(gq, r, p.pol_eps), qq, r)
+    g3 = g[..., None]
+    f_b = _full(a_b, (h, w)) * g3 + _full(b_b, (h, w))
+    a_s, b_s = _gf_coeffs(g3, *_stats(g, r_small, p.pol_eps), q, r_small)
+    f_s = a_s * g3 + b_s
+    diff = f_s - f_b
+    res = q - f_s
+    noise = box((res * res).sum(axis=2), r) * np.float32(p.pol_kappa / (2 * r_small + 1) ** 2)
+    energy = box((diff * diff).sum(axis=2), r_small)
+    wt = np.maximum(energy - noise, 0) / (energy + np.float32(1e-12))
+    return f_b + wt[..., None] * diff
 
 
 def _clip1(x: np.ndarray) -> np.ndarray:
@@ -228,39 +269,26 @@ def _clip1(x: np.ndarray) -> np.ndarray:
     return np.minimum(x, 1, out=x)
 
 
-def _split(half: np.ndarray, ratio: np.ndarray, plus: np.ndarray, minus: np.ndarray) -> None:
-    """``plus = half (1 + ratio)``, ``minus = half (1 - ratio)``; ``ratio`` is overwritten and
-    ``half`` may be the same buffer as ``plus``."""
-    np.multiply(half, ratio, out=ratio)
-    np.subtract(half, ratio, out=minus)
-    np.add(half, ratio, out=plus)
-
-
 def _polarization(halves: list[np.ndarray], s0: np.ndarray, out: np.ndarray, p: EariParams) -> None:
-    """Smooth s1, s2 (adaptive, guided by S0) and the pair imbalance (box) of one colour and
-    write its four full-resolution channels into ``out`` (4, H, W); ``s0`` is overwritten."""
     h0, h45, h90, h135 = halves
     pa_h = np.maximum(h0 + h90, _TINY)
     pb_h = np.maximum(h45 + h135, _TINY)
-    s1 = _clip1((h0 - h90) / pa_h)
-    s2 = _clip1((h45 - h135) / pb_h)
+    q = np.empty((*pa_h.shape, 2), np.float32)
+    np.divide(h0 - h90, pa_h, out=q[..., 0])
+    np.divide(h45 - h135, pb_h, out=q[..., 1])
+    _clip1(q)
     g = 0.5 * (pa_h + pb_h)  # S0 at half resolution
     imbalance = (pa_h - pb_h) / (pa_h + pb_h)
-    stats = {}
-    for rad in (p.pol_radius_min, p.pol_radius):
-        mg = box(g, rad)
-        stats[rad] = (mg, box(g * g, rad) - mg * mg + np.float32(p.pol_eps))
-    f1 = _smooth_ratio(s0, g, stats, s1, p)
-    f2 = _smooth_ratio(s0, g, stats, s2, p)
-    f3 = _full(box(imbalance, p.pol_radius), s0.shape)
-    # pair halves A / 2 = S0 (1 + d) / 2, B / 2 = S0 (1 - d) / 2; then I = half (1 +- s)
-    i0, i45, i90, i135 = out
-    s0 *= 0.5
-    np.multiply(s0, f3, out=f3)
-    np.add(s0, f3, out=i0)  # A / 2, in the I0 plane
-    np.subtract(s0, f3, out=s0)  # B / 2
-    _split(i0, f1, i0, i90)
-    _split(s0, f2, i45, i135)
+    f = _clip1(_smooth_ratios(g, q, p))
+    f1, f2 = f[..., 0], f[..., 1]
+    d = box(imbalance, p.pol_radius)
+    hp = 0.5 * (1 + d)
+    hm = 0.5 * (1 - d)
+    mods = (hp * (1 + f1), hm * (1 + f2), hp * (1 - f1), hm * (1 - f2))
+    h, w = s0.shape
+    for k, m in enumerate(mods):
+        cv2.resize(m, (w, h), dst=out[k], interpolation=cv2.INTER_LINEAR)
+        cv2.multiply(out[k], s0, dst=out[k])
 
 
 def eari(raw: np.ndarray, layout: Layout, params: EariParams | None = None) -> np.ndarray:
@@ -271,16 +299,10 @@ def eari(raw: np.ndarray, layout: Layout, params: EariParams | None = None) -> n
     p = params or EariParams()
     shape = raw.shape
     guide = intensity_guide(raw, p)
-    offsets = [angle_offset(layout, a) for a in ANGLES_DEG]
-    cells = [np.ascontiguousarray(raw[ay::2, ax::2]) for ay, ax in offsets]
-    guides = [np.ascontiguousarray(guide[ay::2, ax::2]) for ay, ax in offsets]
-    masks = colour_masks(layout, cells[0].shape)
+    guide_c = _half(guide)
     cube = np.empty((len(COLOURS), len(ANGLES_DEG), *shape), dtype=np.float32)
     for ci, colour in enumerate(COLOURS):
-        count = box(masks[ci], p.gf_radius)
-        sum_a, sum_b, halves = _colour_estimates(
-            cells, guides, offsets, masks[ci], count, colour == "G", p
-        )
+        sum_a, sum_b, halves = _colour_estimates(raw, guide, guide_c, layout, colour, p)
         s0 = _full(sum_a, shape)  # S0 = (sum_a G + sum_b) / 2 at full resolution
         s0 *= guide
         s0 += _full(sum_b, shape)
