@@ -228,40 +228,51 @@ def _full(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return cv2.resize(img, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
 
 
-def _gf_coeffs(g, mg, var, q, r):
-    """Box-averaged guided-filter coefficients of ``q`` (h, w, 2) steered by ``g`` (h, w, 1)."""
-    mq = box(q, r)
-    a = (box(g * q, r) - mg * mq) / var
-    return box(a, r), box(mq - a * mg, r)
+def _gf_coeffs(
+    g: np.ndarray, mg: np.ndarray, var: np.ndarray, q: np.ndarray, r: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Box-averaged guided-filter coefficients of the planes ``q`` (2, h, w) steered by ``g``
+    (h, w) with ``mg = box(g)`` and ``var = box(g^2) - mg^2 + eps``."""
+    mq = np.stack([box(x, r) for x in q])
+    a = np.stack([box(g * x, r) for x in q])
+    a -= mg * mq
+    a /= var
+    mq -= a * mg
+    return np.stack([box(x, r) for x in a]), np.stack([box(x, r) for x in mq])
 
 
 def _stats(g: np.ndarray, r: int, eps: float) -> tuple[np.ndarray, np.ndarray]:
     mg = box(g, r)
-    return mg[..., None], (box(g * g, r) - mg * mg + np.float32(eps))[..., None]
+    return mg, box(g * g, r) - mg * mg + np.float32(eps)
 
 
 def _smooth_ratios(g: np.ndarray, q: np.ndarray, p: EariParams) -> np.ndarray:
-    """Noise-adaptive guided filter of the half-resolution ratios ``q`` (h, w, 2), guide ``g``.
+    """Noise-adaptive guided filter of the half-resolution ratio planes ``q`` (2, h, w), guide
+    ``g`` (S0 at half resolution).
 
     Two guided filters are blended per pixel by one Wiener-like weight for both ratios,
     ``w = max(E - kappa v / n, 0) / E``: ``E`` the local energy of ``f_small - f_big``, ``v / n``
     the noise of ``f_small`` (``v`` the local variance of the ratios about it, ``n`` its window
     size).  The wide filter runs at quarter resolution (its coefficients are smooth).
     """
-    h, w = g.shape
+    shape = g.shape
     r, r_small = p.pol_radius, p.pol_radius_min
-    gq, qq = _half(g), _half(q)
-    a_b, b_b = _gf_coeffs(gq[..., None], *_stats(gq, r, p.pol_eps), qq, r)
-    g3 = g[..., None]
-    f_b = _full(a_b, (h, w)) * g3 + _full(b_b, (h, w))
-    a_s, b_s = _gf_coeffs(g3, *_stats(g, r_small, p.pol_eps), q, r_small)
-    f_s = a_s * g3 + b_s
-    diff = f_s - f_b
+    gq = _half(g)
+    a_b, b_b = _gf_coeffs(gq, *_stats(gq, r, p.pol_eps), np.stack([_half(x) for x in q]), r)
+    f_b = np.stack([_full(a, shape) * g + _full(b, shape) for a, b in zip(a_b, b_b, strict=True)])
+    a_s, b_s = _gf_coeffs(g, *_stats(g, r_small, p.pol_eps), q, r_small)
+    f_s = a_s * g
+    f_s += b_s
     res = q - f_s
-    noise = box((res * res).sum(axis=2), r) * np.float32(p.pol_kappa / (2 * r_small + 1) ** 2)
-    energy = box((diff * diff).sum(axis=2), r_small)
+    res *= res
+    f_s -= f_b  # f_small - f_big
+    noise = box(res[0] + res[1], r) * np.float32(p.pol_kappa / (2 * r_small + 1) ** 2)
+    diff2 = f_s * f_s
+    energy = box(diff2[0] + diff2[1], r_small)
     wt = np.maximum(energy - noise, 0) / (energy + np.float32(1e-12))
-    return f_b + wt[..., None] * diff
+    f_s *= wt
+    f_s += f_b
+    return f_s
 
 
 def _clip1(x: np.ndarray) -> np.ndarray:
@@ -273,14 +284,14 @@ def _polarization(halves: list[np.ndarray], s0: np.ndarray, out: np.ndarray, p: 
     h0, h45, h90, h135 = halves
     pa_h = np.maximum(h0 + h90, _TINY)
     pb_h = np.maximum(h45 + h135, _TINY)
-    q = np.empty((*pa_h.shape, 2), np.float32)
-    np.divide(h0 - h90, pa_h, out=q[..., 0])
-    np.divide(h45 - h135, pb_h, out=q[..., 1])
+    q = np.empty((2, *pa_h.shape), np.float32)
+    np.divide(h0 - h90, pa_h, out=q[0])
+    np.divide(h45 - h135, pb_h, out=q[1])
     _clip1(q)
     g = 0.5 * (pa_h + pb_h)  # S0 at half resolution
     imbalance = (pa_h - pb_h) / (pa_h + pb_h)
     f = _clip1(_smooth_ratios(g, q, p))
-    f1, f2 = f[..., 0], f[..., 1]
+    f1, f2 = f
     d = box(imbalance, p.pol_radius)
     hp = 0.5 * (1 + d)
     hm = 0.5 * (1 - d)
