@@ -110,10 +110,12 @@ def _line_mean(ph: np.ndarray, r: int, horizontal: bool) -> np.ndarray:
 
 def _ppi(img: np.ndarray) -> np.ndarray:
     """Low-pass k * img; borders extended by whole super-pixels so the mosaic phase holds."""
-    h, w = img.shape[:2]
-    rows = np.concatenate([img[4:8], img, img[h - 8 : h - 4]], axis=0)
-    padded = np.concatenate([rows[:, 4:8], rows, rows[:, w - 8 : w - 4]], axis=1)
-    return cv2.sepFilter2D(padded, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)[4:-4, 4:-4]
+    h, w = img.shape
+    pad = np.empty((h + 4, w + 4), np.float32)
+    pad[2:-2, 2:-2] = img
+    pad[:2, 2:-2], pad[-2:, 2:-2] = img[2:4], img[h - 4 : h - 2]  # rows -2, -1; h, h + 1
+    pad[:, :2], pad[:, -2:] = pad[:, 4:6], pad[:, w - 2 : w]  # the same for the columns
+    return cv2.sepFilter2D(pad, cv2.CV_32F, _PPI, _PPI, borderType=BORDER)[2:-2, 2:-2]
 
 
 def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
@@ -124,7 +126,9 @@ def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
     gains = []
     for horizontal in (True, False):
         m, lm = _line_mean(ph, r, horizontal), _line_mean(lph, r, horizontal)
-        gains.append((lm + _TINY) / (m + _TINY))
+        lm += _TINY
+        m += _TINY
+        gains.append(np.divide(lm, m, out=m))
     lum = lph.mean(axis=(0, 1))
     # gradient across each estimation direction, on the lattice (4 px per step)
     grad_x = box(np.abs(cv2.sepFilter2D(lum, cv2.CV_32F, _DIFF, _ONE, borderType=BORDER)), 1)
@@ -132,11 +136,23 @@ def intensity_guide(raw: np.ndarray, p: EariParams) -> np.ndarray:
     w_h = 1.0 / (grad_x + 1e-3) ** 2
     w_v = 1.0 / (grad_y + 1e-3) ** 2
     g_h, g_v = gains
-    balanced = _unphases(ph * ((w_h * g_h + w_v * g_v) / (w_h + w_v)))
-    disagree = (g_h - g_v) / (g_h + g_v) / np.float32(p.detail_tau)
-    conf = cv2.erode(_unphases(1.0 / (1.0 + disagree * disagree)), np.ones((3, 3), np.uint8))
+    # gain = (w_h g_h + w_v g_v) / (w_h + w_v) = g_v + w_h / (w_h + w_v) (g_h - g_v)
+    diff = g_h - g_v
+    gain = diff * (w_h / (w_h + w_v))
+    gain += g_v
+    gain *= ph
+    balanced = _unphases(gain)
+    g_h += g_v
+    diff /= g_h
+    diff *= diff
+    diff *= np.float32(1 / p.detail_tau**2)
+    diff += 1
+    conf = cv2.erode(_unphases(np.reciprocal(diff, out=diff)), np.ones((3, 3), np.uint8))
     detail = balanced - _ppi(balanced)
-    return low + np.float32(p.detail) * conf * detail
+    detail *= conf
+    detail *= np.float32(p.detail)
+    detail += low
+    return detail
 
 
 def _guided(
