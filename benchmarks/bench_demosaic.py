@@ -1,6 +1,7 @@
 """Demosaicking benchmark on the synthetic rig's ground truth.
 
     python benchmarks/bench_demosaic.py [--size small|full] [--scenes 4] [--cameras bg,y]
+                                        [--threads 2]
 
 Renders the synthetic scenes (``spectropol.synth``) through each camera once: the noisy raw
 frame and the noiseless one (the same expected mosaic, only quantised), with the truth
@@ -17,7 +18,8 @@ Metrics over the pixels whose truth is valid (all 12 channels above the black le
 * seconds per frame (wall clock; median and minimum over all frames of both conditions; the
   polanalyser call alone, ours ``demosaic_array``; the goal check uses the minima, which are
   robust to the load of other processes on a shared machine) and peak RSS (VmHWM) of a fresh
-  subprocess demosaicking one frame (imports and the raw frame included).
+  subprocess demosaicking one frame (imports and the raw frame included).  All methods run with
+  the same OpenCV thread count (``--threads``, default 2; polanalyser uses OpenCV too).
 
 Prints one table per condition (noiseless, noisy) and the goal check of the issue (noisy,
 default vs polanalyser); writes ``benchmarks/out/demosaic.json``.
@@ -130,10 +132,19 @@ def metrics(est: np.ndarray, truth: np.ndarray, dark: float, rows: int = 256) ->
     }
 
 
-def peak_memory(method: str, raw_path: Path) -> dict:
+def peak_memory(method: str, raw_path: Path, threads: int) -> dict:
     """Peak RSS (GB) of a fresh process demosaicking one frame, and its increase over load."""
     out = subprocess.run(
-        [sys.executable, __file__, "--child", method, "--raw", str(raw_path)],
+        [
+            sys.executable,
+            __file__,
+            "--child",
+            method,
+            "--raw",
+            str(raw_path),
+            "--threads",
+            str(threads),
+        ],
         capture_output=True,
         text=True,
         check=True,
@@ -149,7 +160,10 @@ def _vm_gb(key: str) -> float:
     return float(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 2**20
 
 
-def _child(method: str, raw_path: str) -> None:
+def _child(method: str, raw_path: str, threads: int) -> None:
+    import cv2
+
+    cv2.setNumThreads(threads)
     mapping = polanalyser_mapping() if method == "polanalyser" else None
     raw = np.load(raw_path)
     base = _vm_gb("VmRSS")
@@ -189,12 +203,17 @@ def main() -> None:
     ap.add_argument("--size", choices=("small", "full"), default="full")
     ap.add_argument("--scenes", type=int, default=4)
     ap.add_argument("--cameras", default="bg,y")
+    ap.add_argument("--threads", type=int, default=2, help="OpenCV threads (all methods)")
     ap.add_argument("--child")
     ap.add_argument("--raw")
     args = ap.parse_args()
     if args.child:
-        _child(args.child, args.raw)
+        _child(args.child, args.raw, args.threads)
         return
+    import cv2
+
+    cv2.setNumThreads(args.threads)
+    print(f"OpenCV threads: {cv2.getNumThreads()}")
     mapping = polanalyser_mapping()
     print(
         "polanalyser channel mapping verified:",
@@ -229,7 +248,7 @@ def main() -> None:
                     f"{r['method']} {r['cpsnr_db']:.2f} dB" for r in per_frame[-len(METHODS) :]
                 )
             )
-    memory = {m: peak_memory(m, mem_raw) for m in METHODS}
+    memory = {m: peak_memory(m, mem_raw, args.threads) for m in METHODS}
     mem_raw.unlink()
     tmp.rmdir()
     load = os.getloadavg()
@@ -247,7 +266,11 @@ def main() -> None:
             summary[cond][m].update(memory[m])
         print()
         print(
-            _table(f"{cond} ({args.size}, {len(rows)} frames, load {load[0]:.1f})", summary[cond])
+            _table(
+                f"{cond} ({args.size}, {len(rows)} frames, {args.threads} OpenCV threads, "
+                f"load {load[0]:.1f})",
+                summary[cond],
+            )
         )
     noisy, base = summary["noisy"]["eari"], summary["noisy"]["polanalyser"]
     goals = {
@@ -280,6 +303,7 @@ def main() -> None:
             "scenes": args.scenes,
             "loadavg": load,
             "cpu_count": os.cpu_count(),
+            "opencv_threads": args.threads,
             "summary": summary,
             "goals": goals,
             "goals_passed": passed,
