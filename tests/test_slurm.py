@@ -31,8 +31,9 @@ import tifffile
 import xarray as xr
 
 REPO = Path(__file__).resolve().parents[1]
-# What both runs build; switch to ("all",) once every stage has landed.
-TARGETS: tuple[str, ...] = ("simulate",)
+# What both runs build: the whole small database, with two scenes to fit the CI budget.
+TARGETS: tuple[str, ...] = ("all",)
+EXTRA_CONFIG: tuple[str, ...] = ("--config", "synthetic={size: small, n_scenes: 2}")
 CONFIG = Path("config", "small.yaml")
 SNAPSHOT = ("Snakefile", "workflow", "config", "profiles", "src")
 RUN_TIMEOUT_S = 900
@@ -166,7 +167,7 @@ def _snakemake(code: Path, workdir: Path, profile: str, *extra: str) -> list[str
         "--directory", str(workdir),
         "--configfile", str(code / CONFIG),
         "--profile", str(code / "profiles" / profile),
-        *extra, *TARGETS,
+        *extra, *EXTRA_CONFIG, "--", *TARGETS,
     ]  # fmt: skip
 
 
