@@ -16,28 +16,35 @@ pitch-4 lattice (R, B: 1/16 of the pixels) or a pitch-4 quincunx (G: 1/8).  Thre
    ``c = 1 / (1 + (|g_h - g_v| / (g_h + g_v) / tau)^2)`` (3x3 minimum) that falls where the two
    directional gains disagree, i.e. at colour edges where a gain is unreliable.
 2. **Residual interpolation per channel** (guided filter, He et al.), with the statistics on
-   the channel's own sample grid: for each angle the pixels ``raw[ay::2, ax::2]`` form a
-   half-resolution Bayer *cell grid*; on it, masked box means over (2R+1)^2 cells of the
-   channel's samples give ``a = cov(G, p) / (var(G) + eps)``, ``b = mean(p) - a mean(G)``
-   (then box-averaged); the residuals ``p - (a G + b)`` at the samples are interpolated
-   bilinearly (tent kernel for R, B; cross kernel for the G quincunx) and added to ``b``.
-   This gives every channel densely on its cell grid (exact at its samples).  The four angles
-   of a colour are resampled by a quarter cell onto the common grid of cell centres; there
-   their estimates feed step 3, and the sums of their ``a`` and ``b`` give the sharp
-   full-resolution ``S0 = (sum(a) G + sum(b)) / 2`` with one 2x upsampling per colour.
+   the channel's own sample grid.  R and B: the samples of one (colour, angle) form a plain
+   pitch-4 lattice ``raw[oy::4, ox::4]`` (1/16 of the pixels); on it, box means over
+   (2R+1)^2 samples of the samples and of the guide at the samples give
+   ``a = cov(G, p) / (var(G) + eps)``, ``b = mean(p) - a mean(G)`` (then box-averaged), and
+   every sample keeps its residual ``p - (a G + b)`` in ``b``.  G: the samples of one angle
+   form a quincunx on the angle's half-resolution *cell grid* ``raw[ay::2, ax::2]`` (a Bayer
+   of cells); the same statistics are masked box means there, and the residuals are
+   interpolated bilinearly (cross kernel) between the samples.  The coefficients ``a`` and
+   ``b + residual`` of every channel are then resampled bilinearly, with their sub-pixel
+   phase, onto the common half-resolution grid of cell centres; there the per-angle estimates
+   ``a G' + b`` (``G'`` the guide's 2x2 mean) feed step 3, and the sums over the four angles
+   give the sharp full-resolution ``S0 = (sum(a) G + sum(b)) / 2`` (one 2x upsampling of the
+   two sums per colour, applied to the full-resolution guide).
 3. **Polarization-aware step** per colour.  From the half-resolution estimates: the pair sums
    ``A = I0 + I90``, ``B = I45 + I135`` (Malus: A = B = S0), the normalised Stokes
    ``s1 = (I0 - I90) / A``, ``s2 = (I45 - I135) / B`` and the pair imbalance
    ``d = (A - B) / (A + B)``.  These ratios carry no shading or texture, only polarization
    (and, for d, sensor-level angle gain differences, kept for the flat-field), so s1 and s2
-   are smoothed by a guided filter steered by S0 (statistics at half resolution, coefficients
-   upsampled and applied to the full-resolution S0), and d by a box filter.  The guided
-   filter is noise-adaptive: a wide (``pol_radius``) and a narrow (``pol_radius_min``) filter
-   are blended by a Wiener-like weight, so flat polarization is averaged widely while true
-   polarization edges, detected as structure above the local noise, stay sharp.  This removes
-   the noise and the per-angle interpolation phase errors that create false polarization at
-   edges; the channels are rebuilt at full resolution as ``I0 = S0 (1 + d) (1 + s1) / 2``,
-   ``I90 = S0 (1 + d) (1 - s1) / 2``, ``I45 = S0 (1 - d) (1 + s2) / 2``, ...
+   are smoothed by a guided filter steered by the half-resolution S0, and d by a box filter.
+   The guided filter is noise-adaptive: a wide filter (``pol_radius``, statistics at quarter
+   resolution, coefficients upsampled) and a narrow one (``pol_radius_min``, half resolution)
+   are blended by one Wiener-like weight shared by s1 and s2, so flat polarization is
+   averaged widely while true polarization edges, detected as structure above the local
+   noise, stay sharp.  This removes the noise and the per-angle interpolation phase errors
+   that create false polarization at edges.  The channels are the full-resolution S0 times
+   modulation factors formed at half resolution and upsampled bilinearly:
+   ``I0 = S0 (1 + d) (1 + s1) / 2``, ``I90 = S0 (1 + d) (1 - s1) / 2``,
+   ``I45 = S0 (1 - d) (1 + s2) / 2``, ``I135 = S0 (1 - d) (1 - s2) / 2``, written straight into
+   the channel-first output buffer.
 
 Everything is float32 OpenCV box / separable filters; a constant image is reproduced exactly.
 """
@@ -76,9 +83,10 @@ class EariParams:
     gf_eps: float = 1e-4
     """Guided-filter regularisation (full scale^2)."""
     pol_radius: int = 2
-    """Polarization guided-filter radius at half resolution (3: 14x14 px)."""
+    """Wide polarization guided-filter radius at quarter resolution (2: 5x5 = 20x20 px)."""
     pol_radius_min: int = 1
-    """Radius of the edge-keeping polarization filter blended in where structure shows."""
+    """Radius at half resolution (1: 6x6 px) of the edge-keeping polarization filter blended in
+    where structure shows."""
     pol_eps: float = 1e-3
     """Polarization guided-filter regularisation (full scale^2 of S0)."""
     pol_kappa: float = 4.0
@@ -297,6 +305,8 @@ def _clip1(x: np.ndarray) -> np.ndarray:
 
 
 def _polarization(halves: list[np.ndarray], s0: np.ndarray, out: np.ndarray, p: EariParams) -> None:
+    """Smooth s1, s2 (adaptive, guided by S0) and the pair imbalance (box) of one colour at half
+    resolution and write its four full-resolution channels ``S0 m_k`` into ``out`` (4, H, W)."""
     h0, h45, h90, h135 = halves
     pa_h = np.maximum(h0 + h90, _TINY)
     pb_h = np.maximum(h45 + h135, _TINY)
