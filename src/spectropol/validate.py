@@ -57,8 +57,8 @@ def raise_problems(
 def frame_header(path: str | Path) -> tuple[tuple[int, ...] | None, list[InputError]]:
     """Shape of a raw frame from its TIFF header, and its problems (empty when it is fine).
 
-    Checked: readable header, exactly one page, 2-D, uint16, size a multiple of 4, image data
-    inside the file.  The shape is None when the header is unreadable or the frame is not 2-D.
+    Checked: readable header, exactly one page, 2-D, uint16, size non-zero and a multiple of 4,
+    image data inside the file.  The shape is None when the header is unreadable or not 2-D.
     """
     path = Path(path)
     try:
@@ -105,7 +105,9 @@ def frame_header(path: str | Path) -> tuple[tuple[int, ...] | None, list[InputEr
                 fix="save the sensor values as 16-bit unsigned integers",
             )
         )
-    if len(shape) == 2 and (shape[0] % 4 or shape[1] % 4):
+    if len(shape) == 2 and 0 in shape:
+        problems.append(InputError(f"raw frame is empty: size {shape}", path=path, fix=CORRUPT_FIX))
+    elif len(shape) == 2 and (shape[0] % 4 or shape[1] % 4):
         problems.append(
             InputError(
                 f"raw frame size {shape} is not a multiple of the 4x4 super-pixel",
