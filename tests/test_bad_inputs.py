@@ -187,6 +187,14 @@ def test_corrupt_frame(session, content):
     assert "cannot read TIFF" in msg
 
 
+def test_empty_frame(session):
+    bad = session / "scenes" / "s1" / "y.tif"
+    with tifffile.TiffFile(bad, mode="r+b") as tif:
+        tif.pages[0].tags["ImageLength"].overwrite(0)
+    msg = _check(_plan_error(session), bad, "copy it again from the camera")
+    assert "raw frame is empty: size (0, 16)" in msg
+
+
 def test_unknown_scene_name(session):
     plan = resolve_plan({"source": "raw", "raw_dir": str(session)})
     with pytest.raises(InputError) as err:
