@@ -19,7 +19,7 @@ from spectropol.config import load_config
 from spectropol.errors import InputError
 from spectropol.flatfield import correct, demosaic_frame, master_dark, master_white
 from spectropol.io import read_raw_stack
-from spectropol.io.published import read_published_tiff, to_unit
+from spectropol.io.published import PublishedScene, read_published_tiff, to_unit
 from spectropol.spectral.patches import measure_patches
 from spectropol.stereo import Board, calibrate
 from spectropol.stereo.simulate import board_poses, make_rig, render_board
@@ -276,7 +276,7 @@ def test_single_page_published_file(tmp_path):
 
 
 def test_published_inf_becomes_one_and_nan_stays_nan(tmp_path):
-    """The recipe replaces +inf by 1; NaN is not turned into a number (masking it: a gap)."""
+    """The recipe replaces +inf by 1; NaN is not turned into a number, and is masked."""
     pages = np.full((4, 8, 8, 3), 0.25, np.float32)
     pages[1, 2, 3, 0] = np.inf
     pages[2, 5, 5, 2] = np.nan
@@ -288,6 +288,12 @@ def test_published_inf_becomes_one_and_nan_stays_nan(tmp_path):
     rest = np.ones(unit.shape, bool)
     rest[1, 2, 3, 0] = rest[2, 5, 5, 2] = False
     np.testing.assert_array_equal(unit[rest], np.float32(0.25))
+    tifffile.imwrite(
+        tmp_path / "bg_scene.tif", np.full((4, 8, 8, 3), 0.5, np.float32), photometric="rgb"
+    )
+    scene = PublishedScene(tmp_path / "bg_scene.tif", path, np.ones(6))
+    _, valid = scene.tile(slice(0, 8))
+    assert not valid[5, 5] and valid.sum() == 63
 
 
 def test_chart_patch_outside_the_image():

@@ -34,14 +34,6 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 DTYPES = [np.uint8, np.uint16, np.int16, np.float32]
 SIDES = st.sampled_from([3, 4, 6, 8]) | st.integers(1, 9)
-WITH_GAPS = os.environ.get("FUZZ_PUBLISHED_GAPS") == "1"
-"""Known gap (docs/errors.md): ``read_published_tiff`` guesses the sample axis from the shape,
-so planar RGB pages 3 px wide and RGBA pages 3 px high or wide are misread, not rejected.
-Those layouts are drawn only with ``FUZZ_PUBLISHED_GAPS=1`` (to check a fix)."""
-
-
-def _misread_today(h: int, w: int, samples: int, planar: str) -> bool:
-    return (samples == 3 and planar == "separate" and w == 3) or (samples == 4 and 3 in (h, w))
 
 
 def _page(rng: np.random.Generator, dtype, h: int, w: int, samples: int, specials: bool):
@@ -66,8 +58,6 @@ def published_files(draw):
     samples = draw(st.sampled_from([3, 3, 3, 1, 4]))
     planar = draw(st.sampled_from(["contig", "separate"]))
     odd_page = draw(st.sampled_from([None, None, None, "shape", "samples"]))
-    if not WITH_GAPS and _misread_today(h, w, samples, planar):
-        planar, samples = "contig", 3
     specials = draw(st.booleans())
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     pages = []

@@ -238,13 +238,15 @@ def test_peak_memory_grows_far_slower_than_the_36_band_cube(tmp_path):
 def test_scene_inputs_follow_the_source(tmp_path):
     from spectropol.workflow import Plan
 
-    pub = products.scene_inputs(Plan("published", tmp_path, {}), "pens")
+    pub = products.scene_inputs(Plan("published", tmp_path, {}, scenes=["pens"]), "pens")
     assert pub["bg"] == str(tmp_path / "Data" / "bg_pens.tif")
     assert pub["y"] == str(tmp_path / "Data" / "y_pens.tif")
     assert pub["norm_factors"] == str(tmp_path / "Misc" / "norm_factors.mat")
     assert set(pub) == {"bg", "y", "M_s", "norm_factors", "cmfs"}
-    raw = products.scene_inputs(Plan("raw", tmp_path, {}), "pens")
+    raw = products.scene_inputs(Plan("raw", tmp_path, {}, scenes=["pens"]), "pens")
     assert raw == {
         "cube": "results/cubes/scenes/pens.zarr",
         "matrix": "results/calibration/spectral/M.csv",
     }
+    with pytest.raises(InputError, match="scene 'nope' is not in the raw session"):
+        products.scene_inputs(Plan("raw", tmp_path, {}, scenes=["pens"]), "nope")

@@ -131,6 +131,7 @@ def product_paths(scene: str, root: str | Path = "results/products") -> dict[str
 def scene_inputs(plan: Any, scene: str) -> dict[str, str]:
     """Inputs of rule ``scene_products`` for ``scene`` of a ``spectropol.workflow.Plan``:
     the published pair + Misc files in published mode, else the fused cube and M.csv."""
+    plan.check_name("scenes", scene)
     if plan.source == "published":
         from .io.published import data_path, misc_paths
 

@@ -109,6 +109,7 @@ def read_published_tiff(path: str | Path) -> np.ndarray:
     try:
         with tifffile.TiffFile(path) as tif:
             pages = [page.asarray() for page in tif.pages]
+            axes = [page.axes for page in tif.pages]
     except Exception as exc:  # tifffile raises many types on corrupt files
         raise InputError(
             f"cannot read TIFF ({type(exc).__name__}: {exc})",
@@ -121,7 +122,14 @@ def read_published_tiff(path: str | Path) -> np.ndarray:
             path=path,
             fix="use the published multipage files unchanged",
         )
-    pages = [p if p.ndim != 3 or p.shape[-1] == 3 else np.moveaxis(p, 0, -1) for p in pages]
+    if any(a not in ("YXS", "SYX") for a in axes):
+        raise InputError(
+            f"TIFF page layouts {axes} are not RGB images (expected YXS or SYX)",
+            path=path,
+            fix="use the published multipage RGB files unchanged",
+        )
+    # the sample axis comes from the tags, never guessed from the shape
+    pages = [np.moveaxis(p, 0, -1) if a == "SYX" else p for p, a in zip(pages, axes, strict=True)]
     if any(p.ndim != 3 or p.shape[-1] != 3 or p.shape != pages[0].shape for p in pages):
         raise InputError(
             f"TIFF pages have shapes {[p.shape for p in pages]}, expected 4 equal RGB images",
@@ -209,7 +217,7 @@ class PublishedScene:
         self._norm = np.asarray(norm_factors, dtype=np.float64).reshape(6)
 
     def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
-        """(intensity (6, 4, h, W) float32 normalised, valid (h, W) bool, all True)."""
+        """(intensity (6, 4, h, W) float32 normalised, valid (h, W) bool: all samples finite)."""
         h = len(range(*rows.indices(self.shape[0])))
         cube = np.empty((6, 4, h, self.shape[1]), np.float32)
         for k, cam in enumerate(CAMERAS):
@@ -222,4 +230,4 @@ class PublishedScene:
                 else:
                     cube[ch] = to_unit(pages[..., c])
                     cube[ch] /= np.float32(self._norm[ch])
-        return cube, np.ones((h, self.shape[1]), dtype=bool)
+        return cube, np.isfinite(cube).all(axis=(0, 1))

@@ -53,16 +53,20 @@ def calibrate_session(
         master = read_zarr(flatfields[cam], ("dark", "white", "valid"))
         images[cam] = {view: board_image(path, master) for view, path in frames[cam].items()}
         log.info("camera %s: %d checkerboard frames", cam, len(images[cam]))
-    params = calibrate(
-        images[left],
-        images[right],
-        board_from_rig(rig),
-        left=left,
-        right=right,
-        min_views=int(stereo_cfg.get("min_views", 8)),
-        max_rms_px=float(stereo_cfg.get("max_rms_px", 0.5)),
-        rms_policy=str(stereo_cfg.get("rms_policy", "warn")),
-    )
+    try:
+        params = calibrate(
+            images[left],
+            images[right],
+            board_from_rig(rig),
+            left=left,
+            right=right,
+            min_views=int(stereo_cfg.get("min_views", 8)),
+            max_rms_px=float(stereo_cfg.get("max_rms_px", 0.5)),
+            rms_policy=str(stereo_cfg.get("rms_policy", "warn")),
+        )
+    except InputError as err:  # name the checkerboard folder the views came from
+        folder = Path(next(iter(frames[left].values()))).parents[1] if frames[left] else None
+        raise InputError(err.what, path=folder, fix=err.fix) from None
     log.info(
         "stereo RMS %.4f px, baseline %.3f mm, views used %d, skipped %s",
         params.rms,
