@@ -160,18 +160,18 @@ def _material_responses(capture: Capture, cam: Camera) -> np.ndarray:
 
 
 def _blur_downsample(planes: np.ndarray, sigma_px: float, s: int) -> np.ndarray:
-    """Lens PSF (Gaussian, render pixels) then s x s box average; planes (c, H*s, W*s)."""
+    """Lens PSF (Gaussian, render pixels) then s x s box average; planes (c, H*s, W*s).
+
+    With ``s == 1`` the planes are blurred in place (no second full-size copy).
+    """
     c, h, w = planes.shape
-    out = np.empty((c, h // s, w // s), np.float32)
+    out = planes if s == 1 else np.empty((c, h // s, w // s), np.float32)
     for i in range(c):
         img = planes[i]
         if sigma_px >= 0.3:
-            dst = out[i] if s == 1 else None
-            img = cv2.GaussianBlur(img, (0, 0), sigma_px, dst=dst, borderType=cv2.BORDER_REFLECT)
+            cv2.GaussianBlur(img, (0, 0), sigma_px, dst=img, borderType=cv2.BORDER_REFLECT)
         if s > 1:
             out[i] = cv2.resize(img, (w // s, h // s), interpolation=cv2.INTER_AREA)
-        elif sigma_px < 0.3:
-            out[i] = img
     return out
 
 

@@ -40,6 +40,9 @@ from .truth import capture_truth, rig_dataset, rig_json
 
 log = logging.getLogger(__name__)
 
+MP_START = "forkserver"
+"""Start method of the worker processes."""
+
 
 def write_frame(path: str | Path, raw: np.ndarray) -> None:
     """Write one raw mosaic as an uncompressed single-page uint16 TIFF, atomically."""
@@ -109,14 +112,17 @@ def _job_capture(rig: Rig, raw_dir: Path, truth_dir: Path, kind: str, name: str,
     """A chart or scene: both frames, plus the truth on the left camera's grid."""
     capture = make_capture(kind, name, rig, seed)
     left, right = rig.cameras[rig.left], rig.cameras[rig.right]
-    (pl_left, pl_right_on_left), depth, hits = render_stokes(rig, capture, left, (left, right))
-    raw, _ = frame_from_planes(rig, capture, left, pl_left, True, 0)
-    write_frame(raw_dir / kind / name / f"{left.name}.tif", raw)
     (pl_right,), _, _ = render_stokes(rig, capture, right)
     raw, _ = frame_from_planes(rig, capture, right, pl_right, True, 0)
     write_frame(raw_dir / kind / name / f"{right.name}.tif", raw)
+    del pl_right  # bound the memory of full-size frames
+    (pl_left, pl_right_on_left), depth, hits = render_stokes(rig, capture, left, (left, right))
+    raw, _ = frame_from_planes(rig, capture, left, pl_left, True, 0)
+    write_frame(raw_dir / kind / name / f"{left.name}.tif", raw)
     planes = {left.name: pl_left, right.name: pl_right_on_left}
+    del pl_left, pl_right_on_left
     ds = capture_truth(rig, capture, planes, depth, hits)
+    del planes
     chunks = {"y": 512, "x": 612} if rig.size == "full" else None
     write_zarr(ds, truth_dir / kind / f"{name}.zarr", chunks=chunks)
     if kind == "charts":
@@ -180,8 +186,9 @@ def simulate_session(
     if workers > 1:
         # forkserver: workers fork from a clean server, never from a parent whose zarr/asyncio
         # threads hold locks (a plain fork after a zarr write can deadlock the child)
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["spectropol.synth.session"])
+        ctx = multiprocessing.get_context(MP_START)
+        if MP_START == "forkserver":
+            ctx.set_forkserver_preload(["spectropol.synth.session"])
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init) as pool:
             results = list(pool.map(_run, jobs))
     else:
