@@ -1,4 +1,6 @@
 # Shared definitions: config validation, the run's plan, wildcard constraints, input functions.
+import os
+
 from snakemake.utils import validate
 
 from spectropol.workflow import SYNTHETIC_RAW, SYNTHETIC_TRUTH, resolve_plan

@@ -6,20 +6,25 @@ if PLAN.source == "synthetic":
         PLAN.raw_frames()
         + [PLAN.reference(c) for c in PLAN.charts]
         + [PLAN.patches(c) for c in PLAN.charts]
-        + [f"{SYNTHETIC_RAW}/rig.yaml"]
     )
 
     rule simulate_session:
         output:
             SIMULATE_OUTPUTS,
+            rig=f"{SYNTHETIC_RAW}/rig.yaml",
             truth=directory(SYNTHETIC_TRUTH),
         log:
             "results/logs/simulate_session.log",
+        benchmark:
+            "results/benchmarks/simulate_session/simulate_session.tsv"
+        conda:
+            "../envs/spectropol.yaml"
         threads: 2
         resources:
-            mem_mb=6000,
+            mem_mb=lambda wc: mem_mb("simulate_session"),
+            runtime=lambda wc: runtime_min("simulate_session"),
         params:
-            raw_dir=SYNTHETIC_RAW,
+            raw_dir=lambda wc, output: os.path.dirname(output.rig),
             synthetic=config.get("synthetic", {}),
         script:
             "../scripts/simulate.py"
@@ -27,4 +32,9 @@ if PLAN.source == "synthetic":
 
 rule simulate:
     input:
-        SIMULATE_OUTPUTS + ([SYNTHETIC_TRUTH] if PLAN.source == "synthetic" else []),
+        SIMULATE_OUTPUTS
+        + (
+            [f"{SYNTHETIC_RAW}/rig.yaml", SYNTHETIC_TRUTH]
+            if PLAN.source == "synthetic"
+            else []
+        ),

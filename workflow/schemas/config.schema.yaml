@@ -40,8 +40,8 @@ properties:
       n_checkerboard: {type: integer, minimum: 4}
       illuminant: {type: string, enum: [A, D65]}
       extinction_ratio: {type: number, exclusiveMinimum: 1}
-      baseline_mm: {type: number, exclusiveMinimum: 0}
-      vergence_deg: {type: number, minimum: 0, maximum: 20}
+      baseline_mm: {type: number, minimum: 20, maximum: 200}
+      vergence_deg: {type: number, minimum: 0, maximum: 8}
       left: {type: string, enum: [bg, y]}
     additionalProperties: true
   demosaic:
