@@ -184,3 +184,35 @@ def test_flip_scene_edges_invert_contrast_between_filters(illuminant):
     for b, w in pairs:
         assert lum["bg"] @ lib[b] > 1.15 * (lum["bg"] @ lib[w])
         assert lum["y"] @ lib[b] < (lum["y"] @ lib[w]) / 1.15
+
+
+def _flat_fielded_patch_gains(rig, chart: str, camera: str) -> np.ndarray:
+    """(patches, colours) measured / expected reflectance of a noiseless chart, flat-fielded."""
+    cam = rig.cameras[camera]
+    lib = library()
+    white = render_capture(rig, make_capture("white", "w", rig, SEED), camera, noise=False)
+    cap = make_capture("charts", chart, rig, SEED)
+    s0 = render_capture(rig, cap, camera, noise=False).stokes[..., 0] / white.stokes[..., 0]
+    expected = np.stack([cam.response_fine @ lib[m] for m in cap.info["patch_materials"]])
+    expected /= cam.response_fine @ lib["lab/white diffuser"]
+    uv = np.rint(project(cam, cap.info["patch_centres_world_mm"])).astype(int)
+    measured = np.stack([s0[v - 5 : v + 5, u - 5 : u + 5].mean(axis=(0, 1)) for u, v in uv])
+    return measured / expected
+
+
+@pytest.mark.parametrize("camera", ["bg", "y"])
+def test_charts_sit_in_the_white_target_plane_so_the_flat_field_corrects_them(rig, camera):
+    """Both charts lie where the white target was: flat-fielded patches read their reflectance."""
+    from spectropol.synth.rig import WHITE_TARGET_MM
+
+    for chart in ("train", "test"):
+        board = make_capture("charts", chart, rig, SEED).primitives[0]
+        assert board.centre[2] == WHITE_TARGET_MM
+        np.testing.assert_allclose(board.axes[:, 2], [0, 0, 1], atol=1e-12)
+    train = _flat_fielded_patch_gains(rig, "train", camera)
+    test = _flat_fielded_patch_gains(rig, "test", camera)
+    # lighting/vignetting non-uniformity removed: < 1 % spread over all patches and colours
+    assert train.max() / train.min() - 1 < 0.01
+    # the two charts see the same overall gain (a global scale the calibration cannot tell
+    # from reflectance)
+    assert np.median(test) / np.median(train) == pytest.approx(1.0, abs=0.01)

@@ -4,8 +4,9 @@
   600 mm away, under the session lamps (what a flat-field capture sees).
 * ``checkerboard``: a 9 x 6 inner-corner, 25 mm board with a white border, in a seeded pose
   (0.45-0.78 m, tilted up to ~35 deg) that keeps the whole board inside both frames.
-* ``charts``: ``train`` (ColorChecker) or ``test`` (TCS + CQS) patch grid on a black frame,
-  nearly fronto-parallel between the two optical axes.
+* ``charts``: ``train`` (ColorChecker) or ``test`` (TCS + CQS) matte patch grid on a black
+  frame, placed like a careful user does: in the white target's plane (600 mm, fronto-parallel
+  to the left camera), between the two optical axes, so the flat field corrects their lighting.
 * ``scenes``: a textured backdrop and table with objects (spheres, cylinders, boxes, cards) at
   0.4-0.8 m.  Recipes by name prefix ``specular`` / ``depths`` / ``flip`` / ``texture``; any
   other name (e.g. the 28 published scene names) gets a recipe chosen by a stable hash.
@@ -30,6 +31,9 @@ from .rig import WHITE_TARGET_MM, Rig, stable_seed
 
 KINDS: tuple[str, ...] = ("checkerboard", "charts", "scenes", "dark", "white")
 BOARD = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_mm": 22.0}
+CHART_SHEEN = (0.01, 1.0)
+"""Charts' (specular weight, roughness): matte.  The reference spectra are 45/0 radiance
+factors, the lamps' geometry here, so they already hold the surface scatter."""
 TABLE_Y_MM = 125.0
 """Height of the table plane below the left camera's axis (y points down)."""
 
@@ -151,13 +155,17 @@ def _chart(name: str, rig: Rig, seed: int) -> Capture:
     pitch = chart.patch_mm + chart.gap_mm
     hu = chart.columns * pitch / 2 + chart.border_mm
     hv = chart.rows * pitch / 2 + chart.border_mm
+    # both charts lie in the white target's plane (same lamp distances and viewing geometry),
+    # fronto-parallel, so the white-field correction removes the lighting non-uniformity for
+    # them exactly; only a seeded in-plane shift (mm) and roll (deg) differ between sessions
     rng = np.random.default_rng(stable_seed("chart", seed, name))
-    z = 600.0 if name == "train" else 620.0
+    z = WHITE_TARGET_MM
     centre = np.array([_mid_x(rig, z) + rng.normal(0, 4), rng.normal(0, 4), z])
-    axes = rotation(rng.uniform(-6, 6), rng.uniform(-7, 7), rng.uniform(-3, 3))
+    axes = rotation(0.0, 0.0, rng.uniform(-3, 3))
     if not _visible(rig, _rect_corners(centre, axes, hu, hv), -axes[:, 2], 0.02):
         raise RuntimeError(f"chart {name!r} does not fit both frames")
-    board = Rect(grid, roughness=0.5, specular=0.2, centre=centre, axes=axes, half=(hu, hv))
+    spec, rough = CHART_SHEEN
+    board = Rect(grid, roughness=rough, specular=spec, centre=centre, axes=axes, half=(hu, hv))
     local = grid.centres()
     centres = centre + local[:, :1] * axes[:, 0] + local[:, 1:] * axes[:, 1]
     info = {
