@@ -216,3 +216,19 @@ def test_charts_sit_in_the_white_target_plane_so_the_flat_field_corrects_them(ri
     # the two charts see the same overall gain (a global scale the calibration cannot tell
     # from reflectance)
     assert np.median(test) / np.median(train) == pytest.approx(1.0, abs=0.01)
+
+
+def test_checkerboard_views_cover_the_image_periphery_of_both_cameras(rig):
+    """Over the 14 views, inner corners come within 10 % of every border of both frames."""
+    w, h = rig.image_size
+    views = [make_capture("checkerboard", f"v{i:02d}", rig, SEED) for i in range(14)]
+    for cam in rig.cameras.values():
+        uv = np.concatenate([project(cam, v.info["corners_world_mm"]) for v in views])
+        assert uv[:, 0].min() < 0.1 * w and uv[:, 0].max() > 0.9 * w, cam.name
+        assert uv[:, 1].min() < 0.1 * h and uv[:, 1].max() > 0.9 * h, cam.name
+        # every cell of a 5 x 5 grid over the frame holds corners (no extrapolated region)
+        cells = np.zeros((5, 5), bool)
+        cells[(uv[:, 1] * 5 // h).astype(int), (uv[:, 0] * 5 // w).astype(int)] = True
+        assert cells.all(), (cam.name, cells)
+    depths = [v.info["board_centre_mm"][2] for v in views]
+    assert min(depths) < 600 < 1000 < max(depths)  # near (frame-filling) and far views

@@ -2,8 +2,11 @@
 
 * ``dark``: lens capped (no light).  ``white``: a matte white diffuser plane filling the view
   600 mm away, under the session lamps (what a flat-field capture sees).
-* ``checkerboard``: a 9 x 6 inner-corner, 25 mm board with a white border, in a seeded pose
-  (0.45-0.78 m, tilted up to ~35 deg) that keeps the whole board inside both frames.
+* ``checkerboard``: a 9 x 6 inner-corner, 25 mm board with a white border.  View ``vNN`` takes
+  pose ``NN`` of ``BOARD_VIEWS`` (0.5-1.25 m, tilted up to ~35 deg, lightly seeded jitter),
+  pushed towards an image side or corner until it touches the margin of either frame: over
+  the 14 views the corners cover both images out to their borders (the periphery is where lens
+  distortion must be measured, not extrapolated), the whole board always inside both frames.
 * ``charts``: ``train`` (ColorChecker) or ``test`` (TCS + CQS) matte patch grid on a black
   frame, placed like a careful user does: in the white target's plane (600 mm, fronto-parallel
   to the left camera), between the two optical axes, so the flat field corrects their lighting.
@@ -110,6 +113,68 @@ def _view_index(name: str) -> int:
     return int(m.group(1)) if m else stable_seed(name) % 97
 
 
+# Checkerboard views: (push x, push y) towards an image side (-1 left/top, +1 right/bottom,
+# 0 centred), depth z (mm) and tilts about the board's x, y, z axes (deg).  The board is pushed
+# until it touches the frame margin of the limiting camera, so over the views its corners reach
+# every border and corner of both images; far views (small disparity) reach the left camera's
+# left side and the right camera's right side, which a near board cannot cover in both frames.
+BOARD_VIEWS: tuple[tuple[int, int, float, float, float, float], ...] = (
+    (0, 0, 560.0, 8.0, -10.0, 3.0),
+    (-1, -1, 1250.0, 12.0, 18.0, -3.0),
+    (1, -1, 1250.0, 12.0, -18.0, 3.0),
+    (-1, 1, 1250.0, -12.0, 18.0, 3.0),
+    (1, 1, 1250.0, -12.0, -18.0, -3.0),
+    (-1, 0, 700.0, 5.0, 35.0, 0.0),
+    (1, 0, 700.0, -5.0, -35.0, 0.0),
+    (0, -1, 620.0, 32.0, 5.0, -4.0),
+    (0, 1, 620.0, -32.0, -5.0, 4.0),
+    (-1, -1, 680.0, -20.0, -25.0, 10.0),
+    (1, 1, 680.0, 20.0, 25.0, -10.0),
+    (1, -1, 780.0, -25.0, 20.0, -12.0),
+    (-1, 1, 780.0, 25.0, -20.0, 12.0),
+    (0, 0, 500.0, -15.0, 30.0, 0.0),
+)
+BOARD_MARGIN = 0.012
+"""Gap (fraction of the frame) between the board's outer edge and the frame border."""
+
+
+def _push(ok: Callable[[np.ndarray], bool], centre: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """``centre`` moved along ``step`` as far as ``ok`` holds (bisection, 0.5 % of ``step``)."""
+    lo, hi = 0.0, 1.0
+    while ok(centre + hi * step) and hi < 8.0:
+        lo, hi = hi, 2 * hi
+    for _ in range(8):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(centre + mid * step) else (lo, mid)
+    return centre + lo * step
+
+
+def _board_pose(rig: Rig, idx: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (mm) and axes of view ``idx``: the table pose, seeded jitter, pushed to its side."""
+    hu = (BOARD["columns"] + 1) * BOARD["square_mm"] / 2 + BOARD["border_mm"]
+    hv = (BOARD["rows"] + 1) * BOARD["square_mm"] / 2 + BOARD["border_mm"]
+    px, py, z, rx, ry, rz = BOARD_VIEWS[idx % len(BOARD_VIEWS)]
+    jitter = 1.0 if idx < len(BOARD_VIEWS) else 3.0  # views beyond the table: more variety
+    axes = rotation(*(a + rng.uniform(-2, 2) * jitter for a in (rx, ry, rz)))
+    z += rng.uniform(-15, 15) * jitter
+
+    def ok(c: np.ndarray) -> bool:
+        return _visible(rig, _rect_corners(c, axes, hu, hv), -axes[:, 2], BOARD_MARGIN)
+
+    centre = np.array([_mid_x(rig, z), 0.0, z])
+    while not ok(centre):  # too close for this tilt: back off until both cameras see it
+        centre[2] += 20.0
+        centre[0] = _mid_x(rig, centre[2])
+        if centre[2] > 2000.0:  # pragma: no cover - the table poses always fit
+            raise RuntimeError(f"no visible checkerboard pose for view {idx}")
+    for axis, push in ((0, px), (1, py), (0, px)):  # x, then y, then x again (corners)
+        if push:
+            step = np.zeros(3)
+            step[axis] = push * 0.1 * centre[2]
+            centre = _push(ok, centre, step)
+    return centre, axes
+
+
 def _checkerboard(name: str, rig: Rig, seed: int) -> Capture:
     mats = _Table()
     cols, rows, sq, border = (BOARD[k] for k in ("columns", "rows", "square_mm", "border_mm"))
@@ -117,18 +182,7 @@ def _checkerboard(name: str, rig: Rig, seed: int) -> Capture:
     hu = (cols + 1) * sq / 2 + border
     hv = (rows + 1) * sq / 2 + border
     rng = np.random.default_rng(stable_seed("checkerboard", seed, name))
-    idx = _view_index(name)
-    for _ in range(400):
-        z = 470.0 + 290.0 * ((idx * 0.618 + rng.uniform(-0.12, 0.12)) % 1.0)
-        x = _mid_x(rig, z) + rng.uniform(-0.06, 0.06) * z
-        y = rng.uniform(-0.05, 0.05) * z
-        axes = rotation(rng.uniform(-32, 32), rng.uniform(-32, 32), rng.uniform(-15, 15))
-        centre = np.array([x, y, z])
-        normal = -axes[:, 2]
-        if _visible(rig, _rect_corners(centre, axes, hu, hv), normal, 0.03):
-            break
-    else:  # pragma: no cover - the pose space always has room at these sizes
-        raise RuntimeError(f"no visible checkerboard pose found for view {name!r}")
+    centre, axes = _board_pose(rig, _view_index(name), rng)
     board = Rect(tex, roughness=0.45, specular=0.25, centre=centre, axes=axes, half=(hu, hv))
     # inner corners, row-major, OpenCV object-point order (x along columns)
     jj, ii = np.mgrid[0:rows, 0:cols]
