@@ -33,7 +33,8 @@ import xarray as xr
 REPO = Path(__file__).resolve().parents[1]
 # What both runs build: the whole small database, with two scenes to fit the CI budget.
 TARGETS: tuple[str, ...] = ("all",)
-EXTRA_CONFIG: tuple[str, ...] = ("--config", "synthetic={size: small, n_scenes: 2}")
+EXTRA_CONFIG = Path("config", "slurm_test.yaml")  # written into the snapshot
+EXTRA_YAML = "synthetic:\n  size: small\n  n_scenes: 2\n"
 CONFIG = Path("config", "small.yaml")
 SNAPSHOT = ("Snakefile", "workflow", "config", "profiles", "src")
 RUN_TIMEOUT_S = 900
@@ -157,6 +158,7 @@ def _snapshot(dest: Path) -> Path:
             shutil.copytree(src, dest / name, ignore=skip)
         else:
             shutil.copy2(src, dest / name)
+    (dest / EXTRA_CONFIG).write_text(EXTRA_YAML)
     return dest
 
 
@@ -165,9 +167,9 @@ def _snakemake(code: Path, workdir: Path, profile: str, *extra: str) -> list[str
         sys.executable, "-m", "snakemake",
         "-s", str(code / "Snakefile"),
         "--directory", str(workdir),
-        "--configfile", str(code / CONFIG),
+        "--configfile", str(code / CONFIG), str(code / EXTRA_CONFIG),
         "--profile", str(code / "profiles" / profile),
-        *extra, *EXTRA_CONFIG, "--", *TARGETS,
+        *extra, "--", *TARGETS,
     ]  # fmt: skip
 
 

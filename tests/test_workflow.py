@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tifffile
 
 from spectropol.io import read_zarr
 
@@ -29,13 +30,13 @@ AGGREGATES = {"all", "products", "publish", "publish_release"}
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> Path:
-    """A complete small build (target publish, which needs everything).
+    """A complete small build (targets all and publish).
 
     Developers may point SPECTROPOL_TEST_BUILD at an existing build directory to reuse it.
     """
     reuse = os.environ.get("SPECTROPOL_TEST_BUILD")
     workdir = Path(reuse) if reuse else tmp_path_factory.mktemp("build")
-    snakemake(workdir, "publish", CONFIG, "--cores", "2")
+    snakemake(workdir, CONFIG, "--cores", "2", "--", "all", "publish")
     return workdir
 
 
@@ -53,21 +54,45 @@ def test_build_has_every_product_and_nothing_left_to_do(built):
         assert {"S0", "S1", "S2", "DoLP", "AoLP", "U"} <= set(stokes.data_vars)
 
 
+def test_report_has_every_category(built, tmp_path):
+    report = tmp_path / "report.html"
+    snakemake(built, CONFIG, "--report", str(report))
+    text = report.read_text(encoding="utf-8", errors="replace")
+    for category in (
+        "Flat-field masters",
+        "Stereo calibration",
+        "Disparity maps",
+        "Spectral calibration",
+        "Scenes",
+    ):
+        assert category in text, category
+
+
 def test_touching_one_scene_reruns_only_its_chain(built):
+    """A re-captured frame (new content) reruns that scene's chain and nothing else.
+
+    Snakemake keeps checksums of small outputs, so a bare ``touch`` with identical content
+    rightly reruns nothing; the test changes one pixel.
+    """
     scene = sorted((built / "results" / "synthetic" / "raw" / "scenes").iterdir())[0]
     frame = scene / "bg.tif"
-    before = frame.stat()
-    os.utime(frame)
+    original, before = frame.read_bytes(), frame.stat()
+    pixels = tifffile.imread(frame)
+    pixels[0, 0] ^= 1
+    tifffile.imwrite(frame, pixels)
     try:
         jobs = planned_jobs(built, "publish", CONFIG)
     finally:  # leave the shared build as it was
+        frame.write_bytes(original)
         os.utime(frame, ns=(before.st_atime_ns, before.st_mtime_ns))
     assert set(jobs) - AGGREGATES == SCENE_CHAIN, jobs
     assert all(jobs[r] == 1 for r in SCENE_CHAIN), jobs
 
 
-def test_spectral_setting_reruns_matrix_and_products_only(built):
-    jobs = planned_jobs(built, "publish", CONFIG, "--config", "spectral={window_px: 8}")
+def test_spectral_setting_reruns_matrix_and_products_only(built, tmp_path):
+    changed = tmp_path / "window.yaml"
+    changed.write_text("spectral:\n  window_px: 8\n")
+    jobs = planned_jobs(built, "publish", "--configfile", str(SMALL), str(changed))
     assert {"spectral_calibration", "spectral_evaluation", "scene_products"} <= set(jobs)
     assert not {
         "preprocess_capture",

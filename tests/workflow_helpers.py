@@ -34,9 +34,9 @@ def snakemake(workdir: Path, *args: str, timeout: int = 1200, check: bool = True
     return result
 
 
-def planned_jobs(workdir: Path, *args: str) -> dict[str, int]:
-    """Rule -> job count that a dry run plans (empty when there is nothing to do)."""
-    result = snakemake(workdir, *args, "-n", "--quiet", "rules")
+def planned_jobs(workdir: Path, target: str, *options: str) -> dict[str, int]:
+    """Rule -> job count that a dry run of ``target`` plans (empty when nothing to do)."""
+    result = snakemake(workdir, *options, "-n", "--quiet", "rules", "--", target)
     text = result.stdout + result.stderr
     if "Nothing to be done" in text:
         return {}
