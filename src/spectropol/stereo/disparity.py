@@ -12,7 +12,10 @@ OpenCV's own uniqueness, left-right (``disp12MaxDiff``) and speckle checks, upsa
 confidence tests, and edge-anchored filling:
 
 1. passes (``passes``, in order; each fills only the pixels the earlier ones left unknown):
-   ``raw`` - the grey image itself (most precise where both filters see the same contrast);
+   ``base`` - the grey image with the baseline's own smoothness (``BASE_SMOOTH``; most precise
+   where both filters see the same contrast), kept in flat regions too where it ``agrees``
+   within ``lr_tol_px + 1`` px with the local mean of the disparities already known;
+   ``raw`` - the grey image with the stronger ``smooth`` (optional);
    ``eq`` - histogram-equalised grey levels (ranks: monotone gain, offset and gamma differences
    between the filters vanish), ``|n|`` and ``|grad I|``; ``free`` - only sign-free channels
    (``|n|``, ``|grad I|`` twice), for regions whose contrast is inverted as a whole.  ``n`` is
@@ -21,9 +24,9 @@ confidence tests, and edge-anchored filling:
 2. every pass runs left->right and right->left (mirrored images) with stronger smoothness
    (``smooth`` = P1, P2 per channel and block pixel; 16, 96) and keeps a pixel only when the two
    agree within ``lr_tol_px``;
-3. a pixel is kept only if its 7 x 7 local std exceeds ``texture_snr`` times the image noise
-   (MAD of the Laplacian) - flat-region matches are guesses - and speckles (connected blobs
-   < ``speckle_px``) are removed;
+3. a pixel of the ``raw``, ``eq`` and ``free`` passes is kept only if its 7 x 7 local std
+   exceeds ``texture_snr`` times the image noise (MAD of the Laplacian) - flat-region matches
+   are guesses; then speckles (connected blobs < ``speckle_px``) are removed;
 4. confidence-aware hole filling: a run of unknown pixels along a row, then a column, is filled
    by linear interpolation only when both ends are known and agree within ``fill_tol_px +
    0.05 * run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
@@ -31,7 +34,10 @@ confidence tests, and edge-anchored filling:
 5. the result (SGBM's 1/16-px sub-pixel values) is upsampled to full resolution.
 
 On the synthetic scenes (large flat colour regions, contrast flips) steps 3-4 raise the fraction
-of correct pixels most.  Tried and dropped: SGBM on locally normalised, rank or census-like
+of correct pixels most; putting the baseline-smoothness ``base`` pass first (instead of ``raw``)
+keeps the baseline's correct matches on smoothly shaded surfaces (spheres, cylinders), where the
+stronger smoothing locks onto wrong disparities that still pass the left-right check.
+Tried and dropped: SGBM on locally normalised, rank or census-like
 inputs alone (amplify noise in flat regions), and a full-resolution ZNCC sub-pixel refinement
 (raised the 2-px error rate at full size).
 """
@@ -126,6 +132,10 @@ def noise_sigma(img: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(lap)) / np.sqrt(20.0)) + 1e-12
 
 
+BASE_SMOOTH = (8, 32)
+"""SGBM P1, P2 per channel and block pixel of the ``sgbm`` baseline (and the ``base`` pass)."""
+
+
 def _sgbm(
     d_min: int, n_disp: int, block: int, channels: int, smooth: tuple[int, int]
 ) -> cv2.StereoSGBM:
@@ -162,7 +172,7 @@ def _match(
     s: int,
     block: int,
     both: bool,
-    smooth: tuple[int, int] = (8, 32),
+    smooth: tuple[int, int] = BASE_SMOOTH,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """SGBM at the matching scale: left disparity and (if ``both``) right disparity, px."""
     d_min, n_disp = _range_at(search, s)
@@ -215,6 +225,20 @@ def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float, slope: float) -> np.n
     return out
 
 
+def agrees(cand: np.ndarray, known: np.ndarray, tol: float, radius: int = 7) -> np.ndarray:
+    """Mask of ``cand`` within ``tol`` px of the NaN-aware local mean of ``known``.
+
+    The local mean is taken over a (2 ``radius`` + 1)^2 box and must rest on at least a quarter
+    of the box's pixels.
+    """
+    k = (2 * radius + 1,) * 2
+    have = np.isfinite(known).astype(np.float32)
+    n = cv2.boxFilter(have, -1, k, normalize=True)
+    mean = cv2.boxFilter(np.where(have > 0, known, 0).astype(np.float32), -1, k, normalize=True)
+    mean = mean / np.maximum(n, 1e-6)
+    return (n >= 0.25) & (np.abs(cand - mean) <= tol)
+
+
 def fill_holes(d: np.ndarray, max_len: int, tol: float, slope: float = 0.05) -> np.ndarray:
     """Confidence-aware hole filling along rows, then columns (module doc, step 4)."""
     out = _fill_runs_1d(d, max_len, tol, slope)
@@ -249,13 +273,13 @@ def disparity(
     search: tuple[float, float],
     scale: int | None = None,
     block: int = 5,
-    lr_tol_px: float = 1.0,
-    texture_snr: float = 5.0,
+    lr_tol_px: float = 0.75,
+    texture_snr: float = 3.0,
     max_fill_frac: float = 0.33,
     fill_tol_px: float = 2.0,
-    speckle_px: int = 150,
+    speckle_px: int = 60,
     smooth: tuple[int, int] = (16, 96),
-    passes: tuple[str, ...] = ("raw", "eq", "free"),
+    passes: tuple[str, ...] = ("base", "eq", "free"),
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
@@ -275,15 +299,22 @@ def disparity(
         return upsample(dl, left.shape, s)
     (la, lb), (ra, rb) = robust_features(lo), robust_features(ro)
     d = np.full(lo.shape, np.nan, np.float32)
-    feats = {"raw": (to_uint8(lo), to_uint8(ro)), "eq": (la, ra), "free": (lb, rb)}
-    for k in passes:  # later passes fill what earlier ones reject
-        lf, rf = feats[k]
-        dl, dr = _match(lf, rf, search, s, block, both=True, smooth=smooth)
-        d = np.where(np.isfinite(d), d, np.where(lr_check(dl, dr, lr_tol_px), dl, np.nan))
+    raw = (to_uint8(lo), to_uint8(ro))
+    feats = {"raw": raw, "eq": (la, ra), "free": (lb, rb), "base": raw}
     std = np.sqrt(
         np.maximum(cv2.boxFilter(lo * lo, -1, (7, 7)) - cv2.boxFilter(lo, -1, (7, 7)) ** 2, 0)
     )
-    d = np.where(std > texture_snr * noise_sigma(lo), d, np.nan)
+    textured = std > texture_snr * noise_sigma(lo)
+    for k in passes:  # later passes fill what earlier ones reject
+        lf, rf = feats[k]
+        sm = BASE_SMOOTH if k == "base" else smooth
+        dl, dr = _match(lf, rf, search, s, block, both=True, smooth=sm)
+        ok = lr_check(dl, dr, lr_tol_px)
+        if k == "base":  # flat-region baseline matches only where the known ones agree
+            ok &= textured | agrees(dl, d, lr_tol_px + 1.0)
+        else:
+            ok &= textured
+        d = np.where(np.isfinite(d), d, np.where(ok, dl, np.nan))
     d = filter_speckles(d, speckle_px, 1.0)
     d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
     return upsample(d, left.shape, s)
