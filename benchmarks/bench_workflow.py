@@ -4,7 +4,7 @@
 
 For each core count, builds the default target in a fresh working directory and times it;
 then times a no-op dry run of the finished build and reads the Snakemake ``benchmark:``
-files (results/benchmarks/**.tsv) for each rule's peak RSS (max_rss, MB) and run time.
+files (results/benchmarks/**.tsv) for each rule's peak memory (max_rss, max_pss; MB) and time.
 Prints a table and writes ``benchmarks/out/workflow.json``.
 """
 
@@ -46,7 +46,11 @@ def run(workdir: Path, configs: list[str], *args: str) -> float:
 
 
 def rule_table(workdir: Path) -> pd.DataFrame:
-    """Per rule: jobs, peak max_rss (MB) and mean/max wall seconds from benchmark files."""
+    """Per rule: jobs, mean/max wall seconds and peak memory (MB) from benchmark files.
+
+    ``max_rss`` is summed over a job's processes (shared pages counted in each);
+    ``max_pss`` shares them out, so it is the job's real footprint.
+    """
     rows = []
     for tsv in sorted((workdir / "results" / "benchmarks").rglob("*.tsv")):
         rule = tsv.relative_to(workdir / "results" / "benchmarks").parts[0]
@@ -56,6 +60,7 @@ def rule_table(workdir: Path) -> pd.DataFrame:
                 "rule": rule,
                 "s": float(frame["s"].iloc[0]),
                 "max_rss_mb": float(frame["max_rss"].iloc[0]),
+                "max_pss_mb": float(frame["max_pss"].iloc[0]),
             }
         )
     table = pd.DataFrame(rows)
@@ -68,6 +73,7 @@ def rule_table(workdir: Path) -> pd.DataFrame:
             mean_s=("s", "mean"),
             max_s=("s", "max"),
             peak_rss_mb=("max_rss_mb", "max"),
+            peak_pss_mb=("max_pss_mb", "max"),
         )
         .reset_index()
     )

@@ -16,19 +16,22 @@ from typing import Any
 FULL_MP = 2448 * 2048 / 1e6
 SMALL_MP = 612 * 512 / 1e6
 
-# rule: (peak RSS MB full, peak RSS MB small, seconds full, seconds small), measured
+# rule: (peak RSS MB full, peak RSS MB small, seconds full, seconds small), measured on
+# 2026-12-14 with benchmarks/bench_workflow.py's reading of the benchmark: files (2 cores, other
+# jobs running: load ~5; full = 4-scene default session, small = config/small.yaml).
+# Snakemake sums RSS over a job's process tree (simulate_session: parent, forkserver, 2 workers).
 MEASURED: dict[str, tuple[float, float, float, float]] = {
-    "simulate_session": (3000, 400, 90, 10),
-    "master_dark": (1500, 300, 10, 3),
-    "master_white": (1800, 300, 12, 3),
-    "preprocess_capture": (1500, 300, 6, 3),
-    "stereo_calibration": (1500, 400, 40, 8),
-    "fuse_capture": (1600, 300, 8, 3),
-    "spectral_calibration": (1500, 300, 8, 3),
-    "spectral_evaluation": (1500, 300, 12, 6),
-    "scene_products": (1500, 300, 12, 3),
-    "flatfield_figure": (1200, 300, 5, 2),
-    "publish_release": (1200, 300, 30, 3),
+    "simulate_session": (2659, 955, 244, 13),
+    "master_dark": (711, 133, 4.7, 2.3),
+    "master_white": (981, 208, 10.3, 2.0),
+    "preprocess_capture": (1319, 245, 15.3, 3.2),
+    "stereo_calibration": (2172, 320, 109, 9.0),
+    "fuse_capture": (1879, 286, 21.7, 6.4),
+    "spectral_calibration": (388, 252, 3.0, 2.2),
+    "spectral_evaluation": (378, 345, 7.9, 6.7),
+    "scene_products": (1297, 473, 12.7, 3.1),
+    "flatfield_figure": (754, 225, 4.9, 6.3),
+    "publish_release": (1200, 571, 62.6, 3.6),
 }
 
 

@@ -12,6 +12,8 @@ rule flatfield_figure:
         ),
     log:
         "results/logs/flatfield_figure/{camera}.log",
+    benchmark:
+        "results/benchmarks/flatfield_figure/{camera}.tsv"
     conda:
         "../envs/spectropol.yaml"
     threads: 1
