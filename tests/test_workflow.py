@@ -165,10 +165,12 @@ def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
         str(REPO / "Snakefile"),
         "--directory",
         str(workdir),
-        "publish",
         CONFIG,
         "--cores",
         "2",
+        "--",
+        "all",
+        "publish",
     ]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -181,7 +183,7 @@ def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
     proc.wait()
     assert not (workdir / "results" / "release").exists()
     snakemake(workdir, "--unlock", CONFIG)
-    snakemake(workdir, "publish", CONFIG, "--cores", "2", "--rerun-incomplete")
+    snakemake(workdir, CONFIG, "--cores", "2", "--rerun-incomplete", "--", "all", "publish")
     reference = tree_digest(built / "results")
     resumed = tree_digest(workdir / "results")
     assert resumed.keys() == reference.keys()
