@@ -34,9 +34,11 @@ confidence tests, and edge-anchored filling:
 5. the result (SGBM's 1/16-px sub-pixel values) is upsampled to full resolution.
 
 On the synthetic scenes (large flat colour regions, contrast flips) steps 3-4 raise the fraction
-of correct pixels most; putting the baseline-smoothness ``base`` pass first (instead of ``raw``)
-keeps the baseline's correct matches on smoothly shaded surfaces (spheres, cylinders), where the
-stronger smoothing locks onto wrong disparities that still pass the left-right check.
+of correct pixels most. The default order ``raw, eq, free, base`` was chosen by measurement
+(benchmarks/bench_stereo.py, full size, one run each): with ``base`` first the contrast-flip
+scene's bad-2px rate rose to 24.9 % (sgbm 66.7 %); with no ``base`` pass the shaded spheres lost
+the baseline's correct matches (dense 5.8 % vs sgbm 6.5 %); ``base`` last keeps the flip scene at
+21.1 % and adds those matches where they agree with their neighbours (dense 6.1 %).
 Tried and dropped: SGBM on locally normalised, rank or census-like
 inputs alone (amplify noise in flat regions), and a full-resolution ZNCC sub-pixel refinement
 (raised the 2-px error rate at full size).
@@ -273,13 +275,13 @@ def disparity(
     search: tuple[float, float],
     scale: int | None = None,
     block: int = 5,
-    lr_tol_px: float = 0.75,
-    texture_snr: float = 3.0,
+    lr_tol_px: float = 1.0,
+    texture_snr: float = 5.0,
     max_fill_frac: float = 0.33,
     fill_tol_px: float = 2.0,
-    speckle_px: int = 60,
+    speckle_px: int = 150,
     smooth: tuple[int, int] = (16, 96),
-    passes: tuple[str, ...] = ("base", "eq", "free"),
+    passes: tuple[str, ...] = ("raw", "eq", "free", "base"),
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
