@@ -39,7 +39,6 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-import pandas as pd
 import xarray as xr
 
 from .colour import ColourRecipe, cmfs, published_recipe, standard_recipe
@@ -158,22 +157,9 @@ def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) 
 
 def load_matrix(path: str | Path) -> np.ndarray:
     """M (36, 6) float64 from a labelled CSV (wavelength_nm rows 380..730, channel columns)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(
-            "reconstruction matrix is missing",
-            path=path,
-            fix="run the spectral_calibration rule first",
-        )
-    frame = pd.read_csv(path, index_col=0)
-    missing = [c for c in CHANNELS if c not in frame.columns]
-    if missing or not np.array_equal(frame.index.to_numpy(dtype=float), WAVELENGTHS_NM):
-        raise InputError(
-            f"matrix table has columns {list(frame.columns)} and rows {list(frame.index)[:3]}...",
-            path=path,
-            fix=f"expected wavelength rows 380..730 step 10 and columns {list(CHANNELS)}",
-        )
-    return frame[list(CHANNELS)].to_numpy(dtype=np.float64)
+    from .spectral import read_matrix
+
+    return read_matrix(path).to_numpy()
 
 
 class TileSource(Protocol):

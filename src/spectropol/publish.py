@@ -23,6 +23,7 @@ import xarray as xr
 
 from . import __version__
 from .constants import CAMERAS, CHANNELS, COLOURS
+from .flatfield import sha256 as sha256_file
 from .io.atomic import atomic_path, write_csv, write_text
 from .io.zarrio import read_zarr
 
@@ -31,15 +32,6 @@ CITATION = (
     "behind Schott BG39 and GG475 filters (the method and its published 28-scene database); "
     "demosaicking after Morimatsu, Monno, Tanaka and Okutomi, ICIP 2020 / IEEE Sensors J. 2021."
 )
-
-
-def sha256_file(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def sha256_array(values: np.ndarray) -> str:

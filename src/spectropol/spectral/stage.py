@@ -56,14 +56,15 @@ def read_matrix(path: str | Path) -> xr.DataArray:
             "reconstruction matrix is missing", path=path, fix="run the spectral_calibration rule"
         )
     frame = pd.read_csv(path, index_col=0)
-    if frame.shape != (WAVELENGTHS_NM.size, len(CHANNELS)) or list(frame.columns) != list(CHANNELS):
+    missing = [c for c in CHANNELS if c not in frame.columns]
+    if missing or not np.array_equal(frame.index.to_numpy(dtype=float), WAVELENGTHS_NM):
         raise InputError(
-            f"M.csv has shape {frame.shape} and columns {list(frame.columns)}",
+            f"matrix table has columns {list(frame.columns)} and rows {list(frame.index)[:3]}...",
             path=path,
-            fix="36 wavelength rows and columns R_bg..B_y",
+            fix=f"expected wavelength rows 380..730 step 10 and columns {list(CHANNELS)}",
         )
     return xr.DataArray(
-        frame.to_numpy(),
+        frame[list(CHANNELS)].to_numpy(dtype=np.float64),  # columns found by label
         dims=("wavelength", "channel"),
         coords={"wavelength": WAVELENGTHS_NM, "channel": np.array(CHANNELS, dtype=object)},
         name="M",
