@@ -10,7 +10,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import tifffile
 
 from spectropol.io import read_zarr
 
-from .workflow_helpers import REPO, SMALL, planned_jobs, snakemake, tree_digest
+from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tree_digest
 
 pytestmark = pytest.mark.workflow
 CONFIG = f"--configfile={SMALL}"
@@ -157,21 +156,7 @@ def test_published_round_trip(built, tmp_path):
 def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
     """SIGKILL a build mid-way; the rerun completes to the same checksums as the reference."""
     workdir = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "-s",
-        str(REPO / "Snakefile"),
-        "--directory",
-        str(workdir),
-        CONFIG,
-        "--cores",
-        "2",
-        "--",
-        "all",
-        "publish",
-    ]
+    cmd = snakemake_cmd(workdir, CONFIG, "--cores", "2", "--", "all", "publish")
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )

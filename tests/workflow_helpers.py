@@ -14,18 +14,15 @@ REPO = Path(__file__).resolve().parents[1]
 SMALL = REPO / "config" / "small.yaml"
 
 
+def snakemake_cmd(workdir: Path, *args: str) -> list[str]:
+    """Command line running the repository's workflow with ``workdir`` as working directory."""
+    return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"),
+            "--directory", str(workdir), *args]  # fmt: skip
+
+
 def snakemake(workdir: Path, *args: str, timeout: int = 1200, check: bool = True):
     """Run the repository's workflow with ``workdir`` as working directory."""
-    cmd = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "-s",
-        str(REPO / "Snakefile"),
-        "--directory",
-        str(workdir),
-        *args,
-    ]
+    cmd = snakemake_cmd(workdir, *args)
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(
