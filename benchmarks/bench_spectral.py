@@ -47,14 +47,14 @@ def _masters(rig, camera: str, n: int = 4):
     return master_white(np.stack(whites), dark)
 
 
-def measure(rig, chart: str, seed: int, masters, window: int):
+def measure(rig, chart: str, seed: int, masters, window: int, noise: bool = True):
     """Patch table (names, intensities (6, N)) and reference (36, N) of one chart capture."""
     capture = make_capture("charts", chart, rig, seed)
     names = list(capture.info["patch_names"])
     centres_world = np.asarray(capture.info["patch_centres_world_mm"])
     rows = []
     for camera in CAMERAS:
-        raw = render_capture(rig, capture, camera, True, seed).raw
+        raw = render_capture(rig, capture, camera, noise, seed).raw
         cube = correct(demosaic(raw, "eari", rig.layout, rig.bit_depth), masters[camera])
         per_angle = np.moveaxis(cube["intensity"].values, (2, 3), (0, 1))  # (3, 4, H, W)
         uv = project(rig.camera(camera), centres_world)
@@ -92,6 +92,49 @@ def gain_matched(preds) -> pd.DataFrame:
     return out.reorder_levels(["evaluation", "channels", "method"])
 
 
+def _rmse(reference: np.ndarray, estimate: np.ndarray) -> float:
+    return float(np.sqrt(((reference - estimate) ** 2).mean(axis=0)).mean())
+
+
+def _root_poly(i_arr: np.ndarray) -> np.ndarray:
+    """Degree-2 root-polynomial features: I_k and sqrt(I_j I_k), j < k (6 + 15 rows)."""
+    i_arr = np.clip(i_arr, 1e-6, None)
+    k = i_arr.shape[0]
+    pairs = [np.sqrt(i_arr[a] * i_arr[b]) for a in range(k) for b in range(a + 1, k)]
+    return np.vstack([i_arr, np.array(pairs)])
+
+
+def _ridge_loo(feats: np.ndarray, refl: np.ndarray) -> np.ndarray:
+    """Ridge map on ``feats`` with lambda by closed-form leave-one-out (as spectral's ridge)."""
+    scale = np.trace(feats @ feats.T) / feats.shape[0]
+    best = (np.inf, None)
+    for lam in np.logspace(-8, 1, 46):
+        inv = np.linalg.inv(feats @ feats.T + lam * scale * np.eye(feats.shape[0]))
+        m = refl @ feats.T @ inv
+        hat = np.einsum("in,ij,jn->n", feats, inv, feats)
+        err = _rmse(refl, refl - (refl - m @ feats) / (1 - hat))
+        best = min(best, (err, m), key=lambda t: t[0])
+    return best[1]
+
+
+def bounds(rig, seed: int, masters, window: int, train, test, r_train, r_test) -> dict:
+    """Test-chart mean RMSE of references that bound what an estimator of M can reach:
+    pinv on noiseless captures (what noise costs pinv), the best linear M (least squares on the
+    test chart itself, an oracle no estimator trained elsewhere can beat) and a degree-2
+    root-polynomial ridge regression (a non-linear estimator)."""
+    i_train, i_test = (t[list(CHANNELS)].to_numpy().T for t in (train, test))
+    clean_train = measure(rig, "train", seed, masters, window, noise=False)[0]
+    clean_test = measure(rig, "test", seed, masters, window, noise=False)[0]
+    c_train, c_test = (t[list(CHANNELS)].to_numpy().T for t in (clean_train, clean_test))
+    rp = _ridge_loo(_root_poly(i_train), r_train)
+    return {
+        "pinv": _rmse(r_test, r_train @ np.linalg.pinv(i_train) @ i_test),
+        "pinv_noiseless": _rmse(r_test, r_train @ np.linalg.pinv(c_train) @ c_test),
+        "oracle_linear": _rmse(r_test, r_test @ np.linalg.pinv(i_test) @ i_test),
+        "root_poly2_ridge": _rmse(r_test, rp @ _root_poly(i_test)),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", choices=("small", "full"), default="small")
@@ -100,7 +143,7 @@ def main() -> None:
     args = parser.parse_args()
     load = os.getloadavg()
     t0 = time.perf_counter()
-    per_seed = []
+    per_seed, per_seed_bounds = [], []
     for seed in range(args.seeds):
         rig = make_rig({"size": args.size, "seed": 2026 + seed})
         masters = {cam: _masters(rig, cam) for cam in CAMERAS}
@@ -111,6 +154,8 @@ def main() -> None:
         per_seed.append(summary(metrics))
         per_seed[-1] = per_seed[-1].join(gain_matched(preds))
         per_seed[-1]["seed"] = seed
+        per_seed_bounds.append(bounds(rig, seed, masters, args.window, train, test,
+                                      r_train, r_test))  # fmt: skip
         p95 = summary(metrics, "p95")
         per_seed[-1]["rmse_p95"] = p95["rmse"]
         per_seed[-1]["de2000_p95"] = p95["de2000"]
@@ -126,6 +171,9 @@ def main() -> None:
     de = table.loc[("test", 6, DEFAULT_METHOD), "de2000"]
     print("test-chart mean RMSE reduction vs pinv (6 channels): "
           + ", ".join(f"{m} {g:+.1%}" for m, g in gains.items()) + " (goal >= 30%)")  # fmt: skip
+    bound = pd.DataFrame(per_seed_bounds).mean()
+    print("bounds, test chart mean RMSE (6 channels; reduction vs pinv): " + ", ".join(
+        f"{k} {v:.4f} ({1 - v / bound['pinv']:+.1%})" for k, v in bound.items()))  # fmt: skip
     print(f"default {DEFAULT_METHOD}: mean CIEDE2000 on the test chart {de:.3f} (goal < 1.2)")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     out = {
@@ -133,6 +181,7 @@ def main() -> None:
         "elapsed_s": elapsed, "loadavg": load, "default_method": DEFAULT_METHOD,
         "test_rmse_reduction_vs_pinv": gains, "test_de2000_default": de,
         "goals": {"rmse_reduction": 0.30, "de2000": 1.2},
+        "bounds_test_rmse": bound.to_dict(),
         "rows": [{"evaluation": k[0], "channels": int(k[1]), "method": k[2], **row.to_dict()}
                  for k, row in table.iterrows()],
         "per_seed": [{"evaluation": k[0], "channels": int(k[1]), "method": k[2], **row.to_dict()}

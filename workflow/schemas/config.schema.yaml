@@ -70,7 +70,7 @@ properties:
   spectral:
     type: object
     properties:
-      method: {type: [string, "null"], enum: [pinv, ridge, wiener, rpr, null]}
+      method: {type: [string, "null"], enum: [pinv, ridge, wiener, null]}
       intensity: {type: string, enum: [half_sum, i0_i90]}
       window_px: {type: integer, minimum: 1, maximum: 200}
       patches: {type: string, enum: [auto, csv, truth, detect]}

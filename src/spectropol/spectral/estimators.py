@@ -19,16 +19,25 @@ normalised so a white patch reads ~1) of N chart patches -- and their reference 
     Markov (smooth-spectrum) prior, ``K_r = (1 - beta) R R^T / N + beta Q``; beta and the noise
     level sigma^2 are chosen by leave-one-out reflectance error on the training patches.
 
-Default (``DEFAULT_METHOD = "pinv"``), by measurement on the independent test chart
-(``benchmarks/bench_spectral.py``: synthetic rig ``small``, 5 sessions, sensor noise, EARI +
-flat-field, 10 px windows): mean test RMSE pinv 0.0432, ridge 0.0430, wiener 0.0428, mean
-CIEDE2000 pinv 1.90, ridge 1.95, wiener 1.94; on the independent sample session (fused cubes,
-27 test patches) pinv 0.065 / 2.87, ridge 0.069 / 3.10, wiener 0.068 / 3.07.  Regularisation
-wins only by leave-one-out on the training chart (rig: pinv 0.0312, ridge 0.0298, wiener
-0.0300) and with much noisier means (2 px windows: test 0.0459 vs ridge 0.0455), so the
-method's own estimator stays the default.  Test-chart error is dominated by the chart-wide
-illumination difference between the two chart captures (one gain per chart removes it: RMSE
-0.030, CIEDE2000 0.68-0.78 for every method), which no estimator of M can undo.
+Default (``DEFAULT_METHOD = "wiener"``), by measurement on the independent test charts of two
+sources (mean over patches; ``benchmarks/bench_spectral.py``: synthetic rig ``small``, 3
+sessions, sensor noise, EARI + flat-field, 10 px windows; and the independent sample session
+through the workflow, fused cubes):
+
+================  ===========  ===========  ===========  ==============
+test chart        pinv         ridge        wiener       (RMSE / dE00)
+================  ===========  ===========  ===========  ==============
+synthetic rig     0.0303/0.47  0.0297/0.57  0.0293/0.58
+sample session    0.1345/7.27  0.0971/6.41  0.0972/6.38
+================  ===========  ===========  ===========  ==============
+
+wiener has the lowest RMSE on the synthetic test chart and by leave-one-out on both sources,
+and ties ridge on the sample session (where chart lighting differs from the white field and
+pinv's noise and collinearity gain hurt most: -28 % RMSE).  On the synthetic rig the error is
+model-limited, not noise-limited: pinv on noiseless captures is only 5.9 % better, and the best
+linear M there is (least squares on the test chart itself) only 15.6 % better than pinv, so no
+estimator of a linear M trained on the ColorChecker can cut the test RMSE by 30 % on that rig;
+a degree-2 root-polynomial ridge regression reaches 3.5 % (bench "bounds" line).
 
 ``fit_matrix`` / ``reconstruct`` are the public entry points; ``loo_predict`` gives honest
 leave-one-out predictions (hyper-parameters re-selected inside every fold).
@@ -48,7 +57,7 @@ from ..errors import InputError
 METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener")
 """Estimators selectable as ``spectral.method``."""
 
-DEFAULT_METHOD = "pinv"
+DEFAULT_METHOD = "wiener"
 """The project default (chosen by measurement on the synthetic rig, see the module docstring)."""
 
 RIDGE_GRID = np.logspace(-8, 0, 49)
