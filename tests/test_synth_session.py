@@ -14,8 +14,17 @@ import xarray as xr
 import yaml
 
 from spectropol.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
+from spectropol.errors import InputError
 from spectropol.io import load_rig, read_raw_frame, read_zarr, scan_session
-from spectropol.synth import simulate_session
+from spectropol.synth import (
+    merge_checkerboard_truth,
+    rig_config,
+    simulate_capture,
+    simulate_checkerboard,
+    simulate_flat,
+    simulate_rig,
+    simulate_session,
+)
 from spectropol.synth.truth import truth_reflectance
 from spectropol.workflow import SYNTHETIC_RAW, resolve_plan
 
@@ -177,3 +186,51 @@ def test_session_is_deterministic(tmp_path):
     simulate_session(tmp_path / "c" / "raw", tmp_path / "c" / "truth", dict(cfg, seed=6), 1)
     c = _digest(tmp_path / "c" / "raw")
     assert c["scenes/specular_00/bg.tif"] != a["scenes/specular_00/bg.tif"]
+
+
+def _store_digest(store: Path) -> dict[str, str]:
+    """sha256 per file of a zarr store (metadata and chunks)."""
+    return {
+        str(p.relative_to(store)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(store.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_pieces_alone_equal_the_whole_session(session, tmp_path):
+    """Each piece written alone, under a config with other scene/view/frame lists, has the same
+    bytes as in the whole session: nothing depends on which other captures exist."""
+    raw, truth, summary = session
+    alone = dict(CFG, n_scenes=1, n_checkerboard=4, n_white=4)  # another session's lists
+    assert rig_config(alone) == rig_config(CFG) and "n_scenes" not in rig_config(CFG)
+    a_raw, a_truth = tmp_path / "raw", tmp_path / "truth"
+    scene = summary["scenes"][2]  # not a scene of ``alone``
+    simulate_capture(a_raw, a_truth, "scenes", scene, alone)
+    simulate_capture(a_raw, a_truth, "charts", "test", alone)
+    simulate_checkerboard(a_raw, a_truth, "v11", alone)  # not a view of ``alone``
+    simulate_flat(a_raw, "white", alone, ["y"])
+    simulate_rig(a_raw, a_truth, alone)
+    written, whole = _digest(a_raw), _digest(raw)  # TIFFs, reference.csv, patches.csv, rig.yaml
+    assert len(written) == 2 + 4 + 2 + 4 + 1, sorted(written)
+    for rel, digest in written.items():
+        assert digest == whole[rel], rel
+    for rel in ("rig.json", "checkerboard/v11.json"):
+        assert (a_truth / rel).read_bytes() == (truth / rel).read_bytes(), rel
+    for rel in (f"scenes/{scene}.zarr", "charts/test.zarr", "rig.zarr"):
+        assert _store_digest(a_truth / rel) == _store_digest(truth / rel), rel
+
+
+def test_checkerboard_truth_merges_the_views(session, tmp_path):
+    _, truth, summary = session
+    views = sorted((truth / "checkerboard").glob("*.json"))
+    assert len(views) == summary["checkerboard"] == 14
+    merge_checkerboard_truth(views, tmp_path / "merged.json")
+    assert (tmp_path / "merged.json").read_bytes() == (truth / "checkerboard.json").read_bytes()
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"board_R": []}')
+    with pytest.raises(InputError, match="not a checkerboard view truth file"):
+        merge_checkerboard_truth([views[0], bad], tmp_path / "out.json")
+    with pytest.raises(InputError, match="unknown flat-field kind"):
+        simulate_flat(tmp_path, "grey", CFG)
+    with pytest.raises(InputError, match="unknown capture kind"):
+        simulate_capture(tmp_path, tmp_path, "dark", "d00", CFG)

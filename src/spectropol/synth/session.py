@@ -1,23 +1,28 @@
-"""Write a whole synthetic raw session (contract layout) and its ground truth.
+"""Write a synthetic raw session (contract layout) and its ground truth, one piece at a time.
 
 Raw folder: ``rig.yaml``, ``dark/<cam>/dNN.tif``, ``white/<cam>/wNN.tif``,
 ``checkerboard/<cam>/vNN.tif``, ``charts/<chart>/{bg,y}.tif`` + ``reference.csv`` +
 ``patches.csv``, ``scenes/<scene>/{bg,y}.tif``.  Truth folder: ``rig.json``, ``rig.zarr``,
-``checkerboard.json`` (board poses and true corner pixels), ``charts/<chart>.zarr``,
+``checkerboard/<view>.json`` (board pose and true corner pixels of one view),
+``checkerboard.json`` (all views, ``merge_checkerboard_truth``), ``charts/<chart>.zarr``,
 ``scenes/<scene>.zarr`` (see ``truth``).
 
-Jobs (one capture, both cameras) run in a process pool; every file is written atomically and
-every random stream is seeded from (session seed, capture, camera, frame), so the same config
-gives the same bytes whatever the worker count.
+Every piece has a public writer (``simulate_rig``, ``simulate_flat``, ``simulate_checkerboard``,
+``simulate_capture``) that the workflow runs as one job; ``simulate_session`` runs them all in a
+process pool.  A piece depends only on ``rig_config(cfg)`` (plus the frame count of the flats)
+and its own name: every random stream is seeded from (session seed, capture, camera, frame), so
+its bytes are the same whatever other captures the session has and whatever the worker count.
+Every file is written atomically.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import multiprocessing
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -28,20 +33,45 @@ import tifffile
 import yaml
 
 from ..constants import CAMERAS, WAVELENGTHS_NM
+from ..errors import InputError
 from ..io import atomic_path, write_csv, write_json, write_text, write_zarr
 from .captures import BOARD, make_capture
 from .materials import library
 from .optics import project
 from .plan import session_plan
 from .render import frame_from_planes, render_stokes
-from .rig import Rig, make_rig, resolve_config
+from .rig import DEFAULTS, Rig, make_rig, resolve_config
 from .spectra import FINE_NM
 from .truth import capture_truth, rig_dataset, rig_json
 
 log = logging.getLogger(__name__)
 
 MP_START = "forkserver"
-"""Start method of the worker processes."""
+"""Start method of the worker processes of ``simulate_session``."""
+
+FLATS: dict[str, str] = {"dark": "d", "white": "w"}
+"""Flat-field frame kinds and the prefix of their frame names (``d00``, ``w00``, ..)."""
+
+CAPTURES: tuple[str, ...] = ("charts", "scenes")
+"""Capture kinds with two frames and a truth store."""
+
+
+def rig_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The config ``synthetic:`` keys every piece depends on, defaults filled and checked.
+
+    The other keys (``n_scenes``, ``scene_names``, ``n_checkerboard``, ``n_dark``, ``n_white``)
+    only say which pieces exist, never what a piece holds.
+    """
+    resolved = resolve_config(cfg)
+    return {key: resolved[key] for key in DEFAULTS}
+
+
+def flat_names(kind: str, cfg: Mapping[str, Any] | None) -> list[str]:
+    """Frame names (``d00``.. or ``w00``..) of the dark or white frames of config ``cfg``."""
+    if kind not in FLATS:
+        raise InputError(f"unknown flat-field kind {kind!r}", fix=f"use one of {list(FLATS)}")
+    n = session_plan(cfg or {})[f"n_{kind}"]
+    return [f"{FLATS[kind]}{i:02d}" for i in range(n)]
 
 
 def write_frame(path: str | Path, raw: np.ndarray) -> None:
@@ -77,40 +107,111 @@ def _chart_tables(rig: Rig, info: dict[str, Any]) -> tuple[pd.DataFrame, pd.Data
     return pd.DataFrame(cols), patches
 
 
-def _job_flat(rig: Rig, raw_dir: Path, kind: str, names: list[str], seed: int) -> None:
-    """Dark or white frames: one render per camera, one noise draw per frame."""
-    for cam_name in CAMERAS:
-        cam = rig.cameras[cam_name]
-        capture = make_capture(kind, kind, rig, seed)
+def simulate_rig(raw_dir: str | Path, truth_dir: str | Path, cfg: Mapping[str, Any] | None) -> None:
+    """Rig facts ``raw_dir/rig.yaml`` and rig truth ``truth_dir/rig.json``, ``rig.zarr``."""
+    rig = make_rig(cfg)
+    write_json(Path(truth_dir) / "rig.json", rig_json(rig))
+    write_zarr(rig_dataset(rig), Path(truth_dir) / "rig.zarr")
+    write_text(Path(raw_dir) / "rig.yaml", _rig_yaml(rig))
+
+
+def simulate_flat(
+    raw_dir: str | Path,
+    kind: str,
+    cfg: Mapping[str, Any] | None,
+    cameras: Iterable[str] = CAMERAS,
+) -> list[Path]:
+    """Dark or white frames ``raw_dir/<kind>/<cam>/<name>.tif`` of ``cameras``; their paths.
+
+    One render per camera (none for dark), one noise draw per frame; the frame count is
+    ``n_dark`` / ``n_white`` of ``cfg``.
+    """
+    names = flat_names(kind, cfg)
+    rig = make_rig(cfg)
+    capture = make_capture(kind, kind, rig, rig.seed)
+    written = []
+    for cam_name in cameras:
+        cam = rig.camera(cam_name)
         if capture.primitives:
             (planes,), _, _ = render_stokes(rig, capture, cam)
         else:
             planes = np.zeros((3, 3, *cam.shape), np.float32)
         for i, name in enumerate(names):
             raw, _ = frame_from_planes(rig, capture, cam, planes, True, i)
-            write_frame(raw_dir / kind / cam_name / f"{name}.tif", raw)
+            path = Path(raw_dir) / kind / cam_name / f"{name}.tif"
+            write_frame(path, raw)
+            written.append(path)
+    return written
 
 
-def _job_checkerboard(rig: Rig, raw_dir: Path, view: str, seed: int) -> dict[str, Any]:
-    capture = make_capture("checkerboard", view, rig, seed)
+def simulate_checkerboard(
+    raw_dir: str | Path, truth_dir: str | Path, view: str, cfg: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    """One checkerboard view: ``raw_dir/checkerboard/<cam>/<view>.tif`` of both cameras and
+    ``truth_dir/checkerboard/<view>.json`` (board pose, world corners in mm, corner pixels)."""
+    rig = make_rig(cfg)
+    capture = make_capture("checkerboard", view, rig, rig.seed)
     corners_px = {}
     for cam_name in CAMERAS:
         cam = rig.cameras[cam_name]
         (planes,), _, _ = render_stokes(rig, capture, cam)
         raw, _ = frame_from_planes(rig, capture, cam, planes, True, 0)
-        write_frame(raw_dir / "checkerboard" / cam_name / f"{view}.tif", raw)
+        write_frame(Path(raw_dir) / "checkerboard" / cam_name / f"{view}.tif", raw)
         corners_px[cam_name] = project(cam, capture.info["corners_world_mm"])
-    return {
+    board = {
         "board_R": capture.info["board_R"],
         "board_centre_mm": capture.info["board_centre_mm"],
         "corners_world_mm": capture.info["corners_world_mm"],
         "corners_px": corners_px,
     }
+    write_json(
+        Path(truth_dir) / "checkerboard" / f"{view}.json",
+        {"view": view, "square_mm": BOARD["square_mm"], **board},
+    )
+    return board
 
 
-def _job_capture(rig: Rig, raw_dir: Path, truth_dir: Path, kind: str, name: str, seed: int) -> None:
-    """A chart or scene: both frames, plus the truth on the left camera's grid."""
-    capture = make_capture(kind, name, rig, seed)
+def merge_checkerboard_truth(view_files: Iterable[str | Path], out: str | Path) -> None:
+    """Collect per-view truth files (``simulate_checkerboard``) into ``out``:
+    ``{"square_mm": .., "views": {view: {board_R, board_centre_mm, corners_world_mm,
+    corners_px}}}`` in the order given."""
+    views: dict[str, Any] = {}
+    square_mm = None
+    for path in view_files:
+        try:
+            record = json.loads(Path(path).read_text(encoding="utf-8"))
+            view, square = record.pop("view"), record.pop("square_mm")
+        except (OSError, ValueError, KeyError) as exc:
+            raise InputError(
+                f"not a checkerboard view truth file ({exc})",
+                path=path,
+                fix="rerun its simulate_checkerboard job",
+            ) from exc
+        if square_mm is not None and square != square_mm:
+            raise InputError(
+                f"square_mm {square} differs from the other views' {square_mm}",
+                path=path,
+                fix="simulate all views with the same rig",
+            )
+        square_mm, views[view] = square, record
+    write_json(out, {"square_mm": square_mm, "views": views})
+
+
+def simulate_capture(
+    raw_dir: str | Path,
+    truth_dir: str | Path,
+    kind: str,
+    name: str,
+    cfg: Mapping[str, Any] | None,
+) -> None:
+    """A chart or scene (``kind`` charts or scenes): both frames ``raw_dir/<kind>/<name>/``,
+    the truth ``truth_dir/<kind>/<name>.zarr`` on the left camera's grid, and for a chart
+    ``reference.csv`` and ``patches.csv`` beside its frames."""
+    if kind not in CAPTURES:
+        raise InputError(f"unknown capture kind {kind!r}", fix=f"use one of {list(CAPTURES)}")
+    raw_dir, truth_dir = Path(raw_dir), Path(truth_dir)
+    rig = make_rig(cfg)
+    capture = make_capture(kind, name, rig, rig.seed)
     left, right = rig.cameras[rig.left], rig.cameras[rig.right]
     (pl_right,), _, _ = render_stokes(rig, capture, right)
     raw, _ = frame_from_planes(rig, capture, right, pl_right, True, 0)
@@ -140,19 +241,12 @@ def _worker_init() -> None:
     cv2.setNumThreads(1)
 
 
-def _job_rig(rig: Rig, raw_dir: Path, truth_dir: Path) -> None:
-    """Rig facts (rig.yaml) and rig truth (rig.json, rig.zarr)."""
-    write_json(truth_dir / "rig.json", rig_json(rig))
-    write_zarr(rig_dataset(rig), truth_dir / "rig.zarr")
-    write_text(raw_dir / "rig.yaml", _rig_yaml(rig))
-
-
-def _run(job: tuple) -> tuple[Any, float]:
-    """Run one job; its result and the CPU seconds it took (this process, all threads)."""
+def _run(job: tuple) -> float:
+    """Run one job; the CPU seconds it took (this process, all threads)."""
     func, args = job
     cpu = time.process_time()
-    out = func(*args)
-    return out, time.process_time() - cpu
+    func(*args)
+    return time.process_time() - cpu
 
 
 def simulate_session(
@@ -163,26 +257,22 @@ def simulate_session(
 ) -> dict[str, Any]:
     """Simulate the session of config ``synthetic:`` into ``raw_dir`` (+ truth in ``truth_dir``).
 
-    ``workers`` = processes (default: min(2, CPUs)).  Returns a summary (frame counts and the
-    CPU seconds of all jobs, ``cpu_s``).
+    Runs every piece's writer; ``workers`` = processes (default: min(2, CPUs)).  Returns a
+    summary (frame counts and the CPU seconds of all jobs, ``cpu_s``).
     """
     cfg = resolve_config(cfg)
     raw_dir, truth_dir = Path(raw_dir), Path(truth_dir)
-    rig = make_rig(cfg)
     plan = session_plan(cfg)
-    seed = int(cfg["seed"])
     jobs: list[tuple] = []
     # expensive jobs first so the pool stays busy
     for kind, names in (("scenes", plan["scenes"]), ("charts", plan["charts"])):
-        jobs += [(_job_capture, (rig, raw_dir, truth_dir, kind, n, seed)) for n in names]
-    jobs += [(_job_checkerboard, (rig, raw_dir, v, seed)) for v in plan["checkerboard"]]
-    darks = [f"d{i:02d}" for i in range(plan["n_dark"])]
-    whites = [f"w{i:02d}" for i in range(plan["n_white"])]
-    jobs += [(_job_flat, (rig, raw_dir, "white", whites, seed))]
-    jobs += [(_job_flat, (rig, raw_dir, "dark", darks, seed))]
-    jobs += [(_job_rig, (rig, raw_dir, truth_dir))]
+        jobs += [(simulate_capture, (raw_dir, truth_dir, kind, n, cfg)) for n in names]
+    jobs += [(simulate_checkerboard, (raw_dir, truth_dir, v, cfg)) for v in plan["checkerboard"]]
+    jobs += [(simulate_flat, (raw_dir, kind, cfg)) for kind in ("white", "dark")]
+    jobs += [(simulate_rig, (raw_dir, truth_dir, cfg))]
     workers = workers or min(2, os.cpu_count() or 1)
-    log.info("simulating %d jobs (%s, seed %d) with %d workers", len(jobs), rig.size, seed, workers)
+    log.info("simulating %d jobs (%s, seed %s) with %d workers", len(jobs), cfg["size"],
+             cfg["seed"], workers)  # fmt: skip
     if workers > 1:
         # forkserver: workers fork from a clean server, never from a parent whose zarr/asyncio
         # threads hold locks (a plain fork after a zarr write can deadlock the child)
@@ -190,20 +280,18 @@ def simulate_session(
         if MP_START == "forkserver":
             ctx.set_forkserver_preload(["spectropol.synth.session"])
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init) as pool:
-            results = list(pool.map(_run, jobs))
+            cpu = list(pool.map(_run, jobs))
     else:
-        results = [_run(job) for job in jobs]
-    n_cap = len(plan["scenes"]) + len(plan["charts"])
-    views = [out for out, _ in results[n_cap : n_cap + len(plan["checkerboard"])]]
-    boards = dict(zip(plan["checkerboard"], views, strict=True))
-    write_json(truth_dir / "checkerboard.json", {"square_mm": BOARD["square_mm"], "views": boards})
+        cpu = [_run(job) for job in jobs]
+    views = [truth_dir / "checkerboard" / f"{v}.json" for v in plan["checkerboard"]]
+    merge_checkerboard_truth(views, truth_dir / "checkerboard.json")
     return {
-        "cpu_s": round(sum(cpu for _, cpu in results), 2),
+        "cpu_s": round(sum(cpu), 2),
         "raw_dir": str(raw_dir),
         "truth_dir": str(truth_dir),
-        "size": rig.size,
-        "dark": len(darks),
-        "white": len(whites),
+        "size": cfg["size"],
+        "dark": plan["n_dark"],
+        "white": plan["n_white"],
         "checkerboard": len(plan["checkerboard"]),
         "charts": plan["charts"],
         "scenes": plan["scenes"],
