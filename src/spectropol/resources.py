@@ -19,9 +19,17 @@ SMALL_MP = 612 * 512 / 1e6
 # rule: (peak RSS MB full, peak RSS MB small, seconds full, seconds small), measured on
 # 2026-12-14 with benchmarks/bench_workflow.py's reading of the benchmark: files (2 cores, other
 # jobs running: load ~5; full = 4-scene default session, small = config/small.yaml).
-# Snakemake sums RSS over a job's process tree (simulate_session: parent, forkserver, 2 workers).
+# The simulate_* rows: max over each rule's jobs of `snakemake simulate` runs, measured on
+# 2026-12-15 (2 cores, other work running: load 3-5 full, 2.6-3.7 small; small RSS: max of two
+# runs). One process per job (threads: 1), so max_rss is that process's.
 MEASURED: dict[str, tuple[float, float, float, float]] = {
-    "simulate_session": (2659, 955, 244, 13),
+    "simulate_rig": (551, 229, 8.8, 4.4),
+    "simulate_dark": (446, 205, 6.4, 4.5),
+    "simulate_white": (702, 235, 14.9, 6.1),
+    "simulate_checkerboard": (926, 252, 20.6, 6.1),
+    "simulate_checkerboard_truth": (157, 174, 1.4, 1.4),
+    "simulate_chart": (1309, 307, 22.0, 5.8),
+    "simulate_scene": (753, 324, 44.5, 7.6),
     "master_dark": (711, 133, 4.7, 2.3),
     "master_white": (981, 208, 10.3, 2.0),
     "preprocess_capture": (1319, 245, 15.3, 3.2),

@@ -25,6 +25,13 @@ def raw_frame(wildcards):
     return PLAN.frame(wildcards.kind, wildcards.name, wildcards.camera)
 
 
+def output_root(path, levels):
+    """The folder ``levels`` above output ``path`` (e.g. the synthetic raw or truth root)."""
+    for _ in range(levels):
+        path = os.path.dirname(path)
+    return path
+
+
 # Job resources from measured peak RSS and run time, scaled to this run's frame size.
 RESOURCES = ResourceModel.for_plan(PLAN, config)
 
@@ -76,10 +83,11 @@ def release_fused():
 
 
 # Stage files append the outputs their targets build.
+SIMULATE_TARGETS = []
 CALIBRATE_TARGETS = []
 PRODUCT_TARGETS = []
 
 
 def all_targets():
     """Everything the default target builds, growing as stages land."""
-    return CALIBRATE_TARGETS + PRODUCT_TARGETS
+    return SIMULATE_TARGETS + CALIBRATE_TARGETS + PRODUCT_TARGETS

@@ -1,5 +1,5 @@
 # spectral stage: M (36 x 6) from the training chart; evaluation on the test chart and by LOO.
-from spectropol.spectral.workflow_io import chart_inputs, chart_truth, spectral_settings
+from spectropol.spectral.workflow_io import chart_inputs, spectral_settings
 
 SPECTRAL = "results/calibration/spectral"
 TRAIN_CHART = config.get("spectral", {}).get("train_chart", "train")
@@ -26,7 +26,7 @@ rule spectral_calibration:
         runtime=lambda wc: runtime_min("spectral_calibration"),
     params:
         settings=spectral_settings(config),
-        truth=chart_truth(PLAN, TRAIN_CHART),
+        truth=lambda wc, input: input.get("truth"),
     script:
         "../scripts/spectral_calibration.py"
 
@@ -71,7 +71,7 @@ rule spectral_evaluation:
         runtime=lambda wc: runtime_min("spectral_evaluation"),
     params:
         settings=spectral_settings(config),
-        truth=chart_truth(PLAN, TEST_CHART),
+        truth=lambda wc, input: input.get("truth"),
     script:
         "../scripts/spectral_evaluation.py"
 

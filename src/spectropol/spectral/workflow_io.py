@@ -25,7 +25,8 @@ def chart_cubes(plan: Plan, chart: str, fused: bool) -> list[str]:
 
 
 def chart_inputs(plan: Plan, chart: str, fused: bool) -> dict[str, Any]:
-    """Captures, reference, optional patches.csv, stereo record (fused) and synthetic truth."""
+    """Captures, reference, optional patches.csv, stereo record (fused) and, for a synthetic
+    session, the chart's truth store (patch centres)."""
     inputs: dict[str, Any] = {
         "cubes": chart_cubes(plan, chart, fused),
         "reference": plan.reference(chart),
@@ -34,8 +35,9 @@ def chart_inputs(plan: Plan, chart: str, fused: bool) -> dict[str, Any]:
         inputs["patches"] = plan.patches(chart)
     if fused:
         inputs["stereo"] = STEREO_JSON
-    if plan.source == "synthetic":
-        inputs["truth"] = SYNTHETIC_TRUTH
+    truth = chart_truth(plan, chart)
+    if truth is not None:
+        inputs["truth"] = truth
     return inputs
 
 
