@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tifffile
+import yaml
 
 from spectropol.io import read_zarr
 
@@ -25,6 +26,8 @@ pytestmark = pytest.mark.workflow
 CONFIG = f"--configfile={SMALL}"
 SCENE_CHAIN = {"preprocess_capture", "fuse_capture", "scene_products"}
 AGGREGATES = {"all", "products", "publish", "publish_release"}
+SIMULATE_RULES = {"simulate_rig", "simulate_dark", "simulate_white", "simulate_checkerboard",
+                  "simulate_checkerboard_truth", "simulate_chart", "simulate_scene"}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +101,7 @@ def test_spectral_setting_reruns_matrix_and_products_only(built, tmp_path):
         "fuse_capture",
         "stereo_calibration",
         "master_white",
-        "simulate_session",
+        *SIMULATE_RULES,
     } & set(jobs), jobs
 
 
@@ -117,6 +120,24 @@ def test_adding_a_scene_builds_only_it(built, tmp_path):
     assert jobs.get("scene_products") == 1 and jobs.get("fuse_capture") == 1, jobs
     assert jobs.get("preprocess_capture") == 2, jobs
     assert set(jobs) - AGGREGATES == SCENE_CHAIN, jobs
+
+
+def test_adding_a_synthetic_scene_simulates_and_builds_only_it(built, tmp_path):
+    """One more synthetic scene (synthetic.n_scenes + 1) plans the simulation and chain of that
+    scene alone: no other capture is simulated again, nothing calibrated again."""
+    n_scenes = len(list((built / "results" / "synthetic" / "truth" / "scenes").glob("*.zarr")))
+    more = yaml.safe_load(SMALL.read_text())
+    more["synthetic"]["n_scenes"] = n_scenes + 1
+    path = tmp_path / "one_more_scene.yaml"
+    path.write_text(yaml.safe_dump(more))
+    jobs = planned_jobs(built, "all", f"--configfile={path}")  # replaces small.yaml: has its keys
+    assert set(jobs) - AGGREGATES == SCENE_CHAIN | {"simulate_scene"}, jobs
+    assert jobs["simulate_scene"] == 1 and jobs["preprocess_capture"] == 2, jobs
+    assert jobs["fuse_capture"] == 1 and jobs["scene_products"] == 1, jobs
+    assert planned_jobs(built, "simulate", f"--configfile={path}") == {
+        "simulate_scene": 1,
+        "simulate": 1,
+    }
 
 
 def test_published_round_trip(built, tmp_path):
