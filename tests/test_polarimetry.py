@@ -7,7 +7,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectropol.polarimetry import dolp_aolp, stokes, stokes_from_angles, total_intensity
+from spectropol.polarimetry import (
+    Stokes,
+    dolp_aolp,
+    stokes,
+    stokes_from_angles,
+    total_intensity,
+)
 
 F = np.float32
 
@@ -104,3 +110,47 @@ def test_malus_law_round_trip(total, dolp, aolp):
         assert s.u == pytest.approx(total * (1 - dolp), abs=1e-5 * total)
         if dolp > 1e-3:
             assert s.aolp == pytest.approx(aolp, abs=2e-3 / dolp)
+
+
+def test_noise_floor_masks_dolp_aolp_only():
+    """S0 at or under min_s0: DoLP/AoLP NaN and not defined; above: the formulas, unclipped."""
+    # i0_i90: S0 = I0 + I90; pixel 0: S0 = 0.001 (under the floor), pixel 1: S0 = 0.002 (at),
+    # pixel 2: S0 = 0.004 with |pol| = 0.005 > S0 (noise): DoLP 1.25 reported as is
+    i0 = np.array([0.0006, 0.0012, 0.0020], F)
+    i90 = np.array([0.0004, 0.0008, 0.0020], F)
+    i45 = np.array([0.0005, 0.0010, 0.0045], F)
+    i135 = np.array([0.0005, 0.0010, -0.0005], F)
+    s = stokes_from_angles(i0, i45, i90, i135, mode="i0_i90", min_s0=0.002)
+    np.testing.assert_array_equal(s.defined, [False, False, True])
+    assert np.isnan(s.dolp[:2]).all() and np.isnan(s.aolp[:2]).all()
+    assert s.dolp[2] == pytest.approx(0.005 / 0.004, rel=1e-5)  # not clipped to 1
+    assert s.aolp[2] == pytest.approx(45.0, abs=1e-4)  # S1 = 0, S2 > 0
+    # S0, S1, S2 and U stay the formulas under the floor
+    assert s.s0[0] == pytest.approx(0.001) and s.s1[0] == pytest.approx(0.0002)
+    assert s.u[0] == pytest.approx(0.001 - 0.0002, rel=1e-5)
+    d, a, ok = dolp_aolp(s.s0, s.s1, s.s2, min_s0=0.002)
+    np.testing.assert_array_equal(ok, s.defined)
+    np.testing.assert_array_equal(d, s.dolp)
+    np.testing.assert_array_equal(a, s.aolp)
+
+
+def test_in_place_output_and_overflowing_squares():
+    rng = np.random.default_rng(1)
+    cube = rng.random((4, 3, 50), dtype=F)
+    cube[0, 0, :3] = [3e19, -3e19, 3e19]  # S1^2 overflows float32; P comes from hypot
+    cube[2, 0, :3] = [0.0, 0.0, 0.0]
+    cube[1, 0, 3] = np.nan
+    fresh = stokes_from_angles(*cube, mode="half_sum")
+    out = Stokes.empty(cube.shape[1:])
+    same = stokes_from_angles(*cube, mode="half_sum", out=out)
+    assert same is out
+    for name in ("s0", "s1", "s2", "dolp", "aolp", "u", "defined"):
+        np.testing.assert_array_equal(getattr(out, name), getattr(fresh, name), err_msg=name)
+    i = cube.astype(np.float64)
+    s0, s1, s2 = i.sum(axis=0) / 2, i[0] - i[2], i[1] - i[3]
+    pol = np.hypot(s1, s2)
+    ok = (s0 > 0) & np.isfinite(pol)
+    np.testing.assert_array_equal(fresh.defined, ok)
+    np.testing.assert_allclose(fresh.dolp[ok], (pol / s0)[ok], rtol=1e-6)
+    np.testing.assert_allclose(fresh.u[ok], (s0 - pol)[ok], rtol=1e-6, atol=1e-6)
+    assert fresh.defined[0, 0] and fresh.dolp[0, 0] == pytest.approx(2.0, rel=1e-6)  # 3e19 / 1.5e19

@@ -5,16 +5,22 @@ For intensities ``I0, I45, I90, I135`` behind ideal linear polarizers at 0/45/90
 * ``S0`` is the total intensity, selectable: ``half_sum`` = (I0 + I45 + I90 + I135) / 2 (the
   method's text) or ``i0_i90`` = I0 + I90 (the published scripts). Both agree for ideal
   polarizers.
-* ``S1 = I0 - I90``, ``S2 = I45 - I135``.
-* ``DoLP = sqrt(S1^2 + S2^2) / S0`` (dimensionless, not clipped: noise can push it above 1).
+* ``S1 = I0 - I90``, ``S2 = I45 - I135``, ``P = sqrt(S1^2 + S2^2)`` (the polarized part; float32
+  as the published scripts compute it, with ``hypot`` where the squares would overflow).
+* ``DoLP = P / S0`` (dimensionless) as measured, **not clipped**: noise and demosaicking can put
+  it slightly above 1 where the light is strongly polarized.
 * ``AoLP = 0.5 * atan2(S2, S1)`` in degrees, wrapped to **[-90, 90)** (0 = the 0-deg polarizer
   axis, positive towards 45 deg). Unpolarized pixels (S1 = S2 = 0) get AoLP 0.
-* ``U = S0 - sqrt(S1^2 + S2^2)``: the unpolarized part, the light left after removing the
-  linearly polarized component (the "polarization-filtered" intensity; not clipped).
+* ``U = S0 - P``: the unpolarized part, the light left after removing the linearly polarized
+  component (the "polarization-filtered" intensity; not clipped).
 
-NaN policy: where ``S0 <= 0`` or any input is not finite, DoLP and AoLP are NaN and the
-boolean mask ``defined`` is False; no floating-point warnings are emitted. S0, S1, S2 and U are
-always the plain formulas (NaN only where an input is NaN).
+NaN policy (the noise floor): where ``S0 <= min_s0`` or any input is not finite, DoLP and AoLP
+are NaN and the boolean mask ``defined`` is False; no floating-point warnings are emitted.
+``min_s0`` (intensity units, default 0) is the floor under which P is noise: with read noise
+sigma per sample, S1 and S2 have sigma_S = sqrt(2) sigma and, for unpolarized light, P is
+Rayleigh distributed, P(P > t) = exp(-t^2 / (2 sigma_S^2)), so a floor of k sigma_S keeps the
+chance of a noise DoLP above 1 at the floor to exp(-k^2 / 2). S0, S1, S2 and U are always the
+plain formulas (NaN only where an input is NaN).
 """
 
 from __future__ import annotations
@@ -28,6 +34,9 @@ INTENSITY_MODES: tuple[str, ...] = ("half_sum", "i0_i90")
 
 AOLP_RANGE_DEG: tuple[float, float] = (-90.0, 90.0)
 """AoLP is wrapped to the half-open interval [-90, 90) deg."""
+
+_NAN = np.float32(np.nan)
+_HALF_ATAN2_DEG = np.float32(90.0 / np.pi)
 
 
 @dataclass(frozen=True)
@@ -46,6 +55,12 @@ class Stokes:
     u: np.ndarray
     defined: np.ndarray
 
+    @classmethod
+    def empty(cls, shape: tuple[int, ...]) -> Stokes:
+        """Uninitialised arrays of ``shape`` (float32, ``defined`` bool) to compute into."""
+        planes = (np.empty(shape, np.float32) for _ in range(6))
+        return cls(*planes, np.empty(shape, bool))
+
 
 def total_intensity(
     i0: np.ndarray, i45: np.ndarray, i90: np.ndarray, i135: np.ndarray, mode: str = "half_sum"
@@ -59,44 +74,84 @@ def total_intensity(
 
 
 def dolp_aolp(
-    s0: np.ndarray, s1: np.ndarray, s2: np.ndarray
+    s0: np.ndarray, s1: np.ndarray, s2: np.ndarray, min_s0: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(DoLP in 1, AoLP in deg in [-90, 90), defined mask); NaN where S0 <= 0 or not finite."""
+    """(DoLP in 1, AoLP in deg in [-90, 90), defined mask); NaN where S0 <= min_s0 or not
+    finite."""
+    s0, s1, s2 = (np.asarray(a, dtype=np.float32) for a in (s0, s1, s2))
+    out = Stokes.empty(s0.shape)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        return _dolp_aolp(s0, s1, s2, np.hypot(s1, s2))
+        np.copyto(out.s0, s0)
+        _polarization(out, s1, s2, min_s0)
+    return out.dolp, out.aolp, out.defined
 
 
-def _dolp_aolp(
-    s0: np.ndarray, s1: np.ndarray, s2: np.ndarray, pol: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    defined = np.asarray(s0 > 0)
-    defined &= np.isfinite(s0 + pol)  # both finite
+def _polarization(out: Stokes, s1: np.ndarray, s2: np.ndarray, min_s0: float) -> None:
+    """DoLP, AoLP, U and ``defined`` of ``out`` from ``out.s0`` and S1, S2, in place."""
+    s0, dolp, aolp, u, defined = out.s0, out.dolp, out.aolp, out.u, out.defined
+    np.multiply(s1, s1, out=dolp)  # dolp and aolp hold P^2 terms until P is known
+    np.multiply(s2, s2, out=aolp)
+    np.add(dolp, aolp, out=dolp)
+    np.sqrt(dolp, out=dolp)  # P
+    np.subtract(s0, dolp, out=u)  # finite exactly where S0 and P are finite
+    np.divide(dolp, s0, out=dolp)
+    np.arctan2(s2, s1, out=aolp)
+    np.multiply(aolp, _HALF_ATAN2_DEG, out=aolp)  # 0.5 * atan2 in deg
+    np.greater_equal(aolp, np.float32(AOLP_RANGE_DEG[1]), out=defined)  # atan2 = +pi: -90
+    np.subtract(aolp, np.float32(180.0), out=aolp, where=defined)
+    np.greater(s0, np.float32(min_s0), out=defined)
+    defined &= np.isfinite(u)
+    if defined.all():
+        return
+    overflow = np.isinf(u) & np.isfinite(s0) & np.isfinite(s1) & np.isfinite(s2)
+    if overflow.any():  # S1^2 + S2^2 beyond float32: P from hypot
+        pol = np.hypot(s1[overflow], s2[overflow])
+        u[overflow] = s0[overflow] - pol
+        dolp[overflow] = pol / s0[overflow]
+        defined[overflow] = (s0[overflow] > min_s0) & np.isfinite(u[overflow])
     undefined = ~defined
-    dolp = np.asarray(pol / s0, dtype=np.float32)
-    np.copyto(dolp, np.float32(np.nan), where=undefined)
-    aolp = np.asarray(np.arctan2(s2, s1), dtype=np.float32)
-    aolp *= np.float32(90.0 / np.pi)  # 0.5 * atan2 in deg
-    aolp[aolp >= AOLP_RANGE_DEG[1]] -= np.float32(180.0)  # atan2 = +pi maps to -90
-    np.copyto(aolp, np.float32(np.nan), where=undefined)
-    return dolp, aolp, defined
+    np.copyto(dolp, _NAN, where=undefined)
+    np.copyto(aolp, _NAN, where=undefined)
 
 
 def stokes_from_angles(
-    i0: np.ndarray, i45: np.ndarray, i90: np.ndarray, i135: np.ndarray, mode: str = "half_sum"
+    i0: np.ndarray,
+    i45: np.ndarray,
+    i90: np.ndarray,
+    i135: np.ndarray,
+    mode: str = "half_sum",
+    min_s0: float = 0.0,
+    out: Stokes | None = None,
 ) -> Stokes:
-    """All polarization quantities from the four polarizer-angle intensities (same shape)."""
+    """All polarization quantities from the four polarizer-angle intensities (same shape).
+
+    ``min_s0`` is the noise floor of the NaN policy (module docstring). ``out`` (optional) holds
+    float32 arrays of the inputs' shape that are computed into and returned (no temporaries
+    of that size are allocated).
+    """
     i0, i45, i90, i135 = (np.asarray(a, dtype=np.float32) for a in (i0, i45, i90, i135))
+    if mode not in INTENSITY_MODES:
+        raise ValueError(f"unknown intensity mode {mode!r}; expected one of {INTENSITY_MODES}")
+    if out is None:
+        out = Stokes.empty(np.broadcast_shapes(i0.shape, i45.shape, i90.shape, i135.shape))
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):  # inf/NaN propagate
-        s0 = total_intensity(i0, i45, i90, i135, mode)
-        s1 = i0 - i90
-        s2 = i45 - i135
-        pol = np.hypot(s1, s2)
-        dolp, aolp, defined = _dolp_aolp(s0, s1, s2, pol)
-        u = s0 - pol
-    return Stokes(s0, s1, s2, dolp, aolp, u, defined)
+        s0 = out.s0
+        if mode == "i0_i90":
+            np.add(i0, i90, out=s0)
+        else:
+            np.add(i0, i45, out=s0)
+            np.add(s0, i90, out=s0)
+            np.add(s0, i135, out=s0)
+            np.multiply(s0, np.float32(0.5), out=s0)
+        np.subtract(i0, i90, out=out.s1)
+        np.subtract(i45, i135, out=out.s2)
+        _polarization(out, out.s1, out.s2, min_s0)
+    return out
 
 
-def stokes(intensity: np.ndarray, mode: str = "half_sum", angle_axis: int = 1) -> Stokes:
+def stokes(
+    intensity: np.ndarray, mode: str = "half_sum", angle_axis: int = 1, min_s0: float = 0.0
+) -> Stokes:
     """Stokes quantities of a cube whose ``angle_axis`` holds angles 0, 45, 90, 135 deg.
 
     For a fused cube (channel, angle, y, x) the default axis 1 gives (channel, y, x) outputs.
@@ -105,4 +160,4 @@ def stokes(intensity: np.ndarray, mode: str = "half_sum", angle_axis: int = 1) -
     if cube.shape[angle_axis] != 4:
         raise ValueError(f"angle axis {angle_axis} has length {cube.shape[angle_axis]}, expected 4")
     i0, i45, i90, i135 = np.moveaxis(cube, angle_axis, 0)
-    return stokes_from_angles(i0, i45, i90, i135, mode)
+    return stokes_from_angles(i0, i45, i90, i135, mode, min_s0)
