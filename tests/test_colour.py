@@ -93,3 +93,22 @@ def test_published_cmfs_are_every_other_row_from_380():
     np.testing.assert_array_equal(c, table[start : start + 71 : 2, 1:])
     # the database's table is the CIE 1931 2-degree observer that colour-science ships
     np.testing.assert_allclose(c, sc.cmfs(), atol=1e-9)
+
+
+def test_to_srgb8_over_many_blocks_and_image_maximum():
+    """Blocked encoding = the per-pixel recipe (float64, exact OETF) within one 8-bit step,
+    across block edges; the published scale is the finite maximum (NaN / inf ignored)."""
+    rng = np.random.default_rng(5)
+    h, w = 37, sc.ENCODE_PIXELS // 16 + 3  # several blocks and a short last one
+    xyz = rng.uniform(-0.05, 1.1, (3, h, w)).astype(np.float32)
+    xyz[:, 3, 7] = np.nan
+    recipe = sc.standard_recipe("D65")
+    got = recipe.to_srgb8(xyz)
+    lin = np.einsum("ij,jyx->yxi", recipe.to_rgb, xyz.astype(np.float64))
+    exact = np.round(255 * colour.models.eotf_inverse_sRGB(np.clip(np.nan_to_num(lin), 0, 1)))
+    assert got.shape == (h, w, 3) and got.dtype == np.uint8
+    assert np.abs(got.astype(int) - exact).max() <= 1
+    assert (got[3, 7] == 0).all()
+    published = sc.published_recipe(np.column_stack([WAVELENGTHS_NM, sc.cmfs()]))
+    xyz[0, 0, 0] = np.inf
+    assert published.scale(xyz) == float(np.nanmax(np.where(np.isinf(xyz), np.nan, xyz)))
