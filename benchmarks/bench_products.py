@@ -126,14 +126,9 @@ def _worker(method: str, root: Path, repeat: int) -> dict:
         loads.append(os.getloadavg()[0])
         t0 = time.perf_counter()
         if method == "chunked":
-            h, w = scene.shape
-            keep = products.SceneArrays(
-                np.empty((2, 3, h, w), np.float32),
-                np.empty((3, h, w), np.float32),
-                np.zeros((2, 6)),
-            )
-            for tile in products.iter_tiles(scene, misc.M_s, recipe, settings):
-                keep.add(tile)
+            keep = products.SceneArrays.empty(scene.shape)
+            for _tile in products.iter_tiles(scene, misc.M_s, recipe, settings, keep):
+                pass  # each tile's Stokes and reflectance are computed, XYZ kept in keep
             srgb = [recipe.to_srgb8(keep.xyz[k]) for k in range(2)]
             assert srgb[0].dtype == np.uint8
         elif method == "chunked+write":

@@ -120,6 +120,84 @@ def test_tiling_does_not_change_results(tmp_path, random_scene):
         np.testing.assert_array_equal(_png(a[key]), _png(b[key]))
 
 
+def test_noise_floor_masks_dolp_and_reports_the_measured_value_above_it(tmp_path):
+    """Default floor (0.0015, half_sum): per-channel S0 0.001 / 0.0005 -> DoLP/AoLP NaN and not
+    defined; S0 1 -> DoLP 0.6; S0 0.004 with |pol| 0.005 -> DoLP 1.25, not clipped."""
+    h, w = 4, 24  # image columns 0-5, 6-11, 12-17, 18-23: the four pixels below
+    pixels = np.array(  # I0, I45, I90, I135
+        [
+            [0.0006, 0.0005, 0.0004, 0.0005],  # S0 0.001, under the floor
+            [0.0003, 0.00025, 0.0002, 0.00025],  # S0 0.0005
+            [0.8, 0.5, 0.2, 0.5],  # S0 1, S1 0.6, S2 0
+            [0.002, 0.0045, 0.002, -0.0005],  # S0 0.004, S1 0, S2 0.005
+        ],
+        np.float32,
+    )
+    intensity = np.broadcast_to(np.repeat(pixels.T, 6, axis=1)[None, :, None], (6, 4, h, w)).copy()
+    m = np.full((36, 6), 1 / 6)
+    out, summary = _run(tmp_path, intensity, np.ones((h, w), bool), m, {"tile_rows": 16})
+    st = read_zarr(out["stokes"])
+    assert st.attrs["min_s0"] == products.DEFAULT_MIN_S0 == 0.0015
+    assert st.attrs["dolp_clipped"].startswith("no")
+    dolp, aolp, defined = (st[v].values[..., ::6] for v in ("DoLP", "AoLP", "defined"))
+    assert not defined[:, :, :2].any() and defined[:, :, 2:].all()
+    assert np.isnan(dolp[:, :, :2]).all() and np.isnan(aolp[:, :, :2]).all()
+    np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6)
+    np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5)
+    np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5)
+    np.testing.assert_allclose(aolp[:, :, 3], 45.0, atol=1e-4)
+    np.testing.assert_allclose(st["S0"].values[:, :, 0], 0.001, rtol=1e-5)  # S0 as computed
+    # broadband: six channels summed, floor sqrt(6) x 0.0015 = 0.0037: S0 0.006 is above it
+    assert summary["broadband_dolp_defined"] == 0.75
+    assert (_png(out["dolp"])[:h, 6:12] == 0).all()  # undefined: black
+    assert (_png(out["dolp"])[:h, :6] != 0).any(axis=-1).all()
+    unfloored, _ = _run(tmp_path, intensity, np.ones((h, w), bool), m, {"min_s0": 0}, name="z")
+    assert read_zarr(unfloored["stokes"])["defined"].values.all()  # floor 0: S0 > 0 suffices
+
+
+class _InMemory:
+    """A tile source over arrays held in memory (read block by block)."""
+
+    block_reads = True
+
+    def __init__(self, intensity: np.ndarray, valid: np.ndarray):
+        self.intensity, self.valid = intensity, valid
+        self.shape = valid.shape
+
+    def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        return self.intensity[:, :, rows].copy(), self.valid[rows].copy()
+
+
+def test_blocks_threads_and_block_reads_do_not_change_results(tmp_path, random_scene, monkeypatch):
+    from spectropol.products import compute
+
+    intensity, valid, m = random_scene
+    intensity[:, :, 10, 4] = np.nan  # an invalid input sample inside valid
+    _write_cube(tmp_path / "c.zarr", intensity, valid)
+    settings = products.ProductSettings(tile_rows=16)
+    recipe = products.make_recipe(settings)
+    runs = {}
+    for name, block_px, threads, src in (
+        ("whole tiles", 1 << 20, 1, products.FusedCube(tmp_path / "c.zarr")),
+        ("3-row blocks", 93, 2, products.FusedCube(tmp_path / "c.zarr")),
+        ("block reads", 62, 2, _InMemory(intensity, valid)),
+    ):
+        monkeypatch.setattr(compute, "BLOCK_PIXELS", block_px)
+        monkeypatch.setattr(compute, "GEMM_PIXELS", 40)
+        keep = products.SceneArrays.empty(src.shape)
+        tiles = [
+            (t.stokes.dolp.copy(), t.stokes.u.copy(), t.stokes.defined.copy(), t.reflectance.copy())
+            for t in products.iter_tiles(src, m, recipe, settings, keep, threads=threads)
+        ]
+        arrays = [np.concatenate(parts, axis=-2) for parts in zip(*tiles, strict=True)]
+        runs[name] = (*arrays, keep.xyz, keep.s012, keep.mean_spectra(m), keep.n_pixels)
+    ref = runs.pop("whole tiles")
+    assert not ref[2][:, 10, 4].any() and ref[-1] == valid.sum() - 1
+    for name, got in runs.items():
+        for a, b in zip(ref, got, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7, err_msg=name)
+
+
 def test_hand_computed_white_scene_and_colour_maps(tmp_path):
     """S0 = 1 in every channel and r = M S0 = 1: sRGB white; DoLP 0 | 1 halves; AoLP 0."""
     h, w = 20, 24
@@ -149,11 +227,17 @@ def test_hand_computed_white_scene_and_colour_maps(tmp_path):
 
 
 def test_settings_resolution():
-    assert products.resolve_settings({}, "published") == products.ProductSettings(
-        "i0_i90", "published", "D65", 256
-    )
+    published = products.ProductSettings("i0_i90", "published", "D65", 64, min_s0=0.0)
+    assert products.resolve_settings({}, "published") == published  # the scripts: S0 > 0
     auto = products.resolve_settings({"intensity": "auto", "recipe": None}, "raw")
     assert (auto.intensity, auto.recipe) == ("half_sum", "standard")
+    # the read-noise floor: 4 sigma of S1 = 4 sqrt(2) x 1.05 DN of 4095
+    assert auto.min_s0 == products.DEFAULT_MIN_S0 == pytest.approx(4 * 2**0.5 * 1.05 / 4095, 0.04)
+    assert products.resolve_settings({"min_s0": "auto"}, "raw").min_s0 == auto.min_s0
+    assert products.resolve_settings({"min_s0": 0.01}, "published").min_s0 == 0.01
+    for bad in (-1e-3, "low", float("nan"), [1]):
+        with pytest.raises(InputError, match="products.min_s0"):
+            products.resolve_settings({"min_s0": bad}, "raw")
     fitted = products.resolve_settings({"intensity": "auto"}, "synthetic", "i0_i90")
     assert fitted.intensity == "i0_i90"  # auto follows the intensity M was fitted with
     given = products.resolve_settings({"intensity": "half_sum", "tile_rows": 64}, "published")

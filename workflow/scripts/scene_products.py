@@ -14,5 +14,6 @@ summary = build_scene_products(
     sm.params.source,
     sm.wildcards.scene,
     sm.params.spectral_intensity,
+    sm.threads,
 )
 logging.info("scene %s: %s", sm.wildcards.scene, summary)

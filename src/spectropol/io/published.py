@@ -202,7 +202,11 @@ def read_misc(m_s: str | Path, norm_factors: str | Path, cmfs: str | Path) -> Pu
 
 
 class PublishedScene:
-    """One published scene as a tile source of normalised intensities (channel, angle, y, x)."""
+    """One published scene as a tile source of normalised intensities (channel, angle, y, x).
+
+    The pages are in memory, so any rows cost only themselves (``block_reads``)."""
+
+    block_reads = True
 
     def __init__(self, bg: str | Path, y: str | Path, norm_factors: np.ndarray):
         self.pages = {"bg": read_published_tiff(bg), "y": read_published_tiff(y)}
@@ -230,4 +234,6 @@ class PublishedScene:
                 else:
                     cube[ch] = to_unit(pages[..., c])
                     cube[ch] /= np.float32(self._norm[ch])
+        if all(p.dtype.kind in "ui" for p in self.pages.values()):  # integers: always finite
+            return cube, np.ones(cube.shape[2:], bool)
         return cube, np.isfinite(cube).all(axis=(0, 1))

@@ -1,0 +1,150 @@
+"""One scene's products: tiles computed, written to the zarr stores, then the images.
+
+Stokes and reflectance tiles go into their zarr stores' row ranges (one chunk row per tile),
+written by a background thread while the next tile is computed, so at most two tiles of the
+36-band cube exist at a time. Colour is finished after the last tile from the kept XYZ, which
+gives the published recipe its image-wide XYZ maximum without a second pass.
+
+Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / r'; with the
+published recipe each is divided by its own XYZ maximum, as the recipe is applied to r');
+``dolp.png`` / ``aolp.png``: broadband DoLP/AoLP from the channel-summed Stokes, NaN where the
+summed S0 is at or under ``sqrt(6) * min_s0`` (the floor scaled with the noise of a sum of six
+channels); ``preview.png``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..colour import ColourRecipe
+from ..constants import CHANNELS
+from ..io import atomic_path, write_png
+from ..polarimetry import dolp_aolp
+from .compute import SceneArrays, Tile, iter_tiles
+from .images import aolp_image, dolp_image, preview_image
+from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
+from .sources import FusedCube, TileSource
+from .stores import TiledZarr, reflectance_dataset, stokes_dataset, store_chunks
+
+log = logging.getLogger(__name__)
+
+
+def scene_products(
+    source: TileSource,
+    matrix: np.ndarray,
+    settings: ProductSettings,
+    outputs: Mapping[str, str | Path],
+    recipe: ColourRecipe,
+    attrs: Mapping[str, Any] | None = None,
+    threads: int | None = None,
+) -> dict[str, Any]:
+    """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
+
+    Tiles are written by one background thread while the next tile is computed (two tile
+    buffers) on ``threads`` threads (default: the process's cores). Returns a summary (shape,
+    seconds, fraction of pixels with broadband DoLP).
+    """
+    t0 = time.perf_counter()
+    h, w = source.shape
+    attrs = dict(
+        attrs or {},
+        intensity=settings.intensity,
+        recipe=recipe.name,
+        aolp_interval="[-90, 90) deg",
+        min_s0=settings.min_s0,
+        nan_policy=f"DoLP/AoLP NaN where S0 <= min_s0 ({settings.min_s0:g}) or not finite",
+        dolp_clipped="no: DoLP is the measured sqrt(S1^2 + S2^2) / S0 (noise can exceed 1)",
+    )
+    keep = SceneArrays.empty((h, w))
+    tr = settings.tile_rows
+    with contextlib.ExitStack() as stack:
+        st_path = stack.enter_context(atomic_path(outputs["stokes"]))
+        rf_path = stack.enter_context(atomic_path(outputs["reflectance"]))
+        st_store = TiledZarr(st_path, store_chunks("stokes", tr, w), h)
+        rf_store = TiledZarr(rf_path, store_chunks("reflectance", tr, w), h)
+
+        def write(tile: Tile) -> None:
+            st_store.write(stokes_dataset(tile, w, attrs, settings.min_s0))
+            rf_store.write(reflectance_dataset(tile, w, attrs))
+
+        pool = stack.enter_context(ThreadPoolExecutor(max_workers=1))
+        pending: Future | None = None
+        for tile in iter_tiles(source, matrix, recipe, settings, keep, 2, threads):
+            if pending is not None:
+                pending.result()  # frees the buffers the next tile is computed into
+            pending = pool.submit(write, tile)
+        if pending is not None:
+            pending.result()
+        st_store.finish()
+        rf_store.finish()
+    spectra = keep.mean_spectra(matrix)
+    title = str(attrs.get("scene", ""))
+    defined = write_images(keep, spectra, recipe, outputs, title, settings.min_s0)
+    seconds = time.perf_counter() - t0
+    log.info("products of %s (%d x %d) in %.1f s", attrs.get("scene", "scene"), h, w, seconds)
+    return {"shape": [h, w], "seconds": seconds, "broadband_dolp_defined": defined}
+
+
+def write_images(
+    keep: SceneArrays,
+    spectra: np.ndarray,
+    recipe: ColourRecipe,
+    outputs: Mapping[str, str | Path],
+    title: str,
+    min_s0: float = 0.0,
+) -> float:
+    """Write the PNG products; returns the fraction of pixels with a broadband DoLP."""
+    srgb = np.stack([recipe.to_srgb8(keep.xyz[k]) for k in range(2)])
+    dolp, aolp, defined = dolp_aolp(*keep.s012, min_s0=math.sqrt(len(CHANNELS)) * min_s0)
+    images = {
+        "sRGB": srgb[0],
+        "sRGB, unpolarized part": srgb[1],
+        "DoLP (0..1)": dolp_image(dolp),
+        "AoLP (-90..90 deg)": aolp_image(aolp),
+    }
+    write_png(outputs["srgb"], srgb[0])
+    write_png(outputs["srgb_unpolarized"], srgb[1])
+    write_png(outputs["dolp"], images["DoLP (0..1)"])
+    write_png(outputs["aolp"], images["AoLP (-90..90 deg)"])
+    write_png(outputs["preview"], preview_image(images, keep.s012[0], spectra, title))
+    return float(defined.mean())
+
+
+def build_scene_products(
+    inputs: Mapping[str, str],
+    outputs: Mapping[str, str],
+    products_cfg: Mapping[str, Any] | None,
+    source: str,
+    scene: str,
+    spectral_intensity: str | None = None,
+    threads: int | None = None,
+) -> dict[str, Any]:
+    """The ``scene_products`` rule: open the inputs of ``source`` mode and write the products.
+
+    Published mode inputs: ``bg``, ``y``, ``M_s``, ``norm_factors``, ``cmfs`` (database files);
+    otherwise ``cube`` (fused cube zarr) and ``matrix`` (M.csv, fitted with
+    ``spectral_intensity``). ``threads``: compute threads (the rule's ``threads:``).
+    """
+    from ..io import published
+
+    settings = resolve_settings(products_cfg, source, spectral_intensity)
+    if source == "published":
+        misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
+        scene_src: TileSource = published.PublishedScene(
+            inputs["bg"], inputs["y"], misc.norm_factors
+        )
+        matrix, recipe = misc.M_s, make_recipe(settings, misc.cmf_table)
+    else:
+        scene_src = FusedCube(inputs["cube"])
+        matrix, recipe = load_matrix(inputs["matrix"]), make_recipe(settings)
+    attrs = {"scene": scene, "source": source}
+    return scene_products(scene_src, matrix, settings, outputs, recipe, attrs, threads)

@@ -1,0 +1,160 @@
+"""Config ``products:`` resolved per source, the colour recipe and M, and the per-scene paths."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..colour import ColourRecipe, cmfs, published_recipe, standard_recipe
+from ..constants import CAMERAS, WAVELENGTHS_NM
+from ..errors import InputError
+from ..polarimetry import INTENSITY_MODES
+
+log = logging.getLogger(__name__)
+
+PRODUCT_FILES: dict[str, str] = {
+    "stokes": "stokes.zarr",
+    "reflectance": "reflectance.zarr",
+    "srgb": "srgb.png",
+    "srgb_unpolarized": "srgb_unpolarized.png",
+    "dolp": "dolp.png",
+    "aolp": "aolp.png",
+    "preview": "preview.png",
+}
+"""The files of ``results/products/<scene>/``, keyed by product."""
+
+READ_NOISE_FULL_SCALE: float = 1.05 / 4095
+"""Read noise of one raw sample, full-scale units: 1.05 DN of a 12-bit IMX250MYR (temporal std
+of the shared sample session's dark frames; 2.4 e- at 2.6 e-/DN plus quantisation give 0.97 DN).
+Flat-fielding keeps full-scale units (a corrected white reads its mean level, S0 ~ 1)."""
+
+NOISE_FLOOR_SIGMAS: float = 4.0
+"""The default floor in sigmas of S1 (= S2 = sqrt(2) x read noise; demosaicking only lowers
+it): an unpolarized pixel at the floor reads DoLP > 1 with probability exp(-4^2/2) = 3e-4."""
+
+DEFAULT_TILE_ROWS = 64
+"""Rows per tile: two tiles' buffers (~110 MB at 1920 columns) stay in a server's last-level
+cache; 256-row tiles ran 1.2x slower (products benchmark, 1330 x 1920, 2 cores)."""
+
+DEFAULT_MIN_S0: float = round(NOISE_FLOOR_SIGMAS * math.sqrt(2) * READ_NOISE_FULL_SCALE, 4)
+"""The fused cube's default ``products.min_s0``: 4 x sqrt(2) x 1.05 / 4095 = 0.0015 (~6 DN)."""
+
+
+@dataclass(frozen=True)
+class ProductSettings:
+    """Config ``products:``; ``intensity`` and ``recipe`` as in polarimetry / colour.
+
+    ``min_s0``: the noise floor (intensity units of the source) at or under which DoLP/AoLP
+    are NaN and ``defined`` False; ``tile_rows``: rows per tile (and per zarr chunk row).
+    """
+
+    intensity: str = "half_sum"
+    recipe: str = "standard"
+    illuminant: str = "D65"
+    tile_rows: int = DEFAULT_TILE_ROWS
+    min_s0: float = DEFAULT_MIN_S0
+
+
+def resolve_settings(
+    cfg: Mapping[str, Any] | None, source: str, spectral_intensity: str | None = None
+) -> ProductSettings:
+    """Settings from config ``products:``; missing / ``auto`` values follow the source.
+
+    In published mode ``auto`` means the published scripts (i0_i90, published recipe, DoLP
+    wherever S0 > 0); otherwise the intensity M was fitted with (``spectral_intensity``,
+    default half_sum, the method's text), the standard recipe and the read-noise floor
+    ``DEFAULT_MIN_S0``. An explicit intensity other than M's is logged.
+    """
+    cfg = dict(cfg or {})
+    published = source == "published"
+    fitted = spectral_intensity or "half_sum"
+    auto = {
+        "intensity": "i0_i90" if published else fitted,
+        "recipe": "published" if published else "standard",
+        "min_s0": 0.0 if published else DEFAULT_MIN_S0,
+    }
+    for key, value in auto.items():
+        if cfg.get(key) in (None, "auto"):
+            cfg[key] = value
+    try:
+        min_s0 = float(cfg["min_s0"])
+    except (TypeError, ValueError):
+        min_s0 = math.nan
+    if not (math.isfinite(min_s0) and min_s0 >= 0):
+        raise InputError(
+            f"config products.min_s0 is {cfg['min_s0']!r}",
+            fix=f"use auto or a number >= 0 (intensity units; the read-noise floor is "
+            f"{DEFAULT_MIN_S0})",
+        )
+    settings = ProductSettings(
+        intensity=str(cfg["intensity"]),
+        recipe=str(cfg["recipe"]),
+        illuminant=str(cfg.get("illuminant") or "D65"),
+        tile_rows=int(cfg.get("tile_rows") or DEFAULT_TILE_ROWS),
+        min_s0=min_s0,
+    )
+    if settings.intensity not in INTENSITY_MODES:
+        raise InputError(
+            f"config products.intensity is {settings.intensity!r}",
+            fix=f"use one of {INTENSITY_MODES}",
+        )
+    if settings.recipe not in ("standard", "published"):
+        raise InputError(
+            f"config products.recipe is {settings.recipe!r}", fix="use standard or published"
+        )
+    if settings.tile_rows < 1:
+        raise InputError("config products.tile_rows must be positive")
+    if not published and settings.intensity != fitted:
+        log.warning(
+            "products.intensity %s differs from spectral.intensity %s that M was fitted with: "
+            "reflectance scales differ",
+            settings.intensity,
+            fitted,
+        )
+    return settings
+
+
+def product_paths(scene: str, root: str | Path = "results/products") -> dict[str, str]:
+    """Output paths of one scene's products, keyed as in ``PRODUCT_FILES``."""
+    return {key: str(Path(root) / scene / name) for key, name in PRODUCT_FILES.items()}
+
+
+def scene_inputs(plan: Any, scene: str) -> dict[str, str]:
+    """Inputs of rule ``scene_products`` for ``scene`` of a ``spectropol.workflow.Plan``:
+    the published pair + Misc files in published mode, else the fused cube and M.csv."""
+    plan.check_name("scenes", scene)
+    if plan.source == "published":
+        from ..io.published import data_path, misc_paths
+
+        inputs = {cam: str(data_path(plan.raw_dir, cam, scene)) for cam in CAMERAS}
+        return inputs | {k: str(v) for k, v in misc_paths(plan.raw_dir).items()}
+    return {
+        "cube": f"results/cubes/scenes/{scene}.zarr",
+        "matrix": "results/calibration/spectral/M.csv",
+    }
+
+
+def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) -> ColourRecipe:
+    """The colour recipe of ``settings``; ``cmf_table`` (n, 4) for the published one, by default
+    colour-science's CIE 1931 2-degree table (the database's ``ciexyz31.csv`` holds the same)."""
+    if settings.recipe == "standard":
+        try:
+            return standard_recipe(settings.illuminant)
+        except ValueError as exc:
+            raise InputError(str(exc), fix="set products.illuminant, e.g. D65, A, E") from None
+    if cmf_table is None:  # outside published mode: colour-science's copy of the same table
+        cmf_table = np.column_stack([WAVELENGTHS_NM, cmfs()])
+    return published_recipe(cmf_table)
+
+
+def load_matrix(path: str | Path) -> np.ndarray:
+    """M (36, 6) float64 from a labelled CSV (wavelength_nm rows 380..730, channel columns)."""
+    from ..spectral import read_matrix
+
+    return read_matrix(path).to_numpy()

@@ -1,0 +1,68 @@
+"""Tile sources: the normalised intensities of a scene, a range of image rows at a time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from ..constants import ANGLES_DEG, CHANNELS
+from ..errors import InputError
+from ..io import read_zarr
+
+
+class TileSource(Protocol):
+    """Row tiles of normalised intensities (channel, angle, y, x) in CHANNELS/ANGLES order.
+
+    A source whose ``block_reads`` attribute is True (in-memory sources such as
+    ``spectropol.io.published.PublishedScene``) costs only the rows asked for, so products read
+    it a compute block at a time; others (zarr stores) are read once per tile.
+    """
+
+    shape: tuple[int, int]
+
+    def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        """(intensity (6, 4, h, W) float32, valid (h, W) bool) of image ``rows``."""
+        ...
+
+
+class FusedCube:
+    """A fused cube store ``results/cubes/scenes/<scene>.zarr`` read row tile by row tile."""
+
+    block_reads = False
+
+    def __init__(self, path: str | Path):
+        ds = read_zarr(path, ("intensity", "valid"), load=False)
+        da = ds["intensity"]
+        if da.dims != ("channel", "angle", "y", "x"):
+            raise InputError(
+                f"intensity has dims {da.dims}, expected (channel, angle, y, x)",
+                path=path,
+                fix="rerun fuse_capture",
+            )
+        have_c = [str(c) for c in da["channel"].values]
+        have_a = [int(a) for a in da["angle"].values]
+        if sorted(have_c) != sorted(CHANNELS) or sorted(have_a) != sorted(ANGLES_DEG):
+            raise InputError(
+                f"cube labels {have_c} x {have_a} are not {CHANNELS} x {ANGLES_DEG}",
+                path=path,
+                fix="rerun fuse_capture",
+            )
+        self._ci = [have_c.index(c) for c in CHANNELS]
+        self._ai = [have_a.index(a) for a in ANGLES_DEG]
+        self._intensity = da.variable
+        self._valid = ds["valid"].variable
+        self.shape: tuple[int, int] = (da.sizes["y"], da.sizes["x"])
+
+    def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        """(intensity (6, 4, h, W) float32, valid (h, W) bool) of image ``rows``."""
+        cube = np.asarray(self._intensity[:, :, rows].values, dtype=np.float32)
+        if self._ci != list(range(6)) or self._ai != list(range(4)):
+            cube = cube[self._ci][:, self._ai]
+        return cube, np.asarray(self._valid[rows].values, dtype=bool)
+
+
+def row_slices(height: int, tile_rows: int) -> list[slice]:
+    """Consecutive row slices of ``tile_rows`` (the last one shorter)."""
+    return [slice(r, min(r + tile_rows, height)) for r in range(0, height, tile_rows)]

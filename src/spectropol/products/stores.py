@@ -1,0 +1,152 @@
+"""The zarr stores of a scene's products (stokes.zarr, reflectance.zarr), written tile by tile."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..constants import CHANNELS, WAVELENGTHS_NM
+from ..io.zarrio import COMPLETE_ATTR
+from ..polarimetry import AOLP_RANGE_DEG
+from .compute import Tile
+
+STOKES_VARS: tuple[str, ...] = ("S0", "S1", "S2", "DoLP", "AoLP", "U")
+SOURCES: tuple[str, ...] = ("I", "U")
+"""Reflectance sources: ``I`` = r from S0, ``U`` = r' from the unpolarized part."""
+
+
+def _compressor() -> tuple:
+    from zarr.codecs import BloscCodec
+
+    return (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
+
+
+CHUNK_PIXELS: dict[str, int] = {"stokes": 1 << 17, "reflectance": 1 << 16}
+"""Image pixels (rows x columns) per zarr chunk: 3 MB Stokes (6 channels) and 9 MB reflectance
+(36 bands) chunks whatever ``tile_rows`` is, as few chunks as rows allow."""
+
+
+def store_chunks(kind: str, tile_rows: int, width: int) -> dict[str, int]:
+    """Chunk sizes by dimension of store ``kind`` (stokes, reflectance): one tile of rows, and
+    columns for about ``CHUNK_PIXELS[kind]`` pixels."""
+    x = min(width, max(256, CHUNK_PIXELS[kind] // tile_rows))
+    if kind == "stokes":
+        return {"channel": len(CHANNELS), "y": tile_rows, "x": x}
+    return {"source": 1, "wavelength": len(WAVELENGTHS_NM), "y": tile_rows, "x": x}
+
+
+class TiledZarr:
+    """A zarr store of ``height`` rows written tile by tile (one chunk row per tile).
+
+    xarray writes the first tile (labels, attrs, encodings) and the arrays are then resized to
+    the full height; later tiles go straight into the zarr arrays' row ranges. Every chunk is
+    written (``write_empty_chunks``: no test for all-NaN chunks, a quarter of the write time).
+    """
+
+    def __init__(self, path: Path, chunks: dict[str, int], height: int):
+        self.path = path
+        self.chunks = chunks
+        self.height = height
+        self._group: Any = None
+        self._arrays: dict[str, Any] = {}
+
+    def write(self, ds: xr.Dataset) -> None:
+        """Write one row tile (``ds`` with a ``y`` coordinate of consecutive rows)."""
+        if self._group is None:
+            self._create(ds)
+        y0 = int(ds["y"].values[0])
+        rows = slice(y0, y0 + ds.sizes["y"])
+        for name, var in ds.data_vars.items():
+            index = tuple(rows if d == "y" else slice(None) for d in var.dims)
+            self._arrays[name][index] = var.values
+
+    def _create(self, ds: xr.Dataset) -> None:
+        import zarr
+
+        enc = {
+            v: {
+                "compressors": _compressor(),
+                "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
+            }
+            for v in ds.data_vars
+        }
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=UserWarning)
+            ds.to_zarr(self.path, mode="w", encoding=enc, consolidated=False, zarr_format=3)
+        self._group = zarr.open_group(self.path, mode="r+")
+        for name in [*ds.data_vars, "y"]:
+            dims = ds[name].dims
+            shape = tuple(self.height if d == "y" else ds.sizes[d] for d in dims)
+            self._group[name].resize(shape)
+            self._arrays[name] = self._group[name].with_config({"write_empty_chunks": True})
+        self._arrays["y"][:] = np.arange(self.height)
+
+    def finish(self) -> None:
+        """Mark the store complete and consolidate its metadata."""
+        import zarr
+
+        self._group.attrs[COMPLETE_ATTR] = True
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=UserWarning)
+            zarr.consolidate_metadata(self.path)
+
+
+def stokes_dataset(tile: Tile, width: int, attrs: dict[str, Any], min_s0: float) -> xr.Dataset:
+    """The stokes.zarr variables of ``tile``: S0 S1 S2 DoLP AoLP U, ``defined``, ``valid``."""
+    dims = ("channel", "y", "x")
+    st = tile.stokes
+    intensity = {"units": "1", "description": "normalised intensity (flat-field white ~ 1)"}
+    var_attrs = {
+        "S0": dict(intensity, long_name="total intensity S0"),
+        "S1": dict(intensity, long_name="S1 = I0 - I90"),
+        "S2": dict(intensity, long_name="S2 = I45 - I135"),
+        "U": dict(intensity, long_name="unpolarized part U = S0 - sqrt(S1^2 + S2^2)"),
+        "DoLP": {
+            "units": "1",
+            "long_name": "degree of linear polarization sqrt(S1^2 + S2^2) / S0",
+            "clipped": "no: the measured value, noise can put it slightly above 1",
+        },
+        "AoLP": {
+            "units": "deg",
+            "long_name": "angle of linear polarization",
+            "valid_range": list(AOLP_RANGE_DEG),
+            "interval": "[-90, 90)",
+        },
+    }
+    values = dict(zip(STOKES_VARS, (st.s0, st.s1, st.s2, st.dolp, st.aolp, st.u), strict=True))
+    data = {k: xr.Variable(dims, v, var_attrs[k]) for k, v in values.items()}
+    data["defined"] = xr.Variable(
+        dims, st.defined, {"long_name": f"DoLP/AoLP defined (S0 > min_s0 = {min_s0:g}, finite)"}
+    )
+    data["valid"] = xr.Variable(("y", "x"), tile.valid, {"long_name": "pixel valid in input"})
+    return xr.Dataset(data, coords=_coords(tile, width), attrs=attrs)
+
+
+def reflectance_dataset(tile: Tile, width: int, attrs: dict[str, Any]) -> xr.Dataset:
+    """The reflectance.zarr variable of ``tile``: r and r' (source, wavelength, y, x)."""
+    coords = _coords(tile, width)
+    del coords["channel"]
+    coords["source"] = (
+        "source",
+        np.array(SOURCES, dtype=object),
+        {"description": "I: r = M S0; U: r' = M U (polarization-filtered)"},
+    )
+    coords["wavelength"] = ("wavelength", WAVELENGTHS_NM, {"units": "nm"})
+    var = xr.Variable(
+        ("source", "wavelength", "y", "x"),
+        tile.reflectance,
+        {"units": "1", "long_name": "spectral reflectance factor"},
+    )
+    return xr.Dataset({"reflectance": var}, coords=coords, attrs=attrs)
+
+
+def _coords(tile: Tile, width: int) -> dict[str, Any]:
+    return {
+        "channel": ("channel", np.array(CHANNELS, dtype=object)),
+        "y": ("y", np.arange(tile.rows.start, tile.rows.stop), {"units": "px"}),
+        "x": ("x", np.arange(width), {"units": "px"}),
+    }
