@@ -50,4 +50,5 @@ products:
   intensity: auto          # auto (published: i0_i90, else as M was fitted) | half_sum | i0_i90
   recipe: auto             # auto (published mode: published, else standard) | standard | published
   illuminant: D65
-  tile_rows: 256
+  tile_rows: 64            # rows per tile and per zarr chunk row
+  min_s0: auto             # auto (published: 0, else 0.0015 = 4 read-noise sigmas of S1) | number

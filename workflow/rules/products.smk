@@ -47,6 +47,7 @@ rule scene_products:
         mem_mb=lambda wc: mem_mb("scene_products"),
         runtime=lambda wc: runtime_min("scene_products"),
     params:
+        # intensity, recipe, illuminant, tile_rows, min_s0 (see config/README.md)
         products=config.get("products", {}),
         source=PLAN.source,
         spectral_intensity=config.get("spectral", {}).get("intensity"),

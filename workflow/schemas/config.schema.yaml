@@ -84,6 +84,13 @@ properties:
       recipe: {type: string, enum: [auto, standard, published]}
       illuminant: {type: string}
       tile_rows: {type: integer, minimum: 16}
+      min_s0:
+        description: >-
+          noise floor of S0 (intensity units) at or under which DoLP/AoLP are NaN; auto:
+          0.0015 (4 sigma of S1 from the read noise), published mode 0 (S0 > 0)
+        oneOf:
+          - {type: string, enum: [auto]}
+          - {type: number, minimum: 0}
     additionalProperties: true
 required: [source]
 additionalProperties: false
