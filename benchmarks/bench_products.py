@@ -2,8 +2,8 @@
 
 Compares, in the same run and each in a fresh subprocess (so peak RSS is per method):
 
-* ``chunked``: spectropol's path (``PublishedScene`` tiles -> ``iter_tiles`` -> XYZ kept ->
-  8-bit sRGB of r and r'), no file writing;
+* ``chunked``: spectropol's path (``PublishedScene`` tiles -> ``iter_tiles`` on the process's
+  cores, Stokes and reflectance per tile, XYZ kept -> 8-bit sRGB of r and r'), no file writing;
 * ``chunked+write``: the whole ``scene_products`` (zarr stores and PNGs written), for reference;
 * ``float64``: a straightforward whole-array float64 numpy translation of the published recipe
   (plus DoLP/AoLP), the baseline of the goal.
@@ -15,7 +15,8 @@ once; the timed part starts after the TIFFs are read. Misc files: the real ones 
     python benchmarks/bench_products.py [--size small|full] [--repeat 3]
 
 Prints a table and writes ``benchmarks/out/products.json``. Goals (full size): chunked
-<= 3 s, <= 1.5 GB peak RSS, >= 3x faster than float64.
+<= 3 s, <= 1.5 GB peak RSS (VmHWM of the worker), >= 3x faster than float64 by both the
+minimum and the median time. On a shared machine compare ratios of one run, not times.
 """
 
 from __future__ import annotations
@@ -110,6 +111,16 @@ def float64_recipe(bg: np.ndarray, y: np.ndarray, m_s, norm, table) -> dict[str,
     return out
 
 
+def _vm_mb(key: str) -> float:
+    """A /proc/self/status memory figure (VmHWM: peak RSS, VmRSS: current) in MiB. ru_maxrss
+    is not used: Linux carries it across exec, so a worker would report its parent's peak."""
+    status = Path("/proc/self/status")
+    for line in status.read_text().splitlines() if status.is_file() else []:
+        if line.startswith(key + ":"):
+            return int(line.split()[1]) / 1024  # kB -> MiB
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def _worker(method: str, root: Path, repeat: int) -> dict:
     from spectropol import products
     from spectropol.io import published as pub
@@ -120,7 +131,7 @@ def _worker(method: str, root: Path, repeat: int) -> dict:
     scene = pub.PublishedScene(bg_path, y_path, misc.norm_factors)
     settings = products.resolve_settings({}, "published")
     recipe = products.make_recipe(settings, misc.cmf_table)
-    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss_before = _vm_mb("VmHWM")
     times, loads = [], []
     for i in range(repeat):
         loads.append(os.getloadavg()[0])
@@ -139,7 +150,7 @@ def _worker(method: str, root: Path, repeat: int) -> dict:
             res = float64_recipe(bg, y, misc.M_s, misc.norm_factors, misc.cmf_table)
             assert res["srgb"].dtype == np.uint8
         times.append(time.perf_counter() - t0)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = _vm_mb("VmHWM")
     return {
         "method": method,
         "seconds_min": min(times),
@@ -189,6 +200,7 @@ def main() -> None:
         "chunked_seconds_le_3": by["chunked"]["seconds_min"] <= 3.0,
         "chunked_peak_rss_le_1500mb": by["chunked"]["peak_rss_mb"] <= 1500,
         "speedup_ge_3": speedup >= 3.0,
+        "speedup_median_ge_3": speedup_median >= 3.0,
     }
     print(f"scene {shape[0]} x {shape[1]}, real Misc files: {real_misc}, nproc {os.cpu_count()}")
     print(f"{'method':<15} {'s (min)':>8} {'s (median)':>11} {'peak RSS MB':>12} {'load':>6}")
@@ -199,7 +211,7 @@ def main() -> None:
             f"{r['peak_rss_mb']:12.0f} {load:6.2f}"
         )
     print(f"speedup float64 / chunked: {speedup:.1f}x (min), {speedup_median:.1f}x (median)")
-    print(f"goals (min times): {goals}")
+    print(f"goals: {goals}")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     result = {
         "benchmark": "products",
