@@ -2,52 +2,80 @@
 
 Both methods match at a reduced resolution when the search range is wide (a power-of-two factor
 ``s`` keeping the range <= ``MAX_RANGE_PX`` at the matching scale; full-size frames of this rig
-match at s = 2 or 4) and return full-resolution disparity (px, float32, NaN = unknown),
+match at s = 4) and return full-resolution disparity (px, float32, NaN = unknown),
 ``d = x_left - x_right``.
 
 ``sgbm`` - the method's semi-global matching on the grey (G 0 deg) images stretched to 8 bit,
-OpenCV's own uniqueness, left-right (``disp12MaxDiff``) and speckle checks, upsampled.
+OpenCV's own uniqueness, left-right (``disp12MaxDiff``) and speckle checks, upsampled bilinearly.
 
 ``robust`` (default) - several SGBM passes on inputs with different invariances, strict
-confidence tests, and edge-anchored filling:
+confidence tests, photo-consistency arbitration and edge-anchored filling
+(:mod:`spectropol.stereo.fill`):
 
 1. passes (``passes``, in order; each fills only the pixels the earlier ones left unknown):
-   ``base`` - the grey image with the baseline's own smoothness (``BASE_SMOOTH``; most precise
-   where both filters see the same contrast), kept in flat regions too where it ``agrees``
-   within ``lr_tol_px + 1`` px with the local mean of the disparities already known;
-   ``raw`` - the grey image with the stronger ``smooth`` (optional);
-   ``eq`` - histogram-equalised grey levels (ranks: monotone gain, offset and gamma differences
-   between the filters vanish), ``|n|`` and ``|grad I|``; ``free`` - only sign-free channels
-   (``|n|``, ``|grad I|`` twice), for regions whose contrast is inverted as a whole.  ``n`` is
-   the locally normalised image ``(I - mean_9) / (std_9 + median std)``; ``|n|`` and the
-   Gaussian-gradient magnitude keep an edge's place and strength when its contrast flips;
-2. every pass runs left->right and right->left (mirrored images) with stronger smoothness
-   (``smooth`` = P1, P2 per channel and block pixel; 16, 96) and keeps a pixel only when the two
-   agree within ``lr_tol_px``;
+   ``raw`` - the grey image with the stronger ``smooth``; ``eq`` - histogram-equalised grey
+   levels (ranks: monotone gain, offset and gamma differences between the filters vanish),
+   ``|n|`` and ``|grad I|``; ``free`` - only sign-free channels (``|n|``, ``|grad I|`` twice),
+   for regions whose contrast is inverted as a whole; ``base`` - the grey image with the
+   baseline's smoothness (``BASE_SMOOTH``; most precise where both filters see the same
+   contrast), kept in flat regions too where it ``agrees`` within ``lr_tol_px + 1`` px with the
+   local mean of the disparities already known.  ``n`` is the locally normalised image
+   ``(I - mean_9) / (std_9 + median std)``; ``|n|`` and the gradient magnitude keep an edge's
+   place and strength when its contrast flips;
+2. every pass runs left->right and right->left (mirrored images; ``smooth`` = P1, P2 per channel
+   and block pixel) and keeps a pixel only when the two agree within ``lr_tol_px``.  With
+   ``phases`` = 2 (and ``s`` even) it also matches against the right view shifted by s/2 whole
+   full-resolution px (half a matching px) and averages the two estimates where they agree
+   within ``phase_tol``: SGBM's parabolic sub-pixel values lock towards whole matching pixels
+   (errors up to ~1 px at full size for quarter-pixel fractions), and the half-pixel-shifted
+   match has the opposite bias;
 3. a pixel of the ``raw``, ``eq`` and ``free`` passes is kept only if its 7 x 7 local std
    exceeds ``texture_snr`` times the image noise (MAD of the Laplacian) - flat-region matches
-   are guesses; then speckles (connected blobs < ``speckle_px``) are removed;
-4. confidence-aware hole filling: a run of unknown pixels along a row, then a column, is filled
-   by linear interpolation only when both ends are known and agree within ``fill_tol_px +
-   0.05 * run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
+   are guesses;
+4. at such textured pixels the confirmed ``base`` estimate replaces the kept one when they
+   differ by > 1 px and ``base`` explains the pair better (``fill.adopt``: higher ``|ZNCC|``
+   over 7 x 7 matching px) - the strong-smoothness passes propagate a neighbour's disparity into
+   near-periodic texture;
+5. speckles (connected blobs < ``speckle_px``) are removed; a run of unknown pixels along a row,
+   then a column, is filled linearly only when both ends agree within ``fill_tol_px + 0.05 *
+   run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
    ``max_fill_frac`` of the width are fillable, the rest stays NaN;
-5. the result (SGBM's 1/16-px sub-pixel values) is upsampled to full resolution.
+6. textured pixels still unknown, or filled or kept with a worse ``|ZNCC|``, take the ``base``
+   pass's own estimate (OpenCV's left-right check, as the baseline) - step 4 after the fill;
+7. upsampling to full resolution (``fill.upsample_edges``): bilinear on smooth surfaces, the
+   neighbour of closest intensity across a depth jump (no ramp across an object's edge).
 
-On the synthetic scenes (large flat colour regions, contrast flips) steps 3-4 raise the fraction
-of correct pixels most. The default order ``raw, eq, free, base`` was chosen by measurement
-(benchmarks/bench_stereo.py, full size, one run each): with ``base`` first the contrast-flip
-scene's bad-2px rate rose to 24.9 % (sgbm 66.7 %); with no ``base`` pass the shaded spheres lost
-the baseline's correct matches (dense 5.8 % vs sgbm 6.5 %); ``base`` last keeps the flip scene at
-21.1 % and adds those matches where they agree with their neighbours (dense 6.1 %).
-Tried and dropped: SGBM on locally normalised, rank or census-like
-inputs alone (amplify noise in flat regions), and a full-resolution ZNCC sub-pixel refinement
-(raised the 2-px error rate at full size).
+Measured (benchmarks/bench_stereo.py --size full, one run each; dense = share of non-occluded
+pixels within 2 px, missing counted as bad).  Without phases and steps 4, 6, 7 the default lost
+on two scenes: specular 6.14 % vs sgbm 6.52 %, texture 81.98 vs 82.33 (flip bad-2px 21.1 %).
+Why: the backdrops are 54-65 % of the scored pixels and on the specular scene textureless
+(unrecoverable: the few edge matches bounding it are 0.5-2 matching px off); on the glossy
+spheres both methods match reflections at their virtual depth; the losses against sgbm were
+textured pixels where the strong-smoothness ``raw`` pass, claiming pixels first, was wrong and
+``base`` right (~0.9 % of the scene), where the mirrored LR check rejected ``base``'s correct
+matches in low-contrast shadow (~0.4 %), and pixel locking (median error of the correct pixels
+-0.45 px on texture, +0.7 px on flip).  Steps 2, 4, 6, 7 fix these: specular 7.27 %, texture
+83.12 %, flip bad-2px 20.5 %, bad-1px down by a third (texture 24.5 -> 16.9 %, flip 59.8 ->
+36.3 %), <= 2.6 s per pair.
+Tried and dropped (same scenes, full-size screening of the matching-scale pipeline): SGBM on
+locally normalised, rank or census-like inputs alone (amplify noise in flat regions); ZNCC
+sub-pixel refinement at full or half resolution (9 x 9 .. 13 x 13 windows; noisier than SGBM's
+own estimate even when started from the truth: 7 % bad-2px on texture); 4 phases instead of 2
+(+0.03..0.35 dense, 8 more SGBM runs); a signal-dependent noise model for the texture test (no gain,
+flip -7 dense); arbitration by ``|ZNCC|`` among all passes (``free``'s period-shifted matches on
+the wood texture win on 7 x 7 .. 29 x 29 windows, texture -14 dense) or with a grey+gradient
+score; a per-segment lower-envelope plane fill of textureless regions (RANSAC, below-plane
+penalty; depths +14 dense but flip bad-2px 29-37 %, and the specular backdrop's bounding matches
+are too imprecise to score); ``smooth`` (8, 64), (16, 64) or (12, 128) (each lost 1-2 dense on
+flip or texture); ``base`` with OpenCV's LR check before the fill (flip -3 dense).
 """
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
+
+from .fill import adopt, agrees, fill_holes, filter_speckles, upsample_edges
 
 METHODS = ("robust", "sgbm")
 DEFAULT_METHOD = "robust"
@@ -126,6 +154,13 @@ def robust_features(img: np.ndarray, window: int = 9) -> tuple[np.ndarray, np.nd
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
     edge = to_uint8(np.sqrt(gx * gx + gy * gy))
     return np.stack([eq, mag8, edge], -1), np.stack([mag8, edge, edge], -1)
+
+
+def _features(img: np.ndarray) -> dict[str, np.ndarray]:
+    """Matching inputs of one view per pass name (module doc, step 1)."""
+    eq, free = robust_features(img)
+    grey = to_uint8(img)
+    return {"raw": grey, "eq": eq, "free": free, "base": grey}
 
 
 def noise_sigma(img: np.ndarray) -> float:
@@ -207,53 +242,6 @@ def lr_check(dl: np.ndarray, dr: np.ndarray, tol: float) -> np.ndarray:
     return inside & (np.abs(back - dl) <= tol)
 
 
-def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float, slope: float) -> np.ndarray:
-    """Fill NaN runs along axis 1 between agreeing valid ends (see module doc, step 4)."""
-    h, w = d.shape
-    valid = np.isfinite(d)
-    idx = np.where(valid, np.arange(w)[None, :], -1)
-    left_i = np.maximum.accumulate(idx, axis=1)
-    idx_r = np.where(valid, np.arange(w)[None, :], w)
-    right_i = np.minimum.accumulate(idx_r[:, ::-1], axis=1)[:, ::-1]
-    run = right_i - left_i - 1
-    ok = (~valid) & (left_i >= 0) & (right_i < w) & (run <= max_len)
-    li, ri = np.clip(left_i, 0, w - 1), np.clip(right_i, 0, w - 1)
-    dl = np.take_along_axis(d, li, axis=1)
-    dr = np.take_along_axis(d, ri, axis=1)
-    ok &= np.abs(dl - dr) <= tol + slope * run
-    t = (np.arange(w)[None, :] - li) / np.maximum(ri - li, 1)
-    out = d.copy()
-    out[ok] = (dl + (dr - dl) * t)[ok]
-    return out
-
-
-def agrees(cand: np.ndarray, known: np.ndarray, tol: float, radius: int = 7) -> np.ndarray:
-    """Mask of ``cand`` within ``tol`` px of the NaN-aware local mean of ``known``.
-
-    The local mean is taken over a (2 ``radius`` + 1)^2 box and must rest on at least a quarter
-    of the box's pixels.
-    """
-    k = (2 * radius + 1,) * 2
-    have = np.isfinite(known).astype(np.float32)
-    n = cv2.boxFilter(have, -1, k, normalize=True)
-    mean = cv2.boxFilter(np.where(have > 0, known, 0).astype(np.float32), -1, k, normalize=True)
-    mean = mean / np.maximum(n, 1e-6)
-    return (n >= 0.25) & (np.abs(cand - mean) <= tol)
-
-
-def fill_holes(d: np.ndarray, max_len: int, tol: float, slope: float = 0.05) -> np.ndarray:
-    """Confidence-aware hole filling along rows, then columns (module doc, step 4)."""
-    out = _fill_runs_1d(d, max_len, tol, slope)
-    return _fill_runs_1d(out.T, max_len, tol, slope).T
-
-
-def filter_speckles(d: np.ndarray, max_size: int, max_diff: float) -> np.ndarray:
-    """Remove connected blobs smaller than ``max_size`` px (OpenCV ``filterSpeckles``)."""
-    fixed = np.where(np.isfinite(d), np.rint(d * 16), -32768).astype(np.int16)
-    cv2.filterSpeckles(fixed, -32768, max_size, int(max_diff * 16))
-    return np.where(fixed == -32768, np.nan, d).astype(np.float32)
-
-
 def upsample(d: np.ndarray, shape: tuple[int, int], s: int) -> np.ndarray:
     """Disparity at the matching scale -> full resolution (values times ``s``, NaN kept)."""
     if s == 1 and d.shape == tuple(shape):
@@ -282,12 +270,16 @@ def disparity(
     speckle_px: int = 150,
     smooth: tuple[int, int] = (16, 96),
     passes: tuple[str, ...] = ("raw", "eq", "free", "base"),
+    phases: int = 2,
+    phase_tol: float = 1.0,
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
     ``search`` = (min, max) disparity px at full resolution (:func:`rectify.search_range`);
     ``scale`` overrides the matching reduction.  Tolerances are px at the matching scale;
-    holes up to ``max_fill_frac`` of the width are fillable.
+    holes up to ``max_fill_frac`` of the width are fillable; ``phases`` > 1 averages matches
+    against the right view shifted by 1/phases matching px (module doc, step 2; only when the
+    matching scale is a multiple of ``phases``).
     """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
@@ -299,24 +291,39 @@ def disparity(
     if name == "sgbm":
         dl, _ = _match(to_uint8(lo), to_uint8(ro), search, s, block, both=False)
         return upsample(dl, left.shape, s)
-    (la, lb), (ra, rb) = robust_features(lo), robust_features(ro)
-    d = np.full(lo.shape, np.nan, np.float32)
-    raw = (to_uint8(lo), to_uint8(ro))
-    feats = {"raw": raw, "eq": (la, ra), "free": (lb, rb), "base": raw}
+    feats_l, feats_r = _features(lo), _features(ro)
+    shifted = []  # right views shifted by k / phases matching px (whole full-resolution px)
+    for k in range(1, phases) if phases > 1 and s % phases == 0 else ():
+        px = k * s // phases
+        moved = np.concatenate([np.repeat(right[:, :1], px, 1), right[:, :-px]], 1)
+        shifted.append((k / phases, _features(downsample(moved, s))))
     std = np.sqrt(
         np.maximum(cv2.boxFilter(lo * lo, -1, (7, 7)) - cv2.boxFilter(lo, -1, (7, 7)) ** 2, 0)
     )
     textured = std > texture_snr * noise_sigma(lo)
+    d = np.full(lo.shape, np.nan, np.float32)
+    base_own = np.full(lo.shape, np.nan, np.float32)
     for k in passes:  # later passes fill what earlier ones reject
-        lf, rf = feats[k]
+        lf, rf = feats_l[k], feats_r[k]
         sm = BASE_SMOOTH if k == "base" else smooth
         dl, dr = _match(lf, rf, search, s, block, both=True, smooth=sm)
         ok = lr_check(dl, dr, lr_tol_px)
+        if shifted:  # step 2: pixel-locking cancellation
+            acc, cnt = dl.copy(), np.ones(dl.shape, np.float32)
+            for frac, fs in shifted:
+                dk, _ = _match(lf, fs[k], search, s, block, both=False, smooth=sm)
+                near = np.abs(dk + frac - dl) <= phase_tol
+                acc += np.where(near, dk + frac, 0)
+                cnt += near
+            dl = acc / cnt
         if k == "base":  # flat-region baseline matches only where the known ones agree
-            ok &= textured | agrees(dl, d, lr_tol_px + 1.0)
+            base_own = dl
+            keep = ok & (textured | agrees(dl, d, lr_tol_px + 1.0))
+            d = np.where(np.isfinite(d), d, np.where(keep, dl, np.nan))
+            d = adopt(d, dl, lo, ro, textured & ok)  # step 4
         else:
-            ok &= textured
-        d = np.where(np.isfinite(d), d, np.where(ok, dl, np.nan))
+            d = np.where(np.isfinite(d), d, np.where(ok & textured, dl, np.nan))
     d = filter_speckles(d, speckle_px, 1.0)
     d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
-    return upsample(d, left.shape, s)
+    d = adopt(d, base_own, lo, ro, textured)  # step 6
+    return upsample_edges(d, left, lo, s)

@@ -1,0 +1,157 @@
+"""Post-matching steps of the ``robust`` disparity: speckles, arbitration, hole filling, upsampling.
+
+All functions take disparity maps (px, float32, NaN = unknown) on one grid; ``d = x_left -
+x_right``.  See :mod:`spectropol.stereo.disparity` for how the default method chains them.
+
+* :func:`adopt` - photo-consistency arbitration: where two estimates differ by more than 1 px,
+  keep the one whose right-image patch correlates better with the left one (``|ZNCC|`` over a
+  square window; the absolute value keeps an edge whose contrast flips between the filters).
+* :func:`fill_holes` - runs of unknown pixels along rows, then columns, filled linearly between
+  two known ends that agree within ``tol + slope * run`` (a smooth or slanted surface), never
+  across an occlusion jump.
+* :func:`upsample_edges` - matching scale -> full resolution: bilinear on smooth surfaces; where
+  the four neighbouring samples span a depth jump, the sample whose (matching-scale) intensity
+  is closest to the full-resolution pixel's, so a jump stays a step at the image edge instead of
+  a ramp across it.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def agrees(cand: np.ndarray, known: np.ndarray, tol: float, radius: int = 7) -> np.ndarray:
+    """Mask of ``cand`` within ``tol`` px of the NaN-aware local mean of ``known``.
+
+    The local mean is taken over a (2 ``radius`` + 1)^2 box and must rest on at least a quarter
+    of the box's pixels.
+    """
+    k = (2 * radius + 1,) * 2
+    have = np.isfinite(known).astype(np.float32)
+    n = cv2.boxFilter(have, -1, k, normalize=True)
+    mean = cv2.boxFilter(np.where(have > 0, known, 0).astype(np.float32), -1, k, normalize=True)
+    mean = mean / np.maximum(n, 1e-6)
+    return (n >= 0.25) & (np.abs(cand - mean) <= tol)
+
+
+def filter_speckles(d: np.ndarray, max_size: int, max_diff: float) -> np.ndarray:
+    """Remove connected blobs smaller than ``max_size`` px (OpenCV ``filterSpeckles``)."""
+    fixed = np.where(np.isfinite(d), np.rint(d * 16), -32768).astype(np.int16)
+    cv2.filterSpeckles(fixed, -32768, max_size, int(max_diff * 16))
+    return np.where(fixed == -32768, np.nan, d).astype(np.float32)
+
+
+def warp_right(right: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``right`` sampled at (x - d, y) (bilinear, border replicated): the right view on the left
+    grid; NaN ``d`` samples far outside (replicated border)."""
+    h, w = d.shape
+    xs = (np.arange(w, dtype=np.float32)[None, :] - np.nan_to_num(d, nan=-1e4)).astype(np.float32)
+    ys = np.ascontiguousarray(np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)))
+    return cv2.remap(right, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def abs_zncc(a: np.ndarray, b: np.ndarray, window: int) -> np.ndarray:
+    """``|ZNCC|`` of two float32 images over ``window`` x ``window`` boxes (0..1)."""
+    k = (window, window)
+    am, bm = cv2.boxFilter(a, -1, k), cv2.boxFilter(b, -1, k)
+    av = np.maximum(cv2.boxFilter(a * a, -1, k) - am * am, 1e-12)
+    bv = np.maximum(cv2.boxFilter(b * b, -1, k) - bm * bm, 1e-12)
+    return np.abs(cv2.boxFilter(a * b, -1, k) - am * bm) / np.sqrt(av * bv)
+
+
+def adopt(
+    d: np.ndarray,
+    cand: np.ndarray,
+    left: np.ndarray,
+    right: np.ndarray,
+    where: np.ndarray,
+    window: int = 7,
+) -> np.ndarray:
+    """``d`` with pixels in ``where`` replaced by ``cand`` when it explains the pair better.
+
+    A candidate is taken where ``d`` is unknown, or where the two differ by more than 1 px and
+    the candidate's ``|ZNCC|`` (:func:`abs_zncc` of ``left`` and the warped ``right``) is
+    higher.  ``left``, ``right``: float32 grey images on the grid of ``d``.
+    """
+    have = np.isfinite(d)
+    z_d = np.where(have, abs_zncc(left, warp_right(right, d), window), -1.0)
+    z_c = abs_zncc(left, warp_right(right, cand), window)
+    take = where & np.isfinite(cand) & (z_c > z_d) & ~(np.abs(cand - d) <= 1.0)
+    return np.where(take, cand, d).astype(np.float32)
+
+
+def _fill_runs_1d(d: np.ndarray, max_len: int, tol: float, slope: float) -> np.ndarray:
+    """Fill NaN runs along axis 1 between agreeing valid ends (module doc)."""
+    h, w = d.shape
+    valid = np.isfinite(d)
+    idx = np.where(valid, np.arange(w)[None, :], -1)
+    left_i = np.maximum.accumulate(idx, axis=1)
+    idx_r = np.where(valid, np.arange(w)[None, :], w)
+    right_i = np.minimum.accumulate(idx_r[:, ::-1], axis=1)[:, ::-1]
+    run = right_i - left_i - 1
+    ok = (~valid) & (left_i >= 0) & (right_i < w) & (run <= max_len)
+    li, ri = np.clip(left_i, 0, w - 1), np.clip(right_i, 0, w - 1)
+    dl = np.take_along_axis(d, li, axis=1)
+    dr = np.take_along_axis(d, ri, axis=1)
+    ok &= np.abs(dl - dr) <= tol + slope * run
+    t = (np.arange(w)[None, :] - li) / np.maximum(ri - li, 1)
+    out = d.copy()
+    out[ok] = (dl + (dr - dl) * t)[ok]
+    return out
+
+
+def fill_holes(d: np.ndarray, max_len: int, tol: float, slope: float = 0.05) -> np.ndarray:
+    """Confidence-aware hole filling along rows, then columns (module doc)."""
+    out = _fill_runs_1d(d, max_len, tol, slope)
+    return _fill_runs_1d(out.T, max_len, tol, slope).T
+
+
+def _taps(n_out: int, n_in: int, s: int) -> tuple[np.ndarray, np.ndarray]:
+    """The two source indices of each output index of a bilinear ``s`` upscale (cv2 centres)."""
+    u0 = np.floor((np.arange(n_out) + 0.5) / s - 0.5).astype(np.int64)
+    return np.clip(u0, 0, n_in - 1), np.clip(u0 + 1, 0, n_in - 1)
+
+
+def upsample_edges(
+    d: np.ndarray, guide: np.ndarray, guide_small: np.ndarray, s: int, jump: float = 2.0
+) -> np.ndarray:
+    """Disparity at the matching scale -> full resolution ``guide.shape`` (values times ``s``).
+
+    Bilinear over the known neighbours; where the four neighbours span more than ``jump`` px
+    (matching scale), the neighbour whose ``guide_small`` intensity is closest to the
+    full-resolution ``guide`` (lightly smoothed) is taken.  NaN where the nearest matching-scale
+    pixel is unknown (the coverage of :func:`spectropol.stereo.disparity.upsample`).
+    """
+    if s == 1 and d.shape == guide.shape:
+        return d.astype(np.float32)
+    big_h, big_w = guide.shape
+    h, w = d.shape
+    known = np.isfinite(d)
+    size = (big_w, big_h)
+    acc = cv2.resize(np.where(known, d, 0).astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+    wsum = cv2.resize(known.astype(np.float32), size, interpolation=cv2.INTER_LINEAR)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = acc / wsum
+    # depth jumps: the 2 x 2 cell anchored at (i, j) spans more than ``jump`` px
+    k = np.ones((2, 2), np.uint8)
+    big = np.float32(1e6)  # "unknown" sentinel of the min / max filters
+    hi = cv2.dilate(np.where(known, d, -big).astype(np.float32), k, anchor=(0, 0))
+    lo = cv2.erode(np.where(known, d, big).astype(np.float32), k, anchor=(0, 0))
+    (y0, y1), (x0, x1) = _taps(big_h, h, s), _taps(big_w, w, s)
+    cell = (hi > -big) & (lo < big) & (hi - lo > jump)
+    ys, xs = np.nonzero(cell[np.ix_(y0, x0)])
+    if len(ys):
+        g = cv2.GaussianBlur(np.nan_to_num(guide).astype(np.float32), (0, 0), 1.0)[ys, xs]
+        small = np.nan_to_num(guide_small).astype(np.float32)
+        best = np.full(len(ys), np.inf, np.float32)
+        pick = np.full(len(ys), np.nan, np.float32)
+        for yi in (y0[ys], y1[ys]):
+            for xi in (x0[xs], x1[xs]):
+                dv = d[yi, xi]
+                cost = np.where(np.isfinite(dv), np.abs(small[yi, xi] - g), np.inf)
+                better = cost < best
+                pick[better], best[better] = dv[better], cost[better]
+        out[ys, xs] = pick
+    near = cv2.resize(known.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+    return np.where(near, out * s, np.nan).astype(np.float32)

@@ -1,0 +1,103 @@
+"""Post-matching steps of the robust disparity (spectropol.stereo.fill) on known answers."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from spectropol.stereo.fill import abs_zncc, adopt, fill_holes, upsample_edges, warp_right
+
+
+def textured_pair(shape=(120, 200), d_true=12.0, seed=0):
+    """Left = smooth random texture; right = left shifted by ``d_true`` px (x_r = x_l - d)."""
+    rng = np.random.default_rng(seed)
+    big = cv2.GaussianBlur(rng.random((shape[0], shape[1] + 64)).astype(np.float32), (0, 0), 1.5)
+    left = big[:, 32 : 32 + shape[1]]
+    xs = (np.arange(shape[1], dtype=np.float32) + 32 + d_true)[None, :].repeat(shape[0], 0)
+    ys = np.arange(shape[0], dtype=np.float32)[:, None].repeat(shape[1], 1)
+    right = cv2.remap(big, xs, ys, cv2.INTER_LINEAR)  # right(x) = left(x + d)
+    return np.ascontiguousarray(left), right
+
+
+def test_warp_right_with_true_disparity_reproduces_left():
+    left, right = textured_pair()
+    warped = warp_right(right, np.full(left.shape, 12.0, np.float32))
+    inner = (slice(None), slice(20, -20))
+    assert abs_zncc(left, warped, 7)[inner].min() > 0.99
+
+
+def test_adopt_takes_the_photo_consistent_candidate_only():
+    left, right = textured_pair()
+    h, w = left.shape
+    good, bad = np.full((h, w), 12.0, np.float32), np.full((h, w), 17.0, np.float32)
+    d = good.copy()
+    d[:, 100:] = 17.0  # wrong on the right half
+    d[:10] = np.nan  # unknown rows
+    cand = np.where(np.arange(w)[None, :] < 100, bad, good)
+    out = adopt(d, cand, left, right, np.ones((h, w), bool))
+    # right half: the correct candidate replaces the wrong value; left half: the wrong
+    # candidate is refused (away from the windows that straddle column 100); unknown rows
+    # take the candidate
+    for cols in (slice(20, 93), slice(107, -20)):
+        np.testing.assert_array_equal(out[20:-20, cols], good[20:-20, cols])
+    assert np.isfinite(out[:10]).all()
+    # the mask restricts the change
+    none = adopt(d, good, left, right, np.zeros((h, w), bool))
+    np.testing.assert_array_equal(np.isnan(none), np.isnan(d))
+
+
+def test_adopt_keeps_values_within_one_px():
+    left, right = textured_pair()
+    d = np.full(left.shape, 12.0, np.float32)
+    out = adopt(d, d + 0.8, left, right, np.ones(d.shape, bool))
+    np.testing.assert_array_equal(out, d)
+
+
+def test_fill_holes_fills_a_slanted_plane_exactly_but_not_across_a_jump():
+    h, w = 60, 80
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    plane = 20 + 0.1 * xx + 0.05 * yy
+    d = plane.copy()
+    d[20:30, 30:50] = np.nan
+    out = fill_holes(d, 40, 1.0)
+    np.testing.assert_allclose(out[20:30, 30:50], plane[20:30, 30:50], atol=1e-4)
+    step = np.where(xx < 40, 20.0, 60.0).astype(np.float32)  # occlusion jump of 40 px
+    step[:, 35:45] = np.nan
+    assert np.isnan(fill_holes(step, 40, 1.0)[:, 35:45]).all()
+
+
+def test_upsample_edges_is_bilinear_on_a_plane():
+    s, h, w = 4, 30, 40
+    yy, xx = np.mgrid[0 : h * s, 0 : w * s].astype(np.float32)
+    u, v = (xx + 0.5) / s - 0.5, (yy + 0.5) / s - 0.5
+    small = (10 + 0.3 * np.arange(w)[None, :] + 0.2 * np.arange(h)[:, None]).astype(np.float32)
+    guide = np.zeros((h * s, w * s), np.float32)
+    out = upsample_edges(small, guide, np.zeros((h, w), np.float32), s)
+    expect = s * (10 + 0.3 * u + 0.2 * v)
+    inner = (slice(s, -s), slice(s, -s))
+    np.testing.assert_allclose(out[inner], expect[inner], atol=1e-3)
+
+
+def test_upsample_edges_keeps_a_depth_step_at_the_image_edge():
+    s, h, w = 4, 16, 20
+    edge_x = 41  # full-resolution column of the object's edge (inside matching pixel 10)
+    guide = np.where(np.arange(w * s)[None, :] < edge_x, 0.2, 0.8).astype(np.float32)
+    guide = np.repeat(guide, h * s, 0)
+    small_guide = cv2.resize(guide, (w, h), interpolation=cv2.INTER_AREA)
+    small = np.where(np.arange(w)[None, :] <= 9, 30.0, 50.0).astype(np.float32).repeat(h, 0)
+    out = upsample_edges(small, guide, small_guide, s)
+    row = out[h * s // 2]
+    # no ramp: every pixel left of the edge has the far value, right of it the near value,
+    # except within the one matching pixel that straddles the edge
+    np.testing.assert_allclose(row[: edge_x - 2], 120.0)
+    np.testing.assert_allclose(row[edge_x + s :], 200.0)
+    assert set(np.unique(row)) <= {120.0, 200.0}
+
+
+def test_upsample_edges_keeps_unknown_coverage():
+    s = 2
+    small = np.full((10, 12), 5.0, np.float32)
+    small[3:6, 4:8] = np.nan
+    out = upsample_edges(small, np.zeros((20, 24), np.float32), np.zeros((10, 12), np.float32), s)
+    np.testing.assert_array_equal(np.isnan(out), np.kron(np.isnan(small), np.ones((s, s))) > 0)
+    assert np.allclose(out[np.isfinite(out)], 10.0)
