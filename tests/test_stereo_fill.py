@@ -36,11 +36,12 @@ def test_adopt_takes_the_photo_consistent_candidate_only():
     cand = np.where(np.arange(w)[None, :] < 100, bad, good)
     out = adopt(d, cand, left, right, np.ones((h, w), bool))
     # right half: the correct candidate replaces the wrong value; left half: the wrong
-    # candidate is refused (away from the windows that straddle column 100); unknown rows
-    # take the candidate
+    # candidate is refused (away from the windows that straddle column 100); unknown pixels
+    # take a candidate only where it correlates (right half)
     for cols in (slice(20, 93), slice(107, -20)):
         np.testing.assert_array_equal(out[20:-20, cols], good[20:-20, cols])
-    assert np.isfinite(out[:10]).all()
+    np.testing.assert_array_equal(out[4:10, 107:-20], good[4:10, 107:-20])
+    assert np.isnan(out[:10, 20:93]).all()
     # the mask restricts the change
     none = adopt(d, good, left, right, np.zeros((h, w), bool))
     np.testing.assert_array_equal(np.isnan(none), np.isnan(d))

@@ -33,41 +33,47 @@ confidence tests, photo-consistency arbitration and edge-anchored filling
    exceeds ``texture_snr`` times the image noise (MAD of the Laplacian) - flat-region matches
    are guesses;
 4. at such textured pixels the confirmed ``base`` estimate replaces the kept one when they
-   differ by > 1 px and ``base`` explains the pair better (``fill.adopt``: higher ``|ZNCC|``
-   over 7 x 7 matching px) - the strong-smoothness passes propagate a neighbour's disparity into
-   near-periodic texture;
+   differ by > 1 px and ``base`` explains the pair better (``fill.adopt``: ZNCC over 7 x 7
+   matching px >= ``adopt_zncc`` and above the kept value's ``|ZNCC|``) - the strong-smoothness
+   passes propagate a neighbour's disparity into near-periodic texture;
 5. speckles (connected blobs < ``speckle_px``) are removed; a run of unknown pixels along a row,
    then a column, is filled linearly only when both ends agree within ``fill_tol_px + 0.05 *
    run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
    ``max_fill_frac`` of the width are fillable, the rest stays NaN;
-6. textured pixels still unknown, or filled or kept with a worse ``|ZNCC|``, take the ``base``
-   pass's own estimate (OpenCV's left-right check, as the baseline) - step 4 after the fill;
+6. textured pixels still unknown, or filled or kept with a worse score, take the ``base``
+   pass's own estimate (OpenCV's left-right check, as the baseline) under the same test - step 4
+   after the fill;
 7. upsampling to full resolution (``fill.upsample_edges``): bilinear on smooth surfaces, the
    neighbour of closest intensity across a depth jump (no ramp across an object's edge).
 
 Measured (benchmarks/bench_stereo.py --size full, one run each; dense = share of non-occluded
-pixels within 2 px, missing counted as bad).  Without phases and steps 4, 6, 7 the default lost
+pixels within 2 px, missing counted as bad). Without phases and steps 4, 6, 7 the default lost
 on two scenes: specular 6.14 % vs sgbm 6.52 %, texture 81.98 vs 82.33 (flip bad-2px 21.1 %).
 Why: the backdrops are 54-65 % of the scored pixels and on the specular scene textureless
-(unrecoverable: the few edge matches bounding it are 0.5-2 matching px off); on the glossy
+(unrecoverable: the few edge matches bounding it are up to 2 matching px off); on the glossy
 spheres both methods match reflections at their virtual depth; the losses against sgbm were
 textured pixels where the strong-smoothness ``raw`` pass, claiming pixels first, was wrong and
 ``base`` right (~0.9 % of the scene), where the mirrored LR check rejected ``base``'s correct
 matches in low-contrast shadow (~0.4 %), and pixel locking (median error of the correct pixels
--0.45 px on texture, +0.7 px on flip).  Steps 2, 4, 6, 7 fix these: specular 7.27 %, texture
-83.12 %, flip bad-2px 20.5 %, bad-1px down by a third (texture 24.5 -> 16.9 %, flip 59.8 ->
-36.3 %), <= 2.6 s per pair.
+-0.45 px on texture, +0.7 px on flip). Steps 2, 4, 6, 7 fix these: specular 6.84 %, depths 30.98
+(28.59), flip 60.36 (58.52) at bad-2px 18.4 %, texture 82.82 %; bad-1px down by a third or more
+(texture 24.5 -> 16.8 %, flip 59.8 -> 34.7 %); <= 3.4 s per pair. ``adopt_zncc``: without it
+(any better score) specular 7.27, texture 83.12, but at the small size (no phases, noisier
+matching-scale images) the flip scene lost 3 dense to wrong grey matches of moderate ZNCC
+(0.6-0.9); 0.9 / 0.95 / 0.98 gave small-size flip bad-2px 16.2 / 15.6 / 15.4 % (sgbm/3 = 15.9)
+and full-size specular 6.98 / 6.82 / 6.42 (sgbm 6.52).
 Tried and dropped (same scenes, full-size screening of the matching-scale pipeline): SGBM on
 locally normalised, rank or census-like inputs alone (amplify noise in flat regions); ZNCC
 sub-pixel refinement at full or half resolution (9 x 9 .. 13 x 13 windows; noisier than SGBM's
 own estimate even when started from the truth: 7 % bad-2px on texture); 4 phases instead of 2
-(+0.03..0.35 dense, 8 more SGBM runs); a signal-dependent noise model for the texture test (no gain,
-flip -7 dense); arbitration by ``|ZNCC|`` among all passes (``free``'s period-shifted matches on
-the wood texture win on 7 x 7 .. 29 x 29 windows, texture -14 dense) or with a grey+gradient
-score; a per-segment lower-envelope plane fill of textureless regions (RANSAC, below-plane
-penalty; depths +14 dense but flip bad-2px 29-37 %, and the specular backdrop's bounding matches
-are too imprecise to score); ``smooth`` (8, 64), (16, 64) or (12, 128) (each lost 1-2 dense on
-flip or texture); ``base`` with OpenCV's LR check before the fill (flip -3 dense).
+(+0.03..0.35 dense, 8 more SGBM runs); a signal-dependent noise model for the texture test (no
+gain, flip -7 dense); arbitration by ``|ZNCC|`` among all passes (``free``'s period-shifted
+matches on the wood texture win on 7 x 7 .. 29 x 29 windows, texture -14 dense) or with a
+grey+gradient score; a per-segment lower-envelope plane fill of textureless regions (RANSAC,
+below-plane penalty; depths +14 dense but flip bad-2px 29-37 %, and the specular backdrop's
+bounding matches are too imprecise to score); ``smooth`` (8, 64), (16, 64) or (12, 128) (each
+lost 1-2 dense on flip or texture); ``base`` with OpenCV's LR check before the fill (flip -3
+dense).
 """
 
 from __future__ import annotations
@@ -272,6 +278,7 @@ def disparity(
     passes: tuple[str, ...] = ("raw", "eq", "free", "base"),
     phases: int = 2,
     phase_tol: float = 1.0,
+    adopt_zncc: float = 0.95,
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
@@ -320,10 +327,10 @@ def disparity(
             base_own = dl
             keep = ok & (textured | agrees(dl, d, lr_tol_px + 1.0))
             d = np.where(np.isfinite(d), d, np.where(keep, dl, np.nan))
-            d = adopt(d, dl, lo, ro, textured & ok)  # step 4
+            d = adopt(d, dl, lo, ro, textured & ok, z_min=adopt_zncc)  # step 4
         else:
             d = np.where(np.isfinite(d), d, np.where(ok & textured, dl, np.nan))
     d = filter_speckles(d, speckle_px, 1.0)
     d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
-    d = adopt(d, base_own, lo, ro, textured)  # step 6
+    d = adopt(d, base_own, lo, ro, textured, z_min=adopt_zncc)  # step 6
     return upsample_edges(d, left, lo, s)

@@ -3,9 +3,10 @@
 All functions take disparity maps (px, float32, NaN = unknown) on one grid; ``d = x_left -
 x_right``.  See :mod:`spectropol.stereo.disparity` for how the default method chains them.
 
-* :func:`adopt` - photo-consistency arbitration: where two estimates differ by more than 1 px,
-  keep the one whose right-image patch correlates better with the left one (``|ZNCC|`` over a
-  square window; the absolute value keeps an edge whose contrast flips between the filters).
+* :func:`adopt` - photo-consistency arbitration: where a grey-level match differs by more than
+  1 px from the kept estimate, keep the one whose right-image patch correlates better with the
+  left one (ZNCC over a square window; ``|ZNCC|`` for the kept estimate, which may come from a
+  sign-free pass), and only a candidate that correlates well in itself (``z_min``).
 * :func:`fill_holes` - runs of unknown pixels along rows, then columns, filled linearly between
   two known ends that agree within ``tol + slope * run`` (a smooth or slanted surface), never
   across an occlusion jump.
@@ -51,13 +52,18 @@ def warp_right(right: np.ndarray, d: np.ndarray) -> np.ndarray:
     return cv2.remap(right, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
-def abs_zncc(a: np.ndarray, b: np.ndarray, window: int) -> np.ndarray:
-    """``|ZNCC|`` of two float32 images over ``window`` x ``window`` boxes (0..1)."""
+def zncc(a: np.ndarray, b: np.ndarray, window: int) -> np.ndarray:
+    """ZNCC of two float32 images over ``window`` x ``window`` boxes (-1..1)."""
     k = (window, window)
     am, bm = cv2.boxFilter(a, -1, k), cv2.boxFilter(b, -1, k)
     av = np.maximum(cv2.boxFilter(a * a, -1, k) - am * am, 1e-12)
     bv = np.maximum(cv2.boxFilter(b * b, -1, k) - bm * bm, 1e-12)
-    return np.abs(cv2.boxFilter(a * b, -1, k) - am * bm) / np.sqrt(av * bv)
+    return (cv2.boxFilter(a * b, -1, k) - am * bm) / np.sqrt(av * bv)
+
+
+def abs_zncc(a: np.ndarray, b: np.ndarray, window: int) -> np.ndarray:
+    """``|ZNCC|`` (0..1): an edge whose contrast flips between the images still scores 1."""
+    return np.abs(zncc(a, b, window))
 
 
 def adopt(
@@ -67,17 +73,23 @@ def adopt(
     right: np.ndarray,
     where: np.ndarray,
     window: int = 7,
+    z_min: float = 0.95,
 ) -> np.ndarray:
-    """``d`` with pixels in ``where`` replaced by ``cand`` when it explains the pair better.
+    """``d`` with pixels in ``where`` replaced by a grey-level match ``cand`` that explains the
+    pair better.
 
-    A candidate is taken where ``d`` is unknown, or where the two differ by more than 1 px and
-    the candidate's ``|ZNCC|`` (:func:`abs_zncc` of ``left`` and the warped ``right``) is
-    higher.  ``left``, ``right``: float32 grey images on the grid of ``d``.
+    The candidate is scored by its ZNCC (:func:`zncc` of ``left`` and the warped ``right``;
+    signed: a grey-level match assumes the same contrast in both views), the kept value by
+    ``|ZNCC|`` (it may come from a sign-free pass).  A candidate differing by more than 1 px is
+    taken where its score is at least ``z_min`` and higher than the kept one's (or ``d`` is
+    unknown).  ``left``, ``right``: float32 grey images on the grid of ``d``; the scores use the
+    whole ``cand`` map, ``where`` only restricts the change.
     """
     have = np.isfinite(d)
     z_d = np.where(have, abs_zncc(left, warp_right(right, d), window), -1.0)
-    z_c = abs_zncc(left, warp_right(right, cand), window)
-    take = where & np.isfinite(cand) & (z_c > z_d) & ~(np.abs(cand - d) <= 1.0)
+    z_c = zncc(left, warp_right(right, cand), window)
+    take = where & np.isfinite(cand) & (z_c >= z_min) & (z_c > z_d)
+    take &= ~(np.abs(cand - d) <= 1.0)
     return np.where(take, cand, d).astype(np.float32)
 
 
