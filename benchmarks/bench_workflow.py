@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "benchmarks" / "out" / "workflow.json"
@@ -89,6 +90,15 @@ def main() -> None:
     configs = [str(REPO / "config" / "small.yaml")] if args.size == "small" else []
     if args.scenes == 28:
         configs.append(str(REPO / "config" / "database28.yaml"))
+    if args.size == "small" and args.scenes == 28:
+        # a later --configfile replaces a whole top-level section (database28.yaml's
+        # `synthetic:` would drop small.yaml's `size: small`), so give both in one file
+        merged = yaml.safe_load((REPO / "config" / "database28.yaml").read_text())
+        merged["synthetic"]["size"] = "small"
+        small28 = OUT.parent / "small28.yaml"
+        small28.parent.mkdir(parents=True, exist_ok=True)
+        small28.write_text(yaml.safe_dump(merged, sort_keys=False))
+        configs = [str(small28)]
     report: dict = {"size": args.size, "scenes": args.scenes, "builds": {}}
     last = None
     with tempfile.TemporaryDirectory(prefix="spectropol-bench-") as tmp:
