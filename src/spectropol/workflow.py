@@ -14,6 +14,7 @@ from .constants import CAMERAS
 from .errors import InputError
 from .io.session import collect_session, load_rig
 from .synth.plan import session_plan
+from .synth.session import flat_names
 from .validate import frame_problems, raise_problems, session_frames
 
 SYNTHETIC_RAW = "results/synthetic/raw"
@@ -105,8 +106,9 @@ def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
         scenes=sp["scenes"],
     )
     for cam in CAMERAS:
-        plan.dark[cam] = [str(raw / "dark" / cam / f"d{i:02d}.tif") for i in range(sp["n_dark"])]
-        plan.white[cam] = [str(raw / "white" / cam / f"w{i:02d}.tif") for i in range(sp["n_white"])]
+        for kind in ("dark", "white"):
+            frames = [str(raw / kind / cam / f"{n}.tif") for n in flat_names(kind, syn)]
+            getattr(plan, kind)[cam] = frames
     return plan
 
 
