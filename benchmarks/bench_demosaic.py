@@ -39,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from spectropol.constants import ANGLES_DEG, COLOURS
-from spectropol.demosaic import demosaic_array
-from spectropol.layouts import mosaic
+from spectropol.core.constants import ANGLES_DEG, COLOURS
+from spectropol.core.layouts import mosaic
+from spectropol.preprocess.demosaic import demosaic_array
 
 OUT = Path(__file__).parent / "out" / "demosaic.json"
 FULL = 4095.0

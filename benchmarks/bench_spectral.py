@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from spectropol.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
-from spectropol.demosaic import demosaic
-from spectropol.flatfield import correct, master_dark, master_white
+from spectropol.core.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
+from spectropol.preprocess.demosaic import demosaic
+from spectropol.preprocess.flatfield import correct, master_dark, master_white
 from spectropol.spectral import DEFAULT_METHOD, METHODS, evaluate, measure_patches, summary
 from spectropol.spectral.metrics import de2000, rmse
 from spectropol.spectral.reference import resample_reflectance

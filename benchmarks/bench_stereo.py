@@ -35,7 +35,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from spectropol.demosaic import demosaic_array
+from spectropol.preprocess.demosaic import demosaic_array
 from spectropol.stereo import calibrate, fuse, rectify_points
 from spectropol.stereo.board import board_from_rig
 from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps

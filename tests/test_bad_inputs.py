@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 import tifffile
 
-from spectropol.config import load_config
-from spectropol.errors import InputError
-from spectropol.flatfield import correct, demosaic_frame, master_dark, master_white
+from spectropol.core.errors import InputError
 from spectropol.io import read_raw_stack
 from spectropol.io.published import PublishedScene, read_published_tiff, to_unit
+from spectropol.pipeline.config import load_config
+from spectropol.pipeline.plan import resolve_plan
+from spectropol.preprocess.flatfield import correct, demosaic_frame, master_dark, master_white
 from spectropol.spectral.patches import measure_patches
 from spectropol.stereo import Board, calibrate
-from spectropol.stereo.simulate import board_poses, make_rig, render_board
-from spectropol.workflow import resolve_plan
+from spectropol.synth.stereo_toy import board_poses, make_rig, render_board
 
 REPO = Path(__file__).resolve().parents[1]
 SHAPE = (16, 16)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from spectropol import colour as sc
-from spectropol.constants import WAVELENGTHS_NM
+from spectropol.core.constants import WAVELENGTHS_NM
 
 SHARED = Path(
     os.environ.get("SPECTROPOL_SHARED")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from spectropol.config import load_config
-from spectropol.errors import InputError
-from spectropol.workflow import resolve_plan
+from spectropol.core.errors import InputError
+from spectropol.pipeline.config import load_config
+from spectropol.pipeline.plan import resolve_plan
 
 
 def test_default_and_small_configs_are_valid(repo):

@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from spectropol.constants import ANGLES_DEG, COLOURS
-from spectropol.demosaic import METHODS, demosaic
-from spectropol.errors import InputError
-from spectropol.layouts import LAYOUTS, mosaic
+from spectropol.core.constants import ANGLES_DEG, COLOURS
+from spectropol.core.errors import InputError
+from spectropol.core.layouts import LAYOUTS, mosaic
+from spectropol.preprocess.demosaic import METHODS, demosaic
 
 FULL = 4095.0
 ANG = np.deg2rad(np.array(ANGLES_DEG, dtype=np.float64))

@@ -7,15 +7,15 @@ import warnings
 import numpy as np
 import pytest
 
-from spectropol.errors import InputError
-from spectropol.flatfield import (
+from spectropol.core.errors import InputError
+from spectropol.core.layouts import mosaic
+from spectropol.preprocess.flatfield import (
     correct,
     demosaic_frame,
     master_dark,
     master_white,
     preprocess_frame,
 )
-from spectropol.layouts import mosaic
 
 FULL = 4095.0
 SHAPE = (64, 96)

@@ -21,7 +21,7 @@ import tifffile
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.io.published import read_published_tiff, to_unit
 
 settings.register_profile(

@@ -14,10 +14,10 @@ import tifffile
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from spectropol.config import load_config
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.io import read_raw_frame
-from spectropol.workflow import resolve_plan
+from spectropol.pipeline.config import load_config
+from spectropol.pipeline.plan import resolve_plan
 
 settings.register_profile(
     "full", max_examples=500, deadline=None, suppress_health_check=list(HealthCheck)

@@ -7,7 +7,7 @@ import pytest
 import tifffile
 import xarray as xr
 
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.io import (
     atomic_path,
     load_rig,

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spectropol.constants import ANGLES_DEG
-from spectropol.demosaic import demosaic
-from spectropol.errors import InputError
-from spectropol.layouts import LAYOUTS, check_layout, get_layout, mosaic
+from spectropol.core.constants import ANGLES_DEG
+from spectropol.core.errors import InputError
+from spectropol.core.layouts import LAYOUTS, check_layout, get_layout, mosaic
+from spectropol.preprocess.demosaic import demosaic
 
 FULL = 4095.0
 ANG = np.deg2rad(np.array(ANGLES_DEG, dtype=np.float64))

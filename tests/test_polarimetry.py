@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectropol.polarimetry import (
+from spectropol.products.polarimetry import (
     Stokes,
     dolp_aolp,
     stokes,

@@ -11,10 +11,10 @@ import pytest
 import xarray as xr
 
 from spectropol import products
-from spectropol.colour import OBSERVER
-from spectropol.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
-from spectropol.errors import InputError
+from spectropol.core.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
+from spectropol.core.errors import InputError
 from spectropol.io import read_zarr, write_zarr
+from spectropol.products.colour import OBSERVER
 
 
 def _write_cube(path: Path, intensity: np.ndarray, valid: np.ndarray, order=None) -> None:
@@ -320,7 +320,8 @@ def test_peak_memory_grows_far_slower_than_the_36_band_cube(tmp_path):
 
 
 def test_scene_inputs_follow_the_source(tmp_path):
-    from spectropol.workflow import Plan
+    from spectropol.pipeline import inputs as products  # scene_inputs: rule plumbing
+    from spectropol.pipeline.plan import Plan
 
     pub = products.scene_inputs(Plan("published", tmp_path, {}, scenes=["pens"]), "pens")
     assert pub["bg"] == str(tmp_path / "Data" / "bg_pens.tif")

@@ -8,7 +8,7 @@ import scipy.io
 import tifffile
 import xarray as xr
 
-from spectropol.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
+from spectropol.core.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
 from spectropol.io import write_png, write_zarr
 from spectropol.publish import (
     cmf_table,

@@ -11,7 +11,7 @@ import tifffile
 import xarray as xr
 
 from spectropol import products
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.io import published as pub
 
 SHARED = Path(
@@ -63,7 +63,7 @@ def test_discover_rejects_missing_empty_and_bad_names(tmp_path):
 
 
 def test_resolve_plan_published_uses_discovery(tmp_path):
-    from spectropol.workflow import resolve_plan
+    from spectropol.pipeline.plan import resolve_plan
 
     _touch(tmp_path / "Data", "bg_pens.tif", "y_pens.tif")
     plan = resolve_plan({"source": "published", "published_dir": str(tmp_path)})

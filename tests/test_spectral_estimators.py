@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spectropol.constants import CHANNELS, WAVELENGTHS_NM
-from spectropol.errors import InputError
+from spectropol.core.constants import CHANNELS, WAVELENGTHS_NM
+from spectropol.core.errors import InputError
 from spectropol.spectral import estimate, fit_matrix, loo_predict, reconstruct
 from spectropol.spectral import simulate as sm
 from spectropol.spectral.estimators import (

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.spectral import aggregate, de2000, gfc_cosine, gfc_method, patch_metrics, rmse
 from spectropol.spectral.metrics import reflectance_to_lab
 from spectropol.spectral.reference import read_patch_centres, read_reference

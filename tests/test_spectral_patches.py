@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from spectropol.constants import CHANNELS
-from spectropol.errors import InputError
+from spectropol.core.constants import CHANNELS
+from spectropol.core.errors import InputError
 from spectropol.io import write_zarr
 from spectropol.spectral import combine_angles, measure_patches, open_capture
 from spectropol.spectral.patches import measure_capture, window_bounds

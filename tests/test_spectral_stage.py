@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from spectropol.constants import CHANNELS, WAVELENGTHS_NM
-from spectropol.errors import InputError
+from spectropol.core.constants import CHANNELS, WAVELENGTHS_NM
+from spectropol.core.errors import InputError
 from spectropol.io import read_zarr, write_zarr
 from spectropol.spectral import (
     calibrate_chart,
@@ -150,8 +150,8 @@ def test_patches_outside_the_cube_are_input_errors(session, tmp_path):
 
 
 def test_rule_inputs_follow_the_plan(tmp_path):
-    from spectropol.spectral.workflow_io import chart_inputs, chart_truth, spectral_settings
-    from spectropol.workflow import Plan
+    from spectropol.pipeline.inputs import chart_inputs, chart_truth, spectral_settings
+    from spectropol.pipeline.plan import Plan
 
     plan = Plan("raw", tmp_path, {"left": "y", "right": "bg"})
     per_cam = chart_inputs(plan, "train", fused=False)

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.stereo import (
     Board,
     StereoParams,
@@ -19,7 +19,7 @@ from spectropol.stereo import (
     rectify_points,
 )
 from spectropol.stereo.board import canonical_order
-from spectropol.stereo.simulate import (
+from spectropol.synth.stereo_toy import (
     board_poses,
     board_world_points,
     make_rig,

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from spectropol.constants import ANGLES_DEG, CHANNELS, COLOURS
+from spectropol.core.constants import ANGLES_DEG, CHANNELS, COLOURS
 from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
 from spectropol.stereo.fuse import inner_rectangle
 from spectropol.stereo.rectify import rectify_maps
-from spectropol.stereo.simulate import layered_pair, make_rig, relative_pose, texture
+from spectropol.synth.stereo_toy import layered_pair, make_rig, relative_pose, texture
 
 SHAPE = (256, 320)
 D_TRUE = 37

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from spectropol.constants import ANGLES_DEG, COLOURS
-from spectropol.layouts import get_layout, mosaic
+from spectropol.core.constants import ANGLES_DEG, COLOURS
+from spectropol.core.layouts import get_layout, mosaic
 from spectropol.synth import make_capture, make_rig, render_capture
 from spectropol.synth.captures import flip_pairs
 from spectropol.synth.materials import library

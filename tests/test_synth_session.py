@@ -13,9 +13,10 @@ import pytest
 import xarray as xr
 import yaml
 
-from spectropol.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
-from spectropol.errors import InputError
+from spectropol.core.constants import CAMERAS, CHANNELS, WAVELENGTHS_NM
+from spectropol.core.errors import InputError
 from spectropol.io import load_rig, read_raw_frame, read_zarr, scan_session
+from spectropol.pipeline.plan import SYNTHETIC_RAW, resolve_plan
 from spectropol.synth import (
     merge_checkerboard_truth,
     rig_config,
@@ -26,7 +27,6 @@ from spectropol.synth import (
     simulate_session,
 )
 from spectropol.synth.truth import truth_reflectance
-from spectropol.workflow import SYNTHETIC_RAW, resolve_plan
 
 CFG = {"size": "small", "seed": 11, "n_scenes": 4}
 SAMPLE = Path(__file__).resolve().parents[1].parent / "shared" / "sample-session"

@@ -1,9 +1,12 @@
 """spectropol: snapshot spectropolarimetric imaging with two CPFA cameras.
 
-Each stage is a module that takes and returns labelled xarray objects:
-``layouts``/``demosaic`` (mosaic geometry, interpolation), ``flatfield``, ``stereo``,
-``spectral``, ``polarimetry``, ``colour``, ``io`` (readers and atomic writers) and
-``synth`` (the physically based synthetic rig).
+Layers, each importing only the ones before it (docs/ARCHITECTURE.md)::
+
+    core -> io -> preprocess -> stereo -> spectral -> products -> publish
+    synth (uses core and io; every simulator)     pipeline (the Snakemake rules' plumbing)
+
+Each stage takes and returns labelled xarray objects.  Old module paths (``spectropol.demosaic``,
+``spectropol.flatfield``, ``spectropol.workflow``, ..) still import (``spectropol._compat``).
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -12,5 +15,9 @@ try:
     __version__ = version("spectropol")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
+
+from . import _compat
+
+_compat.install()
 
 __all__ = ["__version__"]

@@ -1,20 +1,21 @@
 # Shared definitions: config validation, the run's plan, wildcard constraints, input functions.
-import os
-
+# Every path comes from spectropol.io.paths (RESULTS: the results tree; PLAN.raw: the raw session).
 from snakemake.utils import validate
 
-from spectropol.workflow import SYNTHETIC_RAW, SYNTHETIC_TRUTH, resolve_plan
-from spectropol.resources import ResourceModel
+from spectropol.core.constants import CAMERAS
+from spectropol.io.paths import CAPTURE_KINDS, RESULTS
+from spectropol.pipeline.plan import resolve_plan
+from spectropol.pipeline.resources import ResourceModel
 
 validate(config, "../schemas/config.schema.yaml")
 
 PLAN = resolve_plan(config)
-CAMERAS = ["bg", "y"]
+CAMERAS = list(CAMERAS)
 
 
 wildcard_constraints:
-    camera="bg|y",
-    kind="charts|scenes",
+    camera="|".join(CAMERAS),
+    kind="|".join(CAPTURE_KINDS),
     name="[A-Za-z0-9][A-Za-z0-9_]*",
     scene="[A-Za-z0-9][A-Za-z0-9_]*",
     chart="[A-Za-z0-9][A-Za-z0-9_]*",
@@ -23,13 +24,6 @@ wildcard_constraints:
 def raw_frame(wildcards):
     """Raw frame of one capture and camera."""
     return PLAN.frame(wildcards.kind, wildcards.name, wildcards.camera)
-
-
-def output_root(path, levels):
-    """The folder ``levels`` above output ``path`` (e.g. the synthetic raw or truth root)."""
-    for _ in range(levels):
-        path = os.path.dirname(path)
-    return path
 
 
 # Job resources from measured peak RSS and run time, scaled to this run's frame size.
@@ -55,31 +49,28 @@ def demosaic_params():
     }
 
 
-RELEASE = "results/release"
-CALIBRATION = "results/calibration"
+RELEASE = str(RESULTS.release)
+CALIBRATION = str(RESULTS.calibration)
 
 
 def release_calibration():
     """Calibration files copied into the release, by name inside calibration/."""
     if PLAN.source == "published":
         return {}
-    files = {
-        "stereo.json": f"{CALIBRATION}/stereo.json",
-        "stereo_errors.png": f"{CALIBRATION}/stereo_errors.png",
-    }
+    paths = [RESULTS.stereo_json, RESULTS.stereo_errors]
     train = config.get("spectral", {}).get("train_chart", "train")
-    for name in ("M.csv", "metrics.csv", f"patches_{train}.csv"):
-        files[f"spectral/{name}"] = f"{CALIBRATION}/spectral/{name}"
-    for cam in CAMERAS:
-        files[f"flatfield/{cam}.zarr"] = f"{CALIBRATION}/flatfield/{cam}.zarr"
-    return files
+    paths += [
+        RESULTS.spectral / n for n in ("M.csv", "metrics.csv", f"patches_{train}.csv")
+    ]
+    paths += [RESULTS.flatfield(cam) for cam in CAMERAS]
+    return {p.relative_to(RESULTS.calibration).as_posix(): str(p) for p in paths}
 
 
 def release_fused():
     """Fused scene cubes exported in the published layout (not in published mode)."""
     if PLAN.source == "published":
         return {}
-    return {s: f"results/cubes/scenes/{s}.zarr" for s in PLAN.scenes}
+    return {s: str(RESULTS.fused("scenes", s)) for s in PLAN.scenes}
 
 
 # Stage files append the outputs their targets build.

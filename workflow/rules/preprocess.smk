@@ -5,7 +5,7 @@ rule master_dark:
     input:
         frames=lambda wc: PLAN.dark[wc.camera],
     output:
-        directory("results/calibration/flatfield/{camera}_dark.zarr"),
+        directory(str(RESULTS.flatfield_dark("{camera}"))),
     log:
         "results/logs/master_dark/{camera}.log",
     benchmark:
@@ -25,9 +25,9 @@ rule master_dark:
 rule master_white:
     input:
         frames=lambda wc: PLAN.white[wc.camera],
-        dark="results/calibration/flatfield/{camera}_dark.zarr",
+        dark=str(RESULTS.flatfield_dark("{camera}")),
     output:
-        directory("results/calibration/flatfield/{camera}.zarr"),
+        directory(str(RESULTS.flatfield("{camera}"))),
     log:
         "results/logs/master_white/{camera}.log",
     benchmark:
@@ -48,9 +48,9 @@ rule master_white:
 rule preprocess_capture:
     input:
         raw=raw_frame,
-        master="results/calibration/flatfield/{camera}.zarr",
+        master=str(RESULTS.flatfield("{camera}")),
     output:
-        directory("results/cubes/{kind}/{name}/{camera}.zarr"),
+        directory(str(RESULTS.cube("{kind}", "{name}", "{camera}"))),
     log:
         "results/logs/preprocess_capture/{kind}/{name}/{camera}.log",
     benchmark:
@@ -68,6 +68,4 @@ rule preprocess_capture:
 
 
 if PLAN.source != "published":
-    CALIBRATE_TARGETS += expand(
-        "results/calibration/flatfield/{camera}.zarr", camera=CAMERAS
-    )
+    CALIBRATE_TARGETS += [str(RESULTS.flatfield(cam)) for cam in CAMERAS]

@@ -1,37 +1,39 @@
 # products stage: Stokes, DoLP/AoLP, reflectance and colour per scene (raw/synthetic: from the
 # fused cube and M; published: from the database's Data/ TIFFs and Misc/ files).
-from spectropol.products import product_paths, scene_inputs
+from spectropol.io.paths import product_paths
+from spectropol.pipeline.inputs import scene_inputs
 
-PRODUCTS = "results/products"
+PRODUCTS = str(RESULTS.products)
+SCENE_FILES = product_paths("{scene}", PRODUCTS)  # output patterns, keyed by product
 
 
 rule scene_products:
     input:
         unpack(lambda wc: scene_inputs(PLAN, wc.scene)),
     output:
-        stokes=directory(f"{PRODUCTS}/{{scene}}/stokes.zarr"),
-        reflectance=directory(f"{PRODUCTS}/{{scene}}/reflectance.zarr"),
+        stokes=directory(SCENE_FILES["stokes"]),
+        reflectance=directory(SCENE_FILES["reflectance"]),
         srgb=report(
-            f"{PRODUCTS}/{{scene}}/srgb.png",
+            SCENE_FILES["srgb"],
             caption="../report/scene.rst",
             category="Scenes",
             subcategory="{scene}",
         ),
-        srgb_unpolarized=f"{PRODUCTS}/{{scene}}/srgb_unpolarized.png",
+        srgb_unpolarized=SCENE_FILES["srgb_unpolarized"],
         dolp=report(
-            f"{PRODUCTS}/{{scene}}/dolp.png",
+            SCENE_FILES["dolp"],
             caption="../report/scene.rst",
             category="Scenes",
             subcategory="{scene}",
         ),
         aolp=report(
-            f"{PRODUCTS}/{{scene}}/aolp.png",
+            SCENE_FILES["aolp"],
             caption="../report/scene.rst",
             category="Scenes",
             subcategory="{scene}",
         ),
         preview=report(
-            f"{PRODUCTS}/{{scene}}/preview.png",
+            SCENE_FILES["preview"],
             caption="../report/scene.rst",
             category="Scenes",
             subcategory="{scene}",

@@ -3,10 +3,10 @@
 
 rule flatfield_figure:
     input:
-        "results/calibration/flatfield/{camera}.zarr",
+        str(RESULTS.flatfield("{camera}")),
     output:
         report(
-            "results/calibration/flatfield/{camera}.png",
+            str(RESULTS.flatfield_figure("{camera}")),
             caption="../report/flatfield.rst",
             category="Flat-field masters",
         ),

@@ -1,28 +1,36 @@
 # simulate stage: the synthetic rig writes a raw session (contract layout) and its truth, one job
 # per piece: rig facts, dark and white frames per camera, checkerboard view, chart, scene.
 # params hold only the config a piece depends on (rig_config, frame counts of the flats), never
-# the scene list, so adding a scene simulates that scene alone.
-from spectropol.synth import rig_config
+# the scene list, so adding a scene simulates that scene alone.  Paths: spectropol.io.paths.
+from pathlib import Path
+
+from spectropol.io.paths import RawLayout
 
 SIMULATE_OUTPUTS = []
 
 if PLAN.source == "synthetic":
+    from spectropol.synth import rig_config
+
     SIM_RIG = rig_config(config.get("synthetic", {}))
+    RAW = RESULTS.synthetic_raw
+    TRUTH = RESULTS.synthetic_truth
     SIMULATE_OUTPUTS = (
         PLAN.raw_frames()
         + [PLAN.reference(c) for c in PLAN.charts]
         + [PLAN.patches(c) for c in PLAN.charts]
-        + [f"{SYNTHETIC_RAW}/rig.yaml", f"{SYNTHETIC_TRUTH}/checkerboard.json"]
-        + [f"{SYNTHETIC_TRUTH}/{n}" for n in ("rig.json", "rig.zarr")]
-        + [f"{SYNTHETIC_TRUTH}/charts/{c}.zarr" for c in PLAN.charts]
-        + [f"{SYNTHETIC_TRUTH}/scenes/{s}.zarr" for s in PLAN.scenes]
+        + [
+            str(p)
+            for p in (RAW.rig, TRUTH.checkerboard, TRUTH.rig_json, TRUTH.rig_zarr)
+        ]
+        + [str(TRUTH.capture("charts", c)) for c in PLAN.charts]
+        + [str(TRUTH.capture("scenes", s)) for s in PLAN.scenes]
     )
 
     rule simulate_rig:
         output:
-            rig=f"{SYNTHETIC_RAW}/rig.yaml",
-            json=f"{SYNTHETIC_TRUTH}/rig.json",
-            zarr=directory(f"{SYNTHETIC_TRUTH}/rig.zarr"),
+            rig=str(RAW.rig),
+            json=str(TRUTH.rig_json),
+            zarr=directory(str(TRUTH.rig_zarr)),
         log:
             "results/logs/simulate_rig.log",
         benchmark:
@@ -34,8 +42,8 @@ if PLAN.source == "synthetic":
             mem_mb=lambda wc: mem_mb("simulate_rig"),
             runtime=lambda wc: runtime_min("simulate_rig"),
         params:
-            raw_dir=lambda wc, output: output_root(output.rig, 1),
-            truth_dir=lambda wc, output: output_root(output.json, 1),
+            raw_dir=str(RAW.root),
+            truth_dir=str(TRUTH.root),
             synthetic=SIM_RIG,
         script:
             "../scripts/simulate_rig.py"
@@ -48,7 +56,7 @@ if PLAN.source == "synthetic":
                 f"simulate_{FLAT}"
             output:
                 [
-                    f"{SYNTHETIC_RAW}/{FLAT}/{{camera}}/{os.path.basename(p)}"
+                    str(RAW.flat(FLAT, "{camera}", Path(p).stem))
                     for p in FLAT_FRAMES[CAMERAS[0]]
                 ],
             log:
@@ -62,7 +70,7 @@ if PLAN.source == "synthetic":
                 mem_mb=mem_mb(f"simulate_{FLAT}"),
                 runtime=runtime_min(f"simulate_{FLAT}"),
             params:
-                raw_dir=lambda wc, output: output_root(output[0], 3),
+                raw_dir=str(RAW.root),
                 kind=FLAT,
                 synthetic=dict(SIM_RIG, **{f"n_{FLAT}": len(FLAT_FRAMES[CAMERAS[0]])}),
             script:
@@ -70,11 +78,8 @@ if PLAN.source == "synthetic":
 
     rule simulate_checkerboard:
         output:
-            frames=expand(
-                f"{SYNTHETIC_RAW}/checkerboard/{{camera}}/{{{{view}}}}.tif",
-                camera=CAMERAS,
-            ),
-            truth=f"{SYNTHETIC_TRUTH}/checkerboard/{{view}}.json",
+            frames=[str(RAW.frame("checkerboard", "{view}", cam)) for cam in CAMERAS],
+            truth=str(TRUTH.checkerboard_view("{view}")),
         log:
             "results/logs/simulate_checkerboard/{view}.log",
         benchmark:
@@ -88,19 +93,17 @@ if PLAN.source == "synthetic":
             mem_mb=lambda wc: mem_mb("simulate_checkerboard"),
             runtime=lambda wc: runtime_min("simulate_checkerboard"),
         params:
-            raw_dir=lambda wc, output: output_root(output.frames[0], 3),
-            truth_dir=lambda wc, output: output_root(output.truth, 2),
+            raw_dir=str(RAW.root),
+            truth_dir=str(TRUTH.root),
             synthetic=SIM_RIG,
         script:
             "../scripts/simulate_checkerboard.py"
 
     rule simulate_checkerboard_truth:
         input:
-            expand(
-                f"{SYNTHETIC_TRUTH}/checkerboard/{{view}}.json", view=PLAN.checkerboard
-            ),
+            [str(TRUTH.checkerboard_view(v)) for v in PLAN.checkerboard],
         output:
-            f"{SYNTHETIC_TRUTH}/checkerboard.json",
+            str(TRUTH.checkerboard),
         log:
             "results/logs/simulate_checkerboard_truth.log",
         benchmark:
@@ -116,7 +119,7 @@ if PLAN.source == "synthetic":
 
     # charts and scenes: one rule each (a chart also writes reference.csv and patches.csv)
     for KIND, TABLES in (
-        ("charts", ["reference.csv", "patches.csv"]),
+        ("charts", [RawLayout.reference, RawLayout.patches]),
         ("scenes", []),
     ):
 
@@ -124,12 +127,9 @@ if PLAN.source == "synthetic":
             name:
                 f"simulate_{KIND[:-1]}"
             output:
-                expand(
-                    f"{SYNTHETIC_RAW}/{KIND}/{{{{name}}}}/{{camera}}.tif",
-                    camera=CAMERAS,
-                ),
-                [f"{SYNTHETIC_RAW}/{KIND}/{{name}}/{t}" for t in TABLES],
-                truth=directory(f"{SYNTHETIC_TRUTH}/{KIND}/{{name}}.zarr"),
+                [str(RAW.frame(KIND, "{name}", cam)) for cam in CAMERAS],
+                [str(TABLE(RAW, "{name}")) for TABLE in TABLES],
+                truth=directory(str(TRUTH.capture(KIND, "{name}"))),
             log:
                 f"results/logs/simulate_{KIND[:-1]}/{{name}}.log",
             benchmark:
@@ -141,8 +141,8 @@ if PLAN.source == "synthetic":
                 mem_mb=mem_mb(f"simulate_{KIND[:-1]}"),
                 runtime=runtime_min(f"simulate_{KIND[:-1]}"),
             params:
-                raw_dir=lambda wc, output: output_root(output[0], 3),
-                truth_dir=lambda wc, output: output_root(output.truth, 2),
+                raw_dir=str(RAW.root),
+                truth_dir=str(TRUTH.root),
                 kind=KIND,
                 synthetic=SIM_RIG,
             script:

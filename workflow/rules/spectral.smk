@@ -1,7 +1,7 @@
 # spectral stage: M (36 x 6) from the training chart; evaluation on the test chart and by LOO.
-from spectropol.spectral.workflow_io import chart_inputs, spectral_settings
+from spectropol.pipeline.inputs import chart_inputs, spectral_settings
 
-SPECTRAL = "results/calibration/spectral"
+SPECTRAL = str(RESULTS.spectral)
 TRAIN_CHART = config.get("spectral", {}).get("train_chart", "train")
 TEST_CHART = config.get("spectral", {}).get("test_chart", "test")
 SPECTRAL_FUSED = rules.has("fuse_capture")

@@ -1,5 +1,5 @@
 # stereo stage: checkerboard calibration, then one fused 24-channel cube per capture.
-STEREO_JSON = "results/calibration/stereo.json"
+STEREO_JSON = str(RESULTS.stereo_json)
 
 
 rule stereo_calibration:
@@ -9,11 +9,11 @@ rule stereo_calibration:
             for cam in CAMERAS
             for v in PLAN.checkerboard
         ],
-        flatfield=expand("results/calibration/flatfield/{camera}.zarr", camera=CAMERAS),
+        flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
     output:
         json=STEREO_JSON,
         figure=report(
-            "results/calibration/stereo_errors.png",
+            str(RESULTS.stereo_errors),
             caption="../report/stereo_errors.rst",
             category="Stereo calibration",
         ),
@@ -42,12 +42,12 @@ rule stereo_calibration:
 
 rule fuse_capture:
     input:
-        cubes=expand("results/cubes/{{kind}}/{{name}}/{camera}.zarr", camera=CAMERAS),
+        cubes=[str(RESULTS.cube("{kind}", "{name}", cam)) for cam in CAMERAS],
         stereo=STEREO_JSON,
     output:
-        cube=directory("results/cubes/{kind}/{name}.zarr"),
+        cube=directory(str(RESULTS.fused("{kind}", "{name}"))),
         preview=report(
-            "results/cubes/{kind}/{name}_disparity.png",
+            str(RESULTS.disparity_preview("{kind}", "{name}")),
             caption="../report/disparity.rst",
             category="Disparity maps",
             subcategory="{kind}",

@@ -1,7 +1,7 @@
 """Rule flatfield_figure: report figure of one camera's flat-field masters."""
 
-from spectropol.figures import flatfield_figure
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
+from spectropol.preprocess.figures import flatfield_figure
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821

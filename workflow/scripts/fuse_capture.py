@@ -3,9 +3,9 @@
 import logging
 
 from spectropol.io import write_zarr
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.stereo.figures import disparity_preview
-from spectropol.stereo.session import check_fused, fuse_files
+from spectropol.stereo.stage import check_fused, fuse_files
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821

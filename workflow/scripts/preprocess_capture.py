@@ -2,9 +2,9 @@
 
 import logging
 
-from spectropol.flatfield import preprocess_frame
 from spectropol.io import read_zarr, write_zarr
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
+from spectropol.preprocess.flatfield import preprocess_frame
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821

@@ -2,8 +2,8 @@
 
 import logging
 
+from spectropol.pipeline.runtime import job_setup
 from spectropol.publish import build_release
-from spectropol.runtime import job_setup
 
 sm = snakemake  # noqa: F821 - injected by Snakemake
 job_setup(snakemake)  # noqa: F821

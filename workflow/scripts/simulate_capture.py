@@ -1,6 +1,6 @@
 """Rules simulate_chart, simulate_scene: one synthetic capture (both frames) and its truth."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.synth import simulate_capture
 
 sm = snakemake  # noqa: F821

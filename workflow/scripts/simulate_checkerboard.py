@@ -1,6 +1,6 @@
 """Rule simulate_checkerboard: one synthetic checkerboard view (both cameras) and its truth."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.synth import simulate_checkerboard
 
 sm = snakemake  # noqa: F821

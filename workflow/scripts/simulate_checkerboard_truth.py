@@ -1,6 +1,6 @@
 """Rule simulate_checkerboard_truth: the per-view checkerboard truth files in one json."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.synth import merge_checkerboard_truth
 
 sm = snakemake  # noqa: F821

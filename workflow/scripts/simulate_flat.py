@@ -1,6 +1,6 @@
 """Rules simulate_dark, simulate_white: one camera's synthetic dark or white frames."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.synth import simulate_flat
 
 sm = snakemake  # noqa: F821

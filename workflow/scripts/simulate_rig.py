@@ -1,6 +1,6 @@
 """Rule simulate_rig: the synthetic rig's facts (raw rig.yaml) and truth (rig.json, rig.zarr)."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.synth import simulate_rig
 
 sm = snakemake  # noqa: F821

@@ -1,6 +1,6 @@
 """Rule spectral_calibration: measure the training chart and fit M (36 x 6)."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.spectral import calibrate_chart
 
 job_setup(snakemake)  # noqa: F821

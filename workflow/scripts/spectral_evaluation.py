@@ -1,6 +1,6 @@
 """Rule spectral_evaluation: every estimator on the test chart and by leave-one-out."""
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.spectral import evaluate_charts
 
 job_setup(snakemake)  # noqa: F821

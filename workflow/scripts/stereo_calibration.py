@@ -3,9 +3,9 @@
 import logging
 
 from spectropol.io import write_json
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.stereo.figures import error_figure
-from spectropol.stereo.session import calibrate_session
+from spectropol.stereo.stage import calibrate_session
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821

@@ -25,8 +25,8 @@ import numpy as np
 import scipy.io
 import tifffile
 
-from ..constants import ANGLES_DEG, CAMERAS, WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import ANGLES_DEG, CAMERAS, WAVELENGTHS_NM
+from ..core.errors import InputError
 
 PUBLISHED_SCENES: tuple[str, ...] = (
     "mini_balls plastic_bottle metallic_bottle candies chart_b chart_r chart_w cisors "

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import tifffile
 
-from ..errors import InputError
-from ..validate import CORRUPT_FIX, frame_header, raise_problems
+from ..core.errors import InputError, raise_problems
+from .validate import CORRUPT_FIX, frame_header
 
 
 def read_raw_frame(
@@ -19,7 +19,7 @@ def read_raw_frame(
 
     Raises InputError naming the file when it is missing, unreadable or truncated, multi-page,
     not 2-D, not uint16, has values >= 2**bit_depth, a size not a multiple of 4, or differs
-    from ``shape``.  The header checks are ``spectropol.validate.frame_header``'s.
+    from ``shape``.  The header checks are ``spectropol.io.validate.frame_header``'s.
     """
     path = Path(path)
     if not path.is_file():

@@ -1,12 +1,8 @@
 """Raw session discovery (the raw-folder contract) and rig facts from ``rig.yaml``.
 
-Layout of a session root::
-
-    rig.yaml                                  left, bit_depth, layout, checkerboard
-    dark/<camera>/*.tif   white/<camera>/*.tif
-    checkerboard/<camera>/<view>.tif          same view names for both cameras
-    charts/<chart>/<camera>.tif               at least train and test, with reference.csv
-    scenes/<scene>/<camera>.tif
+The layout of a session root is ``spectropol.io.paths.RawLayout``'s; at least the train and
+test charts, each with ``reference.csv``.  ``spectropol.io.validate.validate_session`` adds the
+frame header checks.
 """
 
 from __future__ import annotations
@@ -18,16 +14,16 @@ from typing import Any
 
 import yaml
 
-from ..constants import CAMERAS
-from ..errors import InputError
-from ..validate import raise_problems
+from ..core.constants import CAMERAS
+from ..core.errors import InputError, raise_problems
+from .paths import FRAME_SUFFIXES, RawLayout
 
 RIG_KEYS = ("left", "bit_depth", "layout", "checkerboard")
 
 
 def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Rig facts from ``<raw_dir>/rig.yaml``; non-null ``overrides`` (config ``rig:``) win."""
-    path = Path(raw_dir) / "rig.yaml"
+    path = RawLayout(raw_dir).rig
     rig: dict[str, Any] = {}
     if path.is_file():
         try:
@@ -77,9 +73,7 @@ class Session:
 
     def frame(self, kind: str, name: str, camera: str) -> Path:
         """Path of the frame of capture ``kind/name`` for ``camera``."""
-        if kind == "checkerboard":
-            return self.root / "checkerboard" / camera / f"{name}.tif"
-        return self.root / kind / name / f"{camera}.tif"
+        return RawLayout(self.root).frame(kind, name, camera)
 
     def summary(self) -> str:
         """One line per set: what the session holds."""
@@ -99,7 +93,7 @@ def _frames(folder: Path, what: str, problems: list[InputError]) -> list[Path]:
     if not folder.is_dir():
         problems.append(InputError(f"{what} folder is missing", path=folder, fix=README))
         return []
-    frames = sorted(folder.glob("*.tif")) + sorted(folder.glob("*.tiff"))
+    frames = [p for suffix in FRAME_SUFFIXES for p in sorted(folder.glob(f"*{suffix}"))]
     if not frames:
         problems.append(
             InputError(
@@ -111,7 +105,8 @@ def _frames(folder: Path, what: str, problems: list[InputError]) -> list[Path]:
     return frames
 
 
-def _capture_names(folder: Path, what: str, problems: list[InputError]) -> list[str]:
+def _capture_names(layout: RawLayout, what: str, problems: list[InputError]) -> list[str]:
+    folder = layout.kind_dir(what)
     if not folder.is_dir():
         problems.append(InputError(f"{what} folder is missing", path=folder, fix=README))
         return []
@@ -126,11 +121,11 @@ def _capture_names(folder: Path, what: str, problems: list[InputError]) -> list[
         )
     for name in names:
         for cam in CAMERAS:
-            if not (folder / name / f"{cam}.tif").is_file():
+            if not layout.frame(what, name, cam).is_file():
                 problems.append(
                     InputError(
                         f"{what} capture {name!r} has no frame for camera {cam!r}",
-                        path=folder / name / f"{cam}.tif",
+                        path=layout.frame(what, name, cam),
                         fix="each capture needs bg.tif and y.tif",
                     )
                 )
@@ -142,7 +137,7 @@ def collect_session(
 ) -> tuple[Session, list[InputError]]:
     """Discover a raw session; returns it with every missing or inconsistent part found.
 
-    Folders only (no file is opened); ``spectropol.validate`` checks the frames themselves.
+    Folders only (no file is opened); ``spectropol.io.validate`` checks the frames themselves.
     """
     root = Path(raw_dir)
     if not root.is_dir():
@@ -151,11 +146,12 @@ def collect_session(
         ]
     problems: list[InputError] = []
     session = Session(root=root)
+    layout = RawLayout(root)
     for cam in CAMERAS:
-        session.dark[cam] = _frames(root / "dark" / cam, "dark", problems)
-        session.white[cam] = _frames(root / "white" / cam, "white", problems)
+        session.dark[cam] = _frames(layout.flat_dir("dark", cam), "dark", problems)
+        session.white[cam] = _frames(layout.flat_dir("white", cam), "white", problems)
     views = {
-        cam: [p.stem for p in _frames(root / "checkerboard" / cam, "checkerboard", problems)]
+        cam: [p.stem for p in _frames(layout.checkerboard_dir(cam), "checkerboard", problems)]
         for cam in CAMERAS
     }
     if all(views.values()) and sorted(views["bg"]) != sorted(views["y"]):
@@ -163,30 +159,30 @@ def collect_session(
         problems.append(
             InputError(
                 f"checkerboard views differ between cameras: {only} are in one camera only",
-                path=root / "checkerboard",
+                path=layout.kind_dir("checkerboard"),
                 fix="keep the same view names for both cameras",
             )
         )
     session.checkerboard = sorted(set(views["bg"]) & set(views["y"]))
-    session.charts = _capture_names(root / "charts", "charts", problems)
+    session.charts = _capture_names(layout, "charts", problems)
     for chart in required_charts if session.charts else ():  # else reported above
         if chart not in session.charts:
             problems.append(
                 InputError(
                     f"chart {chart!r} is missing (have {session.charts})",
-                    path=root / "charts" / chart,
+                    path=layout.capture_dir("charts", chart),
                     fix="capture it or set spectral.train_chart / spectral.test_chart",
                 )
             )
-        elif not (root / "charts" / chart / "reference.csv").is_file():
+        elif not layout.reference(chart).is_file():
             problems.append(
                 InputError(
                     f"chart {chart!r} has no reference.csv",
-                    path=root / "charts" / chart / "reference.csv",
+                    path=layout.reference(chart),
                     fix="add the spectrometer reflectances (header wavelength_nm,<patch>,...)",
                 )
             )
-    session.scenes = _capture_names(root / "scenes", "scenes", problems)
+    session.scenes = _capture_names(layout, "scenes", problems)
     return session, problems
 
 

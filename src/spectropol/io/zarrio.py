@@ -7,7 +7,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .atomic import atomic_path
 
 COMPLETE_ATTR = "spectropol_complete"

@@ -4,26 +4,24 @@ A *tile source* (``sources``) yields the normalised intensities of ``tile_rows``
 time as (channel, angle, y, x) float32 plus a validity mask: ``FusedCube`` (a fused 24-channel
 cube zarr) or ``spectropol.io.published.PublishedScene`` (the published Data TIFFs).
 
-Modules, one job each: ``settings`` (config ``products:``, recipe, M, paths), ``sources`` (tile
+Modules, one job each: ``settings`` (config ``products:``, recipe, M), ``sources`` (tile
 sources), ``compute`` (Stokes, reflectance, XYZ per tile, block by block), ``stores`` (the zarr
-stores, written tile by tile), ``images`` (DoLP/AoLP colour maps, preview), ``scene`` (one
+stores, written tile by tile), ``images`` (DoLP/AoLP colour maps, preview), ``stage`` (one
 scene end to end: the ``scene_products`` rule).
 """
 
+from ..io.paths import PRODUCT_FILES, product_paths
 from .compute import BLOCK_PIXELS, GEMM_PIXELS, SceneArrays, Tile, iter_tiles
 from .images import aolp_image, colour_map, dolp_image, preview_image, with_colour_bar
-from .scene import build_scene_products, scene_products, write_images
 from .settings import (
     DEFAULT_MIN_S0,
-    PRODUCT_FILES,
     ProductSettings,
     load_matrix,
     make_recipe,
-    product_paths,
     resolve_settings,
-    scene_inputs,
 )
 from .sources import FusedCube, TileSource, row_slices
+from .stage import build_scene_products, scene_products, write_images
 from .stores import SOURCES, STOKES_VARS, TiledZarr
 
 __all__ = [
@@ -50,7 +48,6 @@ __all__ = [
     "product_paths",
     "resolve_settings",
     "row_slices",
-    "scene_inputs",
     "scene_products",
     "with_colour_bar",
     "write_images",

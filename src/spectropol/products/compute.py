@@ -3,7 +3,7 @@
 A tile (``tile_rows`` image rows, one zarr chunk row) is computed in blocks of whole rows of
 about ``BLOCK_PIXELS`` pixels. Each block, while its intensities are in the core's cache, gets:
 
-1. Stokes S0 S1 S2, DoLP, AoLP, U per channel (``spectropol.polarimetry``, in place) with the
+1. Stokes S0 S1 S2, DoLP, AoLP, U per channel (``products.polarimetry``, in place) with the
    noise floor ``min_s0``; pixels outside ``valid`` are NaN in every float product.
 2. Reflectance r = M S0 and r' = M U: float32 (36 x 6) matrix products of ``GEMM_PIXELS``
    pixels (single-threaded BLAS) into the tile's reflectance buffer.
@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from ..colour import ColourRecipe
-from ..constants import CHANNELS, WAVELENGTHS_NM
-from ..errors import InputError
-from ..polarimetry import Stokes, stokes_from_angles
+from ..core.constants import CHANNELS, WAVELENGTHS_NM
+from ..core.errors import InputError
+from .colour import ColourRecipe
+from .polarimetry import Stokes, stokes_from_angles
 from .settings import ProductSettings
 from .sources import TileSource, row_slices
 

@@ -13,8 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..constants import WAVELENGTHS_NM
-from ..polarimetry import AOLP_RANGE_DEG
+from ..core.constants import WAVELENGTHS_NM
+from .polarimetry import AOLP_RANGE_DEG
 
 
 @lru_cache(maxsize=4)

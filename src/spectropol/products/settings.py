@@ -1,4 +1,4 @@
-"""Config ``products:`` resolved per source, the colour recipe and M, and the per-scene paths."""
+"""Config ``products:`` resolved per source, the colour recipe and M."""
 
 from __future__ import annotations
 
@@ -11,23 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from ..colour import ColourRecipe, cmfs, published_recipe, standard_recipe
-from ..constants import CAMERAS, WAVELENGTHS_NM
-from ..errors import InputError
-from ..polarimetry import INTENSITY_MODES
+from ..core.constants import WAVELENGTHS_NM
+from ..core.errors import InputError
+from .colour import ColourRecipe, cmfs, published_recipe, standard_recipe
+from .polarimetry import INTENSITY_MODES
 
 log = logging.getLogger(__name__)
-
-PRODUCT_FILES: dict[str, str] = {
-    "stokes": "stokes.zarr",
-    "reflectance": "reflectance.zarr",
-    "srgb": "srgb.png",
-    "srgb_unpolarized": "srgb_unpolarized.png",
-    "dolp": "dolp.png",
-    "aolp": "aolp.png",
-    "preview": "preview.png",
-}
-"""The files of ``results/products/<scene>/``, keyed by product."""
 
 READ_NOISE_FULL_SCALE: float = 1.05 / 4095
 """Read noise of one raw sample, full-scale units: 1.05 DN of a 12-bit IMX250MYR (temporal std
@@ -118,26 +107,6 @@ def resolve_settings(
             fitted,
         )
     return settings
-
-
-def product_paths(scene: str, root: str | Path = "results/products") -> dict[str, str]:
-    """Output paths of one scene's products, keyed as in ``PRODUCT_FILES``."""
-    return {key: str(Path(root) / scene / name) for key, name in PRODUCT_FILES.items()}
-
-
-def scene_inputs(plan: Any, scene: str) -> dict[str, str]:
-    """Inputs of rule ``scene_products`` for ``scene`` of a ``spectropol.workflow.Plan``:
-    the published pair + Misc files in published mode, else the fused cube and M.csv."""
-    plan.check_name("scenes", scene)
-    if plan.source == "published":
-        from ..io.published import data_path, misc_paths
-
-        inputs = {cam: str(data_path(plan.raw_dir, cam, scene)) for cam in CAMERAS}
-        return inputs | {k: str(v) for k, v in misc_paths(plan.raw_dir).items()}
-    return {
-        "cube": f"results/cubes/scenes/{scene}.zarr",
-        "matrix": "results/calibration/spectral/M.csv",
-    }
 
 
 def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) -> ColourRecipe:

@@ -7,8 +7,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..constants import ANGLES_DEG, CHANNELS
-from ..errors import InputError
+from ..core.constants import ANGLES_DEG, CHANNELS
+from ..core.errors import InputError
 from ..io import read_zarr
 
 

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..constants import CHANNELS, WAVELENGTHS_NM
+from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..io.zarrio import COMPLETE_ATTR
-from ..polarimetry import AOLP_RANGE_DEG
 from .compute import Tile
+from .polarimetry import AOLP_RANGE_DEG
 
 STOKES_VARS: tuple[str, ...] = ("S0", "S1", "S2", "DoLP", "AoLP", "U")
 SOURCES: tuple[str, ...] = ("I", "U")

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..constants import CHANNELS
-from ..errors import InputError
+from ..core.constants import CHANNELS
+from ..core.errors import InputError
 from .patches import Capture, measure_capture, open_capture
 from .positions import is_fused, locate_patches
 from .reference import read_patch_centres

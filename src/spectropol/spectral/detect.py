@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 
 
 class DetectionError(InputError):

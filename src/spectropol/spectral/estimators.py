@@ -51,8 +51,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from ..constants import CHANNELS, WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import CHANNELS, WAVELENGTHS_NM
+from ..core.errors import InputError
 
 METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener")
 """Estimators selectable as ``spectral.method``."""

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..constants import CHANNELS
+from ..core.constants import CHANNELS
 from .chart import usable
 from .estimators import METHODS, estimate, loo_predict
 from .metrics import METRICS, aggregate, patch_metrics

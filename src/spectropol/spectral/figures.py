@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from ..constants import WAVELENGTHS_NM  # noqa: E402
+from ..core.constants import WAVELENGTHS_NM  # noqa: E402
 from ..io import write_png  # noqa: E402
 from .evaluate import Prediction  # noqa: E402
 from .positions import grid_shape  # noqa: E402

@@ -22,7 +22,7 @@ import colour
 import numpy as np
 import pandas as pd
 
-from ..constants import WAVELENGTHS_NM
+from ..core.constants import WAVELENGTHS_NM
 
 METRICS: tuple[str, ...] = ("rmse", "gfc", "gfc_cosine", "de2000")
 STATISTICS: tuple[str, ...] = ("mean", "median", "p95")

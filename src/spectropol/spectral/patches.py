@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from ..constants import ANGLES_DEG, CHANNELS
-from ..errors import InputError
+from ..core.constants import ANGLES_DEG, CHANNELS
+from ..core.errors import InputError
 from ..io import read_zarr
 
 LOG = logging.getLogger(__name__)

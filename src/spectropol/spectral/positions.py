@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..io import read_zarr
 from .detect import DetectionError, detect_grid
 from .patches import Capture, grey_image, measure_capture

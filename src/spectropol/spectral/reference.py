@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..constants import WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import WAVELENGTHS_NM
+from ..core.errors import InputError
 
 
 def resample_reflectance(

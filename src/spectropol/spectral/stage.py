@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..constants import CHANNELS, WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import CHANNELS, WAVELENGTHS_NM
+from ..core.errors import InputError
 from ..io import read_zarr, write_csv, write_zarr
 from .chart import measure_chart, read_patch_table, usable
 from .estimators import DEFAULT_METHOD, fit_matrix, resolve_method

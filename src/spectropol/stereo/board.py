@@ -23,39 +23,18 @@ Rule 2 is unambiguous whenever one board dimension is odd and the other even (e.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
+from ..core.rig import Board
 
 REFINE_SIGMA_PX = 1.5
 """Gaussian blur (px) applied before the final sub-pixel corner refinement."""
 OUTLIER_PX = 4.0
 """A corner farther than this from the board homography is re-seeded (then the view dropped)."""
-
-
-@dataclass(frozen=True)
-class Board:
-    """A planar checkerboard: inner-corner counts and square size (mm)."""
-
-    columns: int
-    rows: int
-    square_mm: float
-
-    @property
-    def size(self) -> tuple[int, int]:
-        """OpenCV pattern size (columns, rows)."""
-        return (self.columns, self.rows)
-
-    def object_points(self) -> np.ndarray:
-        """Corner positions on the board plane, (N, 3) float32, mm."""
-        grid = np.mgrid[0 : self.columns, 0 : self.rows].T.reshape(-1, 2)
-        pts = np.zeros((self.columns * self.rows, 3), np.float32)
-        pts[:, :2] = grid * self.square_mm
-        return pts
 
 
 def board_from_rig(rig: Mapping[str, Any]) -> Board:

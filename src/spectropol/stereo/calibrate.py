@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .board import Board, find_corners
 from .params import StereoParams, from_rig
 

@@ -25,8 +25,8 @@ import cv2
 import numpy as np
 import xarray as xr
 
-from ..constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
-from ..errors import InputError
+from ..core.constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
+from ..core.errors import InputError
 from .disparity import DEFAULT_METHOD, disparity
 from .params import StereoParams, load_params
 from .rectify import rectify, rectify_maps, remap, search_range

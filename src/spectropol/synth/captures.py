@@ -24,16 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from . import textures as tx
 from .geometry import Box, Cylinder, Primitive, Rect, Sphere, rotation
 from .materials import BLUES, WARMS, charts, library
 from .optics import project
-from .plan import SCENE_KINDS
+from .plan import BOARD, SCENE_KINDS
 from .rig import WHITE_TARGET_MM, Rig, stable_seed
 
 KINDS: tuple[str, ...] = ("checkerboard", "charts", "scenes", "dark", "white")
-BOARD = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_mm": 22.0}
 CHART_SHEEN = (0.01, 1.0)
 """Charts' (specular weight, roughness): matte.  The reference spectra are 45/0 radiance
 factors, the lamps' geometry here, so they already hold the surface scatter."""

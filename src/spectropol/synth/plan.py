@@ -1,9 +1,35 @@
-"""What a synthetic session holds, known before it is simulated (for the workflow DAG)."""
+"""What a synthetic session holds, known before it is simulated (for the workflow DAG).
+
+Also the synthetic rig's facts (``RIG_FACTS``: bit depth, mosaic layout, checkerboard; the
+``rig.yaml`` the simulator writes) and the one definition of its checkerboard (``BOARD``).
+Light on purpose: the workflow plan imports it without the renderer.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
+
+from ..core.errors import InputError
+
+BOARD: dict[str, float] = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_mm": 22.0}
+"""The synthetic checkerboard: inner corners, square size (mm), white border (mm)."""
+
+BIT_DEPTH: int = 12
+"""ADC bit depth of the synthetic cameras."""
+
+LAYOUT: str = "IMX250MYR"
+"""Mosaic layout of the synthetic cameras (``spectropol.core.layouts``)."""
+
+RIG_FACTS: dict[str, Any] = {
+    "bit_depth": BIT_DEPTH,
+    "layout": LAYOUT,
+    "checkerboard": {k: BOARD[k] for k in ("columns", "rows", "square_mm")},
+}
+"""The synthetic session's rig facts (``rig.yaml`` without ``left``)."""
+
+FLATS: dict[str, str] = {"dark": "d", "white": "w"}
+"""Flat-field frame kinds and the prefix of their frame names (``d00``, ``w00``, ..)."""
 
 SIZES: dict[str, tuple[int, int]] = {"full": (2048, 2448), "small": (512, 612)}
 """Frame size (rows, columns) per ``synthetic.size``."""
@@ -32,3 +58,11 @@ def session_plan(cfg: Mapping[str, Any]) -> dict[str, Any]:
         "charts": ["train", "test"],
         "scenes": scene_names(cfg),
     }
+
+
+def flat_names(kind: str, cfg: Mapping[str, Any] | None) -> list[str]:
+    """Frame names (``d00``.. or ``w00``..) of the dark or white frames of config ``cfg``."""
+    if kind not in FLATS:
+        raise InputError(f"unknown flat-field kind {kind!r}", fix=f"use one of {list(FLATS)}")
+    n = session_plan(cfg or {})[f"n_{kind}"]
+    return [f"{FLATS[kind]}{i:02d}" for i in range(n)]

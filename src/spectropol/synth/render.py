@@ -21,7 +21,7 @@ from functools import cached_property
 import cv2
 import numpy as np
 
-from ..layouts import get_layout
+from ..core.layouts import get_layout
 from .captures import Capture
 from .geometry import Primitive, dot, matvec
 from .optics import camera_rays, project, vignetting

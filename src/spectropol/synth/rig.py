@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from ..constants import CAMERAS, COLOURS, WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import CAMERAS, COLOURS, WAVELENGTHS_NM
+from ..core.errors import InputError
 from .geometry import rotation
-from .plan import SIZES
+from .plan import BIT_DEPTH, LAYOUT, SIZES
 from .spectra import (
     CAMERA_FILTERS,
     FINE_NM,
@@ -55,7 +55,7 @@ DEFAULTS: dict[str, Any] = {
 class Sensor:
     """Radiometric constants of one camera (12-bit ADC)."""
 
-    bit_depth: int = 12
+    bit_depth: int = BIT_DEPTH
     full_well_e: float = 10500.0
     gain_e_per_dn: float = 10500.0 / (4095 - 60)
     read_noise_e: float = 2.4
@@ -137,8 +137,8 @@ class Rig:
     supersample: int
     pixel_um: float
     pixel_aperture_sigma_px: float = 0.4
-    bit_depth: int = 12
-    layout: str = "IMX250MYR"
+    bit_depth: int = BIT_DEPTH
+    layout: str = LAYOUT
     wavelengths_nm: np.ndarray = field(default_factory=lambda: WAVELENGTHS_NM.copy())
     fine_nm: np.ndarray = field(default_factory=lambda: FINE_NM.copy())
 

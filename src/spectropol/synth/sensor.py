@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import ANGLES_DEG, COLOURS
-from ..layouts import Layout
+from ..core.constants import ANGLES_DEG, COLOURS
+from ..core.layouts import Layout
 from .rig import Camera
 
 

@@ -32,13 +32,14 @@ import pandas as pd
 import tifffile
 import yaml
 
-from ..constants import CAMERAS, WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import CAMERAS, WAVELENGTHS_NM
+from ..core.errors import InputError
 from ..io import atomic_path, write_csv, write_json, write_text, write_zarr
-from .captures import BOARD, make_capture
+from ..io.paths import RawLayout, TruthLayout
+from .captures import make_capture
 from .materials import library
 from .optics import project
-from .plan import session_plan
+from .plan import BOARD, RIG_FACTS, flat_names, session_plan
 from .render import frame_from_planes, render_stokes
 from .rig import DEFAULTS, Rig, make_rig, resolve_config
 from .spectra import FINE_NM
@@ -48,9 +49,6 @@ log = logging.getLogger(__name__)
 
 MP_START = "forkserver"
 """Start method of the worker processes of ``simulate_session``."""
-
-FLATS: dict[str, str] = {"dark": "d", "white": "w"}
-"""Flat-field frame kinds and the prefix of their frame names (``d00``, ``w00``, ..)."""
 
 CAPTURES: tuple[str, ...] = ("charts", "scenes")
 """Capture kinds with two frames and a truth store."""
@@ -66,14 +64,6 @@ def rig_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
     return {key: resolved[key] for key in DEFAULTS}
 
 
-def flat_names(kind: str, cfg: Mapping[str, Any] | None) -> list[str]:
-    """Frame names (``d00``.. or ``w00``..) of the dark or white frames of config ``cfg``."""
-    if kind not in FLATS:
-        raise InputError(f"unknown flat-field kind {kind!r}", fix=f"use one of {list(FLATS)}")
-    n = session_plan(cfg or {})[f"n_{kind}"]
-    return [f"{FLATS[kind]}{i:02d}" for i in range(n)]
-
-
 def write_frame(path: str | Path, raw: np.ndarray) -> None:
     """Write one raw mosaic as an uncompressed single-page uint16 TIFF, atomically."""
     with atomic_path(path) as tmp:
@@ -85,11 +75,7 @@ def _rig_yaml(rig: Rig) -> str:
         "left": rig.left,
         "bit_depth": rig.bit_depth,
         "layout": rig.layout,
-        "checkerboard": {
-            "columns": BOARD["columns"],
-            "rows": BOARD["rows"],
-            "square_mm": float(BOARD["square_mm"]),
-        },
+        "checkerboard": dict(RIG_FACTS["checkerboard"]),
         "source": "spectropol.synth (simulated)",
         "size": rig.size,
         "seed": rig.seed,
@@ -110,9 +96,10 @@ def _chart_tables(rig: Rig, info: dict[str, Any]) -> tuple[pd.DataFrame, pd.Data
 def simulate_rig(raw_dir: str | Path, truth_dir: str | Path, cfg: Mapping[str, Any] | None) -> None:
     """Rig facts ``raw_dir/rig.yaml`` and rig truth ``truth_dir/rig.json``, ``rig.zarr``."""
     rig = make_rig(cfg)
-    write_json(Path(truth_dir) / "rig.json", rig_json(rig))
-    write_zarr(rig_dataset(rig), Path(truth_dir) / "rig.zarr")
-    write_text(Path(raw_dir) / "rig.yaml", _rig_yaml(rig))
+    truth = TruthLayout(truth_dir)
+    write_json(truth.rig_json, rig_json(rig))
+    write_zarr(rig_dataset(rig), truth.rig_zarr)
+    write_text(RawLayout(raw_dir).rig, _rig_yaml(rig))
 
 
 def simulate_flat(
@@ -138,7 +125,7 @@ def simulate_flat(
             planes = np.zeros((3, 3, *cam.shape), np.float32)
         for i, name in enumerate(names):
             raw, _ = frame_from_planes(rig, capture, cam, planes, True, i)
-            path = Path(raw_dir) / kind / cam_name / f"{name}.tif"
+            path = RawLayout(raw_dir).flat(kind, cam_name, name)
             write_frame(path, raw)
             written.append(path)
     return written
@@ -156,7 +143,7 @@ def simulate_checkerboard(
         cam = rig.cameras[cam_name]
         (planes,), _, _ = render_stokes(rig, capture, cam)
         raw, _ = frame_from_planes(rig, capture, cam, planes, True, 0)
-        write_frame(Path(raw_dir) / "checkerboard" / cam_name / f"{view}.tif", raw)
+        write_frame(RawLayout(raw_dir).frame("checkerboard", view, cam_name), raw)
         corners_px[cam_name] = project(cam, capture.info["corners_world_mm"])
     board = {
         "board_R": capture.info["board_R"],
@@ -165,7 +152,7 @@ def simulate_checkerboard(
         "corners_px": corners_px,
     }
     write_json(
-        Path(truth_dir) / "checkerboard" / f"{view}.json",
+        TruthLayout(truth_dir).checkerboard_view(view),
         {"view": view, "square_mm": BOARD["square_mm"], **board},
     )
     return board
@@ -209,29 +196,27 @@ def simulate_capture(
     ``reference.csv`` and ``patches.csv`` beside its frames."""
     if kind not in CAPTURES:
         raise InputError(f"unknown capture kind {kind!r}", fix=f"use one of {list(CAPTURES)}")
-    raw_dir, truth_dir = Path(raw_dir), Path(truth_dir)
+    raw, truth = RawLayout(raw_dir), TruthLayout(truth_dir)
     rig = make_rig(cfg)
     capture = make_capture(kind, name, rig, rig.seed)
     left, right = rig.cameras[rig.left], rig.cameras[rig.right]
     (pl_right,), _, _ = render_stokes(rig, capture, right)
-    raw, _ = frame_from_planes(rig, capture, right, pl_right, True, 0)
-    write_frame(raw_dir / kind / name / f"{right.name}.tif", raw)
+    raw_frame, _ = frame_from_planes(rig, capture, right, pl_right, True, 0)
+    write_frame(raw.frame(kind, name, right.name), raw_frame)
     del pl_right  # bound the memory of full-size frames
     (pl_left, pl_right_on_left), depth, hits = render_stokes(rig, capture, left, (left, right))
-    raw, _ = frame_from_planes(rig, capture, left, pl_left, True, 0)
-    write_frame(raw_dir / kind / name / f"{left.name}.tif", raw)
+    raw_frame, _ = frame_from_planes(rig, capture, left, pl_left, True, 0)
+    write_frame(raw.frame(kind, name, left.name), raw_frame)
     planes = {left.name: pl_left, right.name: pl_right_on_left}
     del pl_left, pl_right_on_left
     ds = capture_truth(rig, capture, planes, depth, hits)
     del planes
     chunks = {"y": 512, "x": 612} if rig.size == "full" else None
-    write_zarr(ds, truth_dir / kind / f"{name}.zarr", chunks=chunks)
+    write_zarr(ds, truth.capture(kind, name), chunks=chunks)
     if kind == "charts":
         reference, patches = _chart_tables(rig, capture.info)
-        write_csv(
-            raw_dir / kind / name / "reference.csv", reference, index=False, float_format="%.6f"
-        )
-        write_csv(raw_dir / kind / name / "patches.csv", patches, index=False, float_format="%.3f")
+        write_csv(raw.reference(name), reference, index=False, float_format="%.6f")
+        write_csv(raw.patches(name), patches, index=False, float_format="%.3f")
 
 
 def _worker_init() -> None:
@@ -283,8 +268,9 @@ def simulate_session(
             cpu = list(pool.map(_run, jobs))
     else:
         cpu = [_run(job) for job in jobs]
-    views = [truth_dir / "checkerboard" / f"{v}.json" for v in plan["checkerboard"]]
-    merge_checkerboard_truth(views, truth_dir / "checkerboard.json")
+    truth = TruthLayout(truth_dir)
+    views = [truth.checkerboard_view(v) for v in plan["checkerboard"]]
+    merge_checkerboard_truth(views, truth.checkerboard)
     return {
         "cpu_s": round(sum(cpu), 2),
         "raw_dir": str(raw_dir),

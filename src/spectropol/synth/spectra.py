@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from ..constants import WAVELENGTHS_NM
-from ..errors import InputError
+from ..core.constants import WAVELENGTHS_NM
+from ..core.errors import InputError
 
 FINE_NM: np.ndarray = np.arange(380, 731, 5, dtype=np.float64)
 """Internal wavelength grid (nm): 380..730 step 5."""

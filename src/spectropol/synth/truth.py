@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..constants import CHANNELS, COLOURS, WAVELENGTHS_NM
+from ..core.constants import CHANNELS, COLOURS, WAVELENGTHS_NM
 from .captures import Capture
 from .materials import library
 from .optics import project, project_fast

@@ -1,6 +1,7 @@
-"""Inputs of the spectral rules, resolved from the run's Plan (used by spectral.smk).
+"""Input functions of the rules, resolved from the run's Plan (used by the .smk files).
 
-Kept here (not in the .smk) so the rule file holds only rules and the logic is testable.
+Kept here (not in the .smk) so the rule files hold only rules and the logic is testable.
+Every path comes from ``spectropol.io.paths``.
 """
 
 from __future__ import annotations
@@ -9,18 +10,20 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from ..workflow import SYNTHETIC_TRUTH, Plan
+from ..core.constants import CAMERAS
+from ..io.paths import RESULTS
+from .plan import Plan
 
-STEREO_JSON = "results/calibration/stereo.json"
+STEREO_JSON = str(RESULTS.stereo_json)
 SETTINGS_KEYS: tuple[str, ...] = ("method", "intensity", "window_px", "patches")
 
 
 def chart_cubes(plan: Plan, chart: str, fused: bool) -> list[str]:
     """The fused cube of a chart, or both per-camera cubes (left first) without fusion."""
     if fused:
-        return [f"results/cubes/charts/{chart}.zarr"]
+        return [str(RESULTS.fused("charts", chart))]
     return [
-        f"results/cubes/charts/{chart}/{cam}.zarr" for cam in (plan.rig["left"], plan.rig["right"])
+        str(RESULTS.cube("charts", chart, cam)) for cam in (plan.rig["left"], plan.rig["right"])
     ]
 
 
@@ -43,10 +46,27 @@ def chart_inputs(plan: Plan, chart: str, fused: bool) -> dict[str, Any]:
 
 def chart_truth(plan: Plan, chart: str) -> str | None:
     """The synthetic truth store of a chart (patch centres); None for a real session."""
-    return f"{SYNTHETIC_TRUTH}/charts/{chart}.zarr" if plan.source == "synthetic" else None
+    if plan.source != "synthetic":
+        return None
+    return str(RESULTS.synthetic_truth.capture("charts", chart))
 
 
 def spectral_settings(config: Mapping[str, Any]) -> dict[str, Any]:
     """The ``spectral`` config keys the measurement and the estimators read."""
     cfg = config.get("spectral", {}) or {}
     return {k: cfg[k] for k in SETTINGS_KEYS if k in cfg}
+
+
+def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
+    """Inputs of rule ``scene_products`` for ``scene``: the published pair + Misc files in
+    published mode, else the fused cube and M.csv."""
+    plan.check_name("scenes", scene)
+    if plan.source == "published":
+        from ..io.published import data_path, misc_paths  # noqa: PLC0415 - published mode only
+
+        inputs = {cam: str(data_path(plan.raw_dir, cam, scene)) for cam in CAMERAS}
+        return inputs | {k: str(v) for k, v in misc_paths(plan.raw_dir).items()}
+    return {
+        "cube": str(RESULTS.fused("scenes", scene)),
+        "matrix": str(RESULTS.spectral / "M.csv"),
+    }

@@ -13,7 +13,7 @@ import colour
 import numpy as np
 from colour.quality import SDS_TCS, SDS_VS
 
-from ..constants import WAVELENGTHS_NM
+from ..core.constants import WAVELENGTHS_NM
 
 
 def _logistic(x: np.ndarray, edge: float, width: float) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .board import Board
+from ..core.rig import Board
 
 UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 """Iterations of ``cv2.undistortPoints`` (its default of 5 leaves ~0.05 px errors)."""

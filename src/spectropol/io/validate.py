@@ -6,52 +6,28 @@ ends before it).  Frame sizes are compared within each camera (frames differing 
 camera's most common size are listed) and between the two cameras.  Pixel values (at most
 2^bit_depth - 1) need the pixels and stay in ``spectropol.io.read_raw_frame``.
 
-Problems are collected, not raised one by one: ``raise_problems`` turns the list into one
-InputError naming every file, what is wrong with it and what to do.  Cost: one header read per
-frame (~0.5 ms), so a 140-frame session is checked in well under a second.
+``validate_session`` is the one entry point (the workflow plan calls it): folders
+(``io.session.collect_session``), rig facts (``load_rig``) and every frame's header, all problems
+in one InputError.  Problems are collected, not raised one by one: ``raise_problems`` turns the
+list into one InputError naming every file, what is wrong with it and what to do.  Cost: one
+header read per frame (~0.5 ms), so a 140-frame session is checked in well under a second.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 import tifffile
 
-from .constants import CAMERAS
-from .errors import InputError
-
-if TYPE_CHECKING:
-    from .io.session import Session
+from ..core.constants import CAMERAS
+from ..core.errors import InputError, raise_problems
+from .session import Session, collect_session, load_rig
 
 CORRUPT_FIX = "the file is truncated or corrupt; copy it again from the camera"
-
-
-def raise_problems(
-    problems: Sequence[InputError],
-    path: str | Path | None = None,
-    title: str = "problems in the raw session",
-) -> None:
-    """Raise nothing for no problem, the problem itself for one, else one InputError for all.
-
-    The combined error lists each problem on its own line (``path: what -> fix``) and keeps
-    the list as its ``problems`` attribute.
-    """
-    if not problems:
-        return
-    if len(problems) == 1:
-        raise problems[0]
-    lines = "\n".join(f"  - {p}" for p in problems)
-    err = InputError(
-        f"{len(problems)} {title}:\n{lines}\n",
-        path=path,
-        fix="fix each listed file or folder, then rerun",
-    )
-    err.problems = list(problems)  # type: ignore[attr-defined]
-    raise err
 
 
 def frame_header(path: str | Path) -> tuple[tuple[int, ...] | None, list[InputError]]:
@@ -183,3 +159,40 @@ def session_frames(session: Session) -> dict[str, list[Path]]:
         paths += [session.frame("scenes", s, cam) for s in session.scenes]
         out[cam] = [p for p in paths if p.is_file()]
     return out
+
+
+def validate_session(
+    raw_dir: str | Path,
+    rig_overrides: Mapping[str, Any] | None = None,
+    required_charts: tuple[str, ...] = (),
+) -> tuple[Session, dict[str, Any]]:
+    """Check a raw session before any work: folders, rig facts and every frame's TIFF header.
+
+    Parameters
+    ----------
+    raw_dir
+        Session root in the raw layout (``spectropol.io.paths.RawLayout``).
+    rig_overrides
+        Config ``rig:``; its non-null values win over ``rig.yaml``.
+    required_charts
+        Chart names that must exist with a ``reference.csv`` (train and test chart).
+
+    Returns
+    -------
+    session, rig
+        The discovered ``Session`` and the rig facts (``load_rig``, with ``right``).
+
+    Raises
+    ------
+    InputError
+        One error listing every problem found (``raise_problems``).
+    """
+    session, problems = collect_session(raw_dir, required_charts=required_charts)
+    rig: dict[str, Any] = {}
+    try:
+        rig = load_rig(raw_dir, rig_overrides)
+    except InputError as exc:
+        problems.append(exc)
+    problems += frame_problems(session_frames(session), root=raw_dir)
+    raise_problems(problems, raw_dir)
+    return session, rig

@@ -36,7 +36,7 @@ from functools import lru_cache
 import colour
 import numpy as np
 
-from .constants import WAVELENGTHS_NM
+from ..core.constants import WAVELENGTHS_NM
 
 OBSERVER = "CIE 1931 2 Degree Standard Observer"
 RECIPES: tuple[str, ...] = ("standard", "published")

@@ -10,20 +10,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .constants import CAMERAS
-from .errors import InputError
-from .io.session import collect_session, load_rig
-from .synth.plan import session_plan
-from .synth.session import flat_names
-from .validate import frame_problems, raise_problems, session_frames
+from ..core.constants import CAMERAS
+from ..core.errors import InputError
+from ..io.paths import RESULTS, RawLayout
 
-SYNTHETIC_RAW = "results/synthetic/raw"
-SYNTHETIC_TRUTH = "results/synthetic/truth"
-SYNTHETIC_RIG = {
-    "bit_depth": 12,
-    "layout": "IMX250MYR",
-    "checkerboard": {"columns": 9, "rows": 6, "square_mm": 25.0},
-}
+SYNTHETIC_RAW = str(RESULTS.synthetic_raw.root)
+SYNTHETIC_TRUTH = str(RESULTS.synthetic_truth.root)
 
 
 @dataclass
@@ -61,23 +53,26 @@ class Plan:
                 + ("(synthetic.scene_names)" if self.source == "synthetic" else "to the session"),
             )
 
+    @property
+    def raw(self) -> RawLayout:
+        """The raw session's layout (raw and synthetic sources)."""
+        return RawLayout(self.raw_dir)
+
     def frame(self, kind: str, name: str, camera: str) -> str:
         """Raw frame path of capture ``kind/name`` (kind: checkerboard, charts, scenes).
 
         InputError when the capture is not in the plan (``check_name``).
         """
         self.check_name(kind, name)
-        if kind == "checkerboard":
-            return str(self.raw_dir / "checkerboard" / camera / f"{name}.tif")
-        return str(self.raw_dir / kind / name / f"{camera}.tif")
+        return str(self.raw.frame(kind, name, camera))
 
     def reference(self, chart: str) -> str:
         """Path of a chart's reference reflectance table."""
-        return str(self.raw_dir / "charts" / chart / "reference.csv")
+        return str(self.raw.reference(chart))
 
     def patches(self, chart: str) -> str:
         """Path of a chart's optional patch-centre table."""
-        return str(self.raw_dir / "charts" / chart / "patches.csv")
+        return str(self.raw.patches(chart))
 
     def raw_frames(self) -> list[str]:
         """Every raw frame of the session."""
@@ -91,15 +86,18 @@ class Plan:
 
 
 def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
+    # names only: spectropol.synth.plan loads neither the renderer nor colour-science
+    from ..synth.plan import RIG_FACTS, flat_names, session_plan  # noqa: PLC0415
+
     syn = config.get("synthetic", {})
     sp = session_plan(syn)
-    rig = dict(SYNTHETIC_RIG, left=syn.get("left", "bg"))
+    rig = dict(RIG_FACTS, left=syn.get("left", "bg"))
     rig.update({k: v for k, v in (config.get("rig") or {}).items() if v is not None})
     rig["right"] = next(c for c in CAMERAS if c != rig["left"])
-    raw = Path(SYNTHETIC_RAW)
+    raw = RESULTS.synthetic_raw
     plan = Plan(
         "synthetic",
-        raw,
+        raw.root,
         rig,
         checkerboard=sp["checkerboard"],
         charts=sp["charts"],
@@ -107,14 +105,16 @@ def _synthetic_plan(config: Mapping[str, Any]) -> Plan:
     )
     for cam in CAMERAS:
         for kind in ("dark", "white"):
-            frames = [str(raw / kind / cam / f"{n}.tif") for n in flat_names(kind, syn)]
+            frames = [str(raw.flat(kind, cam, n)) for n in flat_names(kind, syn)]
             getattr(plan, kind)[cam] = frames
     return plan
 
 
 def _raw_plan(config: Mapping[str, Any]) -> Plan:
-    """Plan of a raw session, validated before any work: folders, rig.yaml and every frame's
-    TIFF header (``spectropol.validate``); one InputError lists all problems."""
+    """Plan of a raw session, validated before any work (``io.validate.validate_session``:
+    folders, rig.yaml and every frame's TIFF header); one InputError lists all problems."""
+    from ..io.validate import validate_session  # noqa: PLC0415 - raw mode only
+
     raw_dir = config.get("raw_dir")
     if not raw_dir:
         raise InputError(
@@ -122,13 +122,7 @@ def _raw_plan(config: Mapping[str, Any]) -> Plan:
         )
     spectral = config.get("spectral", {})
     charts = (spectral.get("train_chart", "train"), spectral.get("test_chart", "test"))
-    session, problems = collect_session(raw_dir, required_charts=charts)
-    try:
-        rig = load_rig(raw_dir, config.get("rig"))
-    except InputError as exc:
-        problems.append(exc)
-    problems += frame_problems(session_frames(session), root=raw_dir)
-    raise_problems(problems, raw_dir)
+    session, rig = validate_session(raw_dir, config.get("rig"), required_charts=charts)
     plan = Plan(
         "raw",
         Path(raw_dir),
@@ -151,7 +145,7 @@ def resolve_plan(config: Mapping[str, Any]) -> Plan:
     if source == "raw":
         return _raw_plan(config)
     if source == "published":
-        from .io.published import discover_scenes  # noqa: PLC0415 - published mode only
+        from ..io.published import discover_scenes  # noqa: PLC0415 - published mode only
 
         published_dir = config.get("published_dir")
         if not published_dir:

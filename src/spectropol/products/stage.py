@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from ..colour import ColourRecipe
-from ..constants import CHANNELS
+from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
-from ..polarimetry import dolp_aolp
+from .colour import ColourRecipe
 from .compute import SceneArrays, Tile, iter_tiles
 from .images import aolp_image, dolp_image, preview_image
+from .polarimetry import dolp_aolp
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
 from .stores import TiledZarr, reflectance_dataset, stokes_dataset, store_chunks

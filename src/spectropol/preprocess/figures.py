@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .io.atomic import atomic_path  # noqa: E402
-from .io.zarrio import read_zarr  # noqa: E402
+from ..io.atomic import atomic_path  # noqa: E402
+from ..io.zarrio import read_zarr  # noqa: E402
 
 
 def flatfield_figure(master: str | Path, path: str | Path, camera: str) -> None:

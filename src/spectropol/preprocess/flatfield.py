@@ -28,10 +28,10 @@ import cv2
 import numpy as np
 import xarray as xr
 
+from ..core.errors import InputError
+from ..core.layouts import Layout, check_layout
+from ..io import read_raw_frame
 from .demosaic import demosaic, layout_of
-from .errors import InputError
-from .io import read_raw_frame
-from .layouts import Layout, check_layout
 
 log = logging.getLogger(__name__)
 

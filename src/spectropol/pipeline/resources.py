@@ -46,7 +46,7 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
 def frame_megapixels(plan: Any, config: Mapping[str, Any]) -> float:
     """Megapixels of one frame of the run (from the plan, or a frame header)."""
     if plan.source == "synthetic":
-        from .synth.plan import session_plan
+        from ..synth.plan import session_plan
 
         h, w = session_plan(config.get("synthetic", {}))["shape"]
         return h * w / 1e6
@@ -56,7 +56,7 @@ def frame_megapixels(plan: Any, config: Mapping[str, Any]) -> float:
         if plan.source == "raw":
             path = plan.dark[plan.rig["left"]][0]
         else:
-            from .io.published import data_path
+            from ..io.published import data_path
 
             path = data_path(plan.raw_dir, "bg", plan.scenes[0])
         with tifffile.TiffFile(path) as tif:

@@ -15,9 +15,9 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import xarray as xr
 
-from ..constants import ANGLES_DEG, COLOURS
-from ..errors import InputError
-from ..layouts import Layout, get_layout
+from ...core.constants import ANGLES_DEG, COLOURS
+from ...core.errors import InputError
+from ...core.layouts import Layout, get_layout
 from .bilinear import bilinear as _bilinear
 from .eari import eari as _eari
 

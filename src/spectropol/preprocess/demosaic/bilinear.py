@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constants import ANGLES_DEG, COLOURS
-from ..layouts import Layout
+from ...core.constants import ANGLES_DEG, COLOURS
+from ...core.layouts import Layout
 from ._grid import angle_offset, colour_masks, interpolate, upsample
 
 

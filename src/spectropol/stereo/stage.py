@@ -1,7 +1,7 @@
 """File-level entry points of the stereo stage (used by the workflow scripts).
 
 ``calibrate_session`` turns the raw checkerboard frames of both cameras into grey images - each
-frame demosaicked and flat-fielded with its camera's master (:mod:`spectropol.flatfield`), then
+frame demosaicked and flat-fielded with its camera's master (``preprocess.flatfield``), then
 G averaged over the four angles (S0 / 2 of G, free of polarization) - and calibrates.
 ``fuse_files`` reads the per-camera cubes and the calibration and fuses one capture.
 """
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..io import read_zarr
 from .board import board_from_rig
 from .calibrate import calibrate
@@ -30,7 +30,7 @@ FUSED_VARIABLES = ("intensity", "disparity", "valid")
 
 def board_image(frame: str | Path, master: xr.Dataset) -> np.ndarray:
     """Grey calibration image (H, W) float32: flat-fielded G averaged over the angles."""
-    from ..flatfield import preprocess_frame
+    from ..preprocess.flatfield import preprocess_frame
 
     cube = preprocess_frame(frame, master)
     return cube["intensity"].sel(colour="G").mean("angle").values.astype(np.float32)

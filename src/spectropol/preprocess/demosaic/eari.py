@@ -56,8 +56,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..constants import ANGLES_DEG, COLOURS
-from ..layouts import Layout
+from ...core.constants import ANGLES_DEG, COLOURS
+from ...core.layouts import Layout
 from ._grid import BORDER, angle_offset, box, colour_masks, interpolate, to_centres
 
 _PPI = np.array([1, 2, 2, 2, 1], np.float32) / 8

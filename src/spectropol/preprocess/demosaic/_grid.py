@@ -11,8 +11,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..constants import COLOURS
-from ..layouts import Layout
+from ...core.constants import COLOURS
+from ...core.layouts import Layout
 
 BORDER = cv2.BORDER_REFLECT
 """Border rule of every filter (edge pixels repeated, keeps box statistics unbiased)."""

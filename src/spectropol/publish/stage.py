@@ -21,11 +21,11 @@ import scipy.io
 import tifffile
 import xarray as xr
 
-from . import __version__
-from .constants import CAMERAS, CHANNELS, COLOURS
-from .flatfield import sha256 as sha256_file
-from .io.atomic import atomic_path, write_csv, write_text
-from .io.zarrio import read_zarr
+from .. import __version__
+from ..core.constants import CAMERAS, CHANNELS, COLOURS
+from ..io.atomic import atomic_path, write_csv, write_text
+from ..io.zarrio import read_zarr
+from ..preprocess.flatfield import sha256 as sha256_file
 
 CITATION = (
     "Snapshot spectropolarimetric imaging with two colour-polarization filter array cameras "
@@ -220,7 +220,7 @@ def build_release(
     published layout under ``published_layout/``. The whole folder is built under a temporary
     name and renamed at the end, so a killed build leaves no release that looks complete.
     """
-    from .spectral import read_matrix
+    from ..spectral import read_matrix
 
     with atomic_path(out_dir) as tmp:
         tmp.mkdir(parents=True)
