@@ -4,10 +4,13 @@ from snakemake.utils import validate
 
 from spectropol.core.constants import CAMERAS
 from spectropol.io.paths import CAPTURE_KINDS, RESULTS
+from spectropol.pipeline.config import validate_config
 from spectropol.pipeline.plan import resolve_plan
 from spectropol.pipeline.resources import ResourceModel
 
-validate(config, "../schemas/config.schema.yaml")
+# a misspelt key or value fails here, naming its key path and the nearest valid key
+validate_config(config, source="config")
+validate(config, "../schemas/config.schema.yaml", set_default=True)
 
 PLAN = resolve_plan(config)
 CAMERAS = list(CAMERAS)
