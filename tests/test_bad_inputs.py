@@ -23,7 +23,8 @@ from spectropol.pipeline.plan import resolve_plan
 from spectropol.preprocess.flatfield import correct, demosaic_frame, master_dark, master_white
 from spectropol.spectral.patches import measure_patches
 from spectropol.stereo import Board, calibrate
-from spectropol.synth.stereo_toy import board_poses, make_rig, render_board
+from spectropol.synth.stereo_toy import board_poses, render_board
+from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 
 REPO = Path(__file__).resolve().parents[1]
 SHAPE = (16, 16)

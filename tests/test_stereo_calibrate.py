@@ -22,10 +22,10 @@ from spectropol.stereo.board import canonical_order
 from spectropol.synth.stereo_toy import (
     board_poses,
     board_world_points,
-    make_rig,
     relative_pose,
     render_board,
 )
+from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 
 SHAPE = (512, 612)
 BOARD = Board(9, 6, 25.0)

@@ -11,7 +11,8 @@ from spectropol.core.constants import ANGLES_DEG, CHANNELS, COLOURS
 from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
 from spectropol.stereo.fuse import inner_rectangle
 from spectropol.stereo.rectify import rectify_maps
-from spectropol.synth.stereo_toy import layered_pair, make_rig, relative_pose, texture
+from spectropol.synth.stereo_toy import layered_pair, relative_pose, texture
+from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 
 SHAPE = (256, 320)
 D_TRUE = 37

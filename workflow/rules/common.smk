@@ -3,7 +3,7 @@
 from snakemake.utils import validate
 
 from spectropol.core.constants import CAMERAS
-from spectropol.io.paths import CAPTURE_KINDS, RESULTS
+from spectropol.io.paths import CUBE_KINDS, RESULTS
 from spectropol.pipeline.config import validate_config
 from spectropol.pipeline.plan import resolve_plan
 from spectropol.pipeline.resources import ResourceModel
@@ -18,7 +18,7 @@ CAMERAS = list(CAMERAS)
 
 wildcard_constraints:
     camera="|".join(CAMERAS),
-    kind="|".join(CAPTURE_KINDS),
+    kind="|".join(CUBE_KINDS),
     name="[A-Za-z0-9][A-Za-z0-9_]*",
     scene="[A-Za-z0-9][A-Za-z0-9_]*",
     chart="[A-Za-z0-9][A-Za-z0-9_]*",

@@ -4,7 +4,10 @@
 # the scene list, so adding a scene simulates that scene alone.  Paths: spectropol.io.paths.
 from pathlib import Path
 
-from spectropol.io.paths import RawLayout
+from spectropol.io.paths import RawLayout, TruthLayout
+from spectropol.pipeline.inputs import root_param
+
+REL_RAW, REL_TRUTH = RawLayout(""), TruthLayout("")
 
 SIMULATE_OUTPUTS = []
 
@@ -42,8 +45,8 @@ if PLAN.source == "synthetic":
             mem_mb=lambda wc: mem_mb("simulate_rig"),
             runtime=lambda wc: runtime_min("simulate_rig"),
         params:
-            raw_dir=str(RAW.root),
-            truth_dir=str(TRUTH.root),
+            raw_dir=root_param("rig", REL_RAW.rig),
+            truth_dir=root_param("json", REL_TRUTH.rig_json),
             synthetic=SIM_RIG,
         script:
             "../scripts/simulate_rig.py"
@@ -70,7 +73,7 @@ if PLAN.source == "synthetic":
                 mem_mb=mem_mb(f"simulate_{FLAT}"),
                 runtime=runtime_min(f"simulate_{FLAT}"),
             params:
-                raw_dir=str(RAW.root),
+                raw_dir=root_param(0, REL_RAW.flat(FLAT, "camera", "name")),
                 kind=FLAT,
                 synthetic=dict(SIM_RIG, **{f"n_{FLAT}": len(FLAT_FRAMES[CAMERAS[0]])}),
             script:
@@ -93,8 +96,10 @@ if PLAN.source == "synthetic":
             mem_mb=lambda wc: mem_mb("simulate_checkerboard"),
             runtime=lambda wc: runtime_min("simulate_checkerboard"),
         params:
-            raw_dir=str(RAW.root),
-            truth_dir=str(TRUTH.root),
+            raw_dir=root_param(
+                "frames", REL_RAW.frame("checkerboard", "view", "camera")
+            ),
+            truth_dir=root_param("truth", REL_TRUTH.checkerboard_view("view")),
             synthetic=SIM_RIG,
         script:
             "../scripts/simulate_checkerboard.py"
@@ -141,8 +146,8 @@ if PLAN.source == "synthetic":
                 mem_mb=mem_mb(f"simulate_{KIND[:-1]}"),
                 runtime=runtime_min(f"simulate_{KIND[:-1]}"),
             params:
-                raw_dir=str(RAW.root),
-                truth_dir=str(TRUTH.root),
+                raw_dir=root_param(0, REL_RAW.frame(KIND, "name", "camera")),
+                truth_dir=root_param("truth", REL_TRUTH.capture(KIND, "name")),
                 kind=KIND,
                 synthetic=SIM_RIG,
             script:

@@ -135,7 +135,27 @@ def get_layout(spec: str | Mapping | Layout) -> Layout:
 
 
 def mosaic(cube: np.ndarray, layout: str | Mapping | Layout = "IMX250MYR") -> np.ndarray:
-    """Sample a full cube (H, W, 3 colours, 4 angles) into a 2-D mosaic (H, W)."""
+    """Sample a full cube (H, W, 3 colours, 4 angles) into a 2-D mosaic (H, W).
+
+    Parameters
+    ----------
+    cube
+        Every colour and angle at every pixel, (H, W, 3, 4) with H, W multiples of 4.
+    layout
+        Mosaic layout (name, mapping or ``Layout``; ``get_layout``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The mosaic (H, W), each pixel the cube's value of its filter's colour and angle.
+
+    Examples
+    --------
+    >>> cube = np.zeros((4, 4, 3, 4))
+    >>> cube[..., 1, :] = 1.0  # green everywhere
+    >>> int(mosaic(cube).sum())  # half of the pixels of a Bayer-type layout are green
+    8
+    """
     lay = get_layout(layout)
     if cube.ndim != 4 or cube.shape[2:] != (len(COLOURS), len(ANGLES_DEG)):
         raise ValueError(f"cube must be (H, W, 3, 4), got {cube.shape}")

@@ -22,11 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-FLAT_KINDS: tuple[str, ...] = ("dark", "white")
-"""Raw frame sets of the flat-field, one folder per camera."""
-
-CAPTURE_KINDS: tuple[str, ...] = ("charts", "scenes")
-"""Raw captures with one frame per camera in a folder of their own."""
+CUBE_KINDS: tuple[str, ...] = ("charts", "scenes")
+"""Captures with a folder of their own (one frame per camera) and cubes under ``results/cubes``."""
 
 FRAME_SUFFIXES: tuple[str, ...] = (".tif", ".tiff")
 """File suffixes of raw frames (``.tif`` is what the project writes)."""
@@ -41,6 +38,21 @@ PRODUCT_FILES: dict[str, str] = {
     "preview": "preview.png",
 }
 """The files of ``results/products/<scene>/``, keyed by product."""
+
+
+def root_of(path: str | Path, relative: str | Path) -> str:
+    """The root folder of file ``path``, which lies at ``relative`` below it.
+
+    ``relative`` comes from a layout rooted at ``""`` (e.g. ``RawLayout("").flat(...)``), so a
+    rule can pass its output's root to a script without spelling the folder depth.
+
+    Examples
+    --------
+    >>> root_of("results/synthetic/raw/dark/bg/d00.tif", RawLayout("").flat("dark", "c", "n"))
+    'results/synthetic/raw'
+    """
+    depth = len(Path(relative).parts)
+    return Path(path).parents[depth - 1].as_posix()
 
 
 def product_paths(scene: str, root: str | Path = "results/products") -> dict[str, str]:

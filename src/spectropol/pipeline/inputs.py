@@ -7,11 +7,12 @@ Every path comes from ``spectropol.io.paths``.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 from ..core.constants import CAMERAS
-from ..io.paths import RESULTS
+from ..io.paths import RESULTS, root_of
 from .plan import Plan
 
 STEREO_JSON = str(RESULTS.stereo_json)
@@ -70,3 +71,14 @@ def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
         "cube": str(RESULTS.fused("scenes", scene)),
         "matrix": str(RESULTS.spectral / "M.csv"),
     }
+
+
+def root_param(output_key: str | int, relative: str | Path) -> Callable[[Any, Any], str]:
+    """A rule's params function: the root folder of output ``output_key`` (its first file, which
+    lies at ``relative`` below the root, e.g. ``RawLayout("").flat("dark", "c", "n")``)."""
+
+    def root(wildcards: Any, output: Any) -> str:
+        files = output[output_key]
+        return root_of(files if isinstance(files, str) else files[0], relative)
+
+    return root

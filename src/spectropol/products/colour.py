@@ -146,7 +146,23 @@ def _srgb8_lut() -> np.ndarray:
 
 
 def encode_srgb8(linear: np.ndarray) -> np.ndarray:
-    """8-bit sRGB from linear sRGB (any shape): clip to [0, 1], OETF, round; NaN -> 0."""
+    """8-bit sRGB from linear sRGB (any shape): clip to [0, 1], OETF, round; NaN -> 0.
+
+    Parameters
+    ----------
+    linear
+        Linear sRGB values (1 = white).
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 codes of the same shape.
+
+    Examples
+    --------
+    >>> encode_srgb8(np.array([0.0, 0.5, 1.0, 2.0, np.nan])).tolist()
+    [0, 188, 255, 255, 0]
+    """
     steps = np.asarray(linear, dtype=np.float32) * np.float32(_LUT_SIZE - 1)
     out = np.empty(steps.shape, np.uint8)
     _encode_steps(steps, out)

@@ -65,7 +65,26 @@ class Stokes:
 def total_intensity(
     i0: np.ndarray, i45: np.ndarray, i90: np.ndarray, i135: np.ndarray, mode: str = "half_sum"
 ) -> np.ndarray:
-    """S0 by ``mode`` (see ``INTENSITY_MODES``), float32."""
+    """S0 by ``mode`` (see ``INTENSITY_MODES``), float32.
+
+    Parameters
+    ----------
+    i0, i45, i90, i135
+        Intensities behind the 0, 45, 90, 135 deg polarizers (any units, same shape).
+    mode
+        ``half_sum``: (I0 + I45 + I90 + I135) / 2; ``i0_i90``: I0 + I90.
+
+    Returns
+    -------
+    numpy.ndarray
+        S0 in the units of the inputs, float32.
+
+    Examples
+    --------
+    >>> i = [np.array([v], np.float32) for v in (1.0, 0.5, 0.0, 0.5)]
+    >>> total_intensity(*i).tolist(), total_intensity(*i, mode="i0_i90").tolist()
+    ([1.0], [1.0])
+    """
     if mode == "half_sum":
         return ((i0 + i45 + i90 + i135) * np.float32(0.5)).astype(np.float32, copy=False)
     if mode == "i0_i90":
@@ -76,8 +95,26 @@ def total_intensity(
 def dolp_aolp(
     s0: np.ndarray, s1: np.ndarray, s2: np.ndarray, min_s0: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(DoLP in 1, AoLP in deg in [-90, 90), defined mask); NaN where S0 <= min_s0 or not
-    finite."""
+    """DoLP and AoLP from Stokes S0, S1, S2.
+
+    Parameters
+    ----------
+    s0, s1, s2
+        Stokes parameters (same shape, intensity units).
+    min_s0
+        Noise floor: where S0 <= ``min_s0`` (or is not finite) DoLP and AoLP are NaN.
+
+    Returns
+    -------
+    dolp, aolp, defined
+        DoLP (1, float32), AoLP (deg in [-90, 90), float32) and the mask where both are defined.
+
+    Examples
+    --------
+    >>> dolp, aolp, ok = dolp_aolp([1.0, 0.0], [0.0, 0.0], [0.5, 0.0])
+    >>> dolp.tolist()[0], aolp.tolist()[0], ok.tolist()
+    (0.5, 45.0, [True, False])
+    """
     s0, s1, s2 = (np.asarray(a, dtype=np.float32) for a in (s0, s1, s2))
     out = Stokes.empty(s0.shape)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -155,6 +192,28 @@ def stokes(
     """Stokes quantities of a cube whose ``angle_axis`` holds angles 0, 45, 90, 135 deg.
 
     For a fused cube (channel, angle, y, x) the default axis 1 gives (channel, y, x) outputs.
+
+    Parameters
+    ----------
+    intensity
+        Cube with the four polarizer angles on ``angle_axis``.
+    mode
+        S0 definition (``total_intensity``).
+    angle_axis
+        Axis holding the angles 0, 45, 90, 135 deg.
+    min_s0
+        Noise floor of DoLP/AoLP (``dolp_aolp``).
+
+    Returns
+    -------
+    Stokes
+        S0, S1, S2, DoLP, AoLP, U and ``defined``, each the cube's shape without ``angle_axis``.
+
+    Examples
+    --------
+    >>> st = stokes(np.array([[1.0, 0.5, 0.0, 0.5]]))  # fully polarized at 0 deg
+    >>> float(st.s0[0]), float(st.dolp[0]), float(st.aolp[0])
+    (1.0, 1.0, 0.0)
     """
     cube = np.asarray(intensity)
     if cube.shape[angle_axis] != 4:

@@ -29,17 +29,55 @@ STATISTICS: tuple[str, ...] = ("mean", "median", "p95")
 
 
 def rmse(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
-    """Per-patch RMSE (N,) of (36, N) reflectances (reflectance units, 0..1)."""
+    """Per-patch RMSE (N,) of (36, N) reflectances (reflectance units, 0..1).
+
+    Parameters
+    ----------
+    ref, est
+        Reference and estimated reflectances, (wavelength, patch).
+
+    Returns
+    -------
+    numpy.ndarray
+        RMSE per patch over the wavelengths.
+
+    Examples
+    --------
+    >>> rmse(np.zeros((36, 2)), np.full((36, 2), 0.1)).round(3).tolist()
+    [0.1, 0.1]
+    """
     return np.sqrt(np.mean((np.asarray(ref) - np.asarray(est)) ** 2, axis=0))
 
 
 def gfc_method(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
-    """The method's GFC (N,): 1 - ||r - r_hat||_2 / 36 (0..1 reflectance scale)."""
+    """The method's GFC (N,): 1 - ||r - r_hat||_2 / 36 (0..1 reflectance scale).
+
+    Examples
+    --------
+    >>> gfc_method(np.ones((36, 1)), np.ones((36, 1))).tolist()
+    [1.0]
+    """
     return 1.0 - np.linalg.norm(np.asarray(ref) - np.asarray(est), axis=0) / WAVELENGTHS_NM.size
 
 
 def gfc_cosine(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
-    """Standard GFC (N,): |r . r_hat| / (||r|| ||r_hat||); NaN where a spectrum is zero."""
+    """Standard GFC (N,): |r . r_hat| / (||r|| ||r_hat||); NaN where a spectrum is zero.
+
+    Parameters
+    ----------
+    ref, est
+        Reference and estimated reflectances, (wavelength, patch).
+
+    Returns
+    -------
+    numpy.ndarray
+        Cosine similarity per patch, 1 for proportional spectra.
+
+    Examples
+    --------
+    >>> gfc_cosine(np.ones((36, 2)), np.stack([np.full(36, 0.5), np.zeros(36)], 1)).tolist()
+    [1.0, nan]
+    """
     ref, est = np.asarray(ref, dtype=np.float64), np.asarray(est, dtype=np.float64)
     num = np.abs(np.sum(ref * est, axis=0))
     den = np.linalg.norm(ref, axis=0) * np.linalg.norm(est, axis=0)

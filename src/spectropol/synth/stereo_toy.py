@@ -22,7 +22,7 @@ UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-1
 
 
 @dataclass
-class Camera:
+class PinholeCamera:
     """A pinhole camera with OpenCV distortion and pose (world -> camera, mm)."""
 
     K: np.ndarray
@@ -31,13 +31,13 @@ class Camera:
     t: np.ndarray
 
 
-def make_rig(
+def make_pinhole_rig(
     shape: tuple[int, int] = (512, 612),
     pixel_um: float = 13.8,
     focal_mm: float = 12.0,
     baseline_mm: float = 80.0,
     vergence_deg: float = 2.0,
-) -> tuple[Camera, Camera]:
+) -> tuple[PinholeCamera, PinholeCamera]:
     """A two-camera rig: left at the origin, right at +x, both toed in by vergence / 2."""
     h, w = shape
     f = focal_mm / (pixel_um * 1e-3)
@@ -49,16 +49,17 @@ def make_rig(
     r_left = cv2.Rodrigues(np.array([0.0, half, 0.0]))[0]
     r_right = cv2.Rodrigues(np.array([0.002, -half, 0.001]))[0]
     centre_right = np.array([baseline_mm, 0.0, 0.0])
-    return (Camera(k1, d1, r_left, np.zeros(3)), Camera(k2, d2, r_right, -r_right @ centre_right))
+    left = PinholeCamera(k1, d1, r_left, np.zeros(3))
+    return left, PinholeCamera(k2, d2, r_right, -r_right @ centre_right)
 
 
-def relative_pose(left: Camera, right: Camera) -> tuple[np.ndarray, np.ndarray]:
+def relative_pose(left: PinholeCamera, right: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:
     """R, T (mm) mapping left-camera coordinates into the right camera."""
     rot = right.R @ left.R.T
     return rot, right.t - rot @ left.t
 
 
-def _project(cam: Camera, world: np.ndarray) -> np.ndarray:
+def _project(cam: PinholeCamera, world: np.ndarray) -> np.ndarray:
     pts, _ = cv2.projectPoints(world, cv2.Rodrigues(cam.R)[0], cam.t, cam.K, cam.D)
     return pts.reshape(-1, 2)
 
@@ -71,7 +72,7 @@ def board_world_points(board: Board, rot: np.ndarray, centre: np.ndarray) -> np.
 
 def board_poses(
     n: int,
-    cams: tuple[Camera, ...],
+    cams: tuple[PinholeCamera, ...],
     shape: tuple[int, int],
     board: Board,
     seed: int = 0,
@@ -101,7 +102,7 @@ def board_poses(
 
 
 def render_board(
-    cam: Camera,
+    cam: PinholeCamera,
     board_rot: np.ndarray,
     board_centre: np.ndarray,
     board: Board,

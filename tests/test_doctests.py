@@ -1,0 +1,26 @@
+"""The runnable examples in the docstrings of the small pure modules."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = (
+    "spectropol._compat",
+    "spectropol.core.layouts",
+    "spectropol.io.paths",
+    "spectropol.pipeline.config",
+    "spectropol.products.colour",
+    "spectropol.products.polarimetry",
+    "spectropol.spectral.metrics",
+)
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    module = importlib.import_module(name)
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0, f"{name} has no examples"
+    assert result.failed == 0, f"{result.failed} of {result.attempted} examples of {name} failed"
