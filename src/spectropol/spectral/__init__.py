@@ -7,9 +7,19 @@ R_y G_y B_y, flat-field normalised; reflectance 0..1 on 380..730 nm step 10).
 
 from .chart import PATCH_COLUMNS, measure_chart, read_patch_table
 from .detect import DetectionError, GridDetection, detect_grid
-from .estimators import DEFAULT_METHOD, METHODS, estimate, fit_matrix, loo_predict, reconstruct
+from .estimators import (
+    DEFAULT_METHOD,
+    METHODS,
+    calibrate_uncertainty,
+    estimate,
+    fit_matrix,
+    loo_predict,
+    posterior_std,
+    reconstruct,
+)
 from .evaluate import CHANNEL_SETS, evaluate, improvement, summary
 from .metrics import METRICS, aggregate, de2000, gfc_cosine, gfc_method, patch_metrics, rmse
+from .noise import NoiseModel, noise_model
 from .patches import Capture, combine_angles, measure_capture, measure_patches, open_capture
 from .positions import locate_patches, raw_to_fused
 from .reference import read_patch_centres, read_reference, resample_reflectance
@@ -20,11 +30,13 @@ __all__ = [
     "DEFAULT_METHOD",
     "METHODS",
     "METRICS",
+    "NoiseModel",
     "PATCH_COLUMNS",
     "Capture",
     "DetectionError",
     "GridDetection",
     "aggregate",
+    "calibrate_uncertainty",
     "calibrate_chart",
     "combine_angles",
     "de2000",
@@ -41,8 +53,10 @@ __all__ = [
     "measure_capture",
     "measure_chart",
     "measure_patches",
+    "noise_model",
     "open_capture",
     "patch_metrics",
+    "posterior_std",
     "raw_to_fused",
     "read_matrix",
     "read_patch_centres",

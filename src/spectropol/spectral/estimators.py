@@ -39,6 +39,17 @@ linear M there is (least squares on the test chart itself) only 15.6 % better th
 estimator of a linear M trained on the ColorChecker can cut the test RMSE by 30 % on that rig;
 a degree-2 root-polynomial ridge regression reaches 3.5 % (bench "bounds" line).
 
+``bayes``
+    Wiener estimation with a prior of 190 natural reflectances independent of every chart
+    (``prior.natural_reflectances``, pooled with the training chart) and N = the sensitivity
+    model's misfit on the chart plus the session's per-pixel noise (``noise_model=``, from its
+    dark and white frames, ``spectral.noise``).  Measured worse than ``wiener`` on the rig's
+    scene pixels (``benchmarks/bench_reflectance.py``): the natural prior fits the rig's
+    materials less well than the chart's, so it is an option, not the default.
+
+Per-pixel uncertainty: ``calibrate_uncertainty`` (from the chart, leave-one-out) and
+``posterior_std`` (that model error plus the propagated sensor noise).
+
 ``fit_matrix`` / ``reconstruct`` are the public entry points; ``loo_predict`` gives honest
 leave-one-out predictions (hyper-parameters re-selected inside every fold).
 """
@@ -53,8 +64,10 @@ import xarray as xr
 
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..core.errors import InputError
+from .noise import NoiseModel
+from .prior import natural_reflectances, second_moment
 
-METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener")
+METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener", "bayes")
 """Estimators selectable as ``spectral.method``."""
 
 DEFAULT_METHOD = "wiener"
@@ -98,7 +111,7 @@ def _check(intensities: np.ndarray, reflectances: np.ndarray) -> tuple[np.ndarra
     return i_arr, r_arr
 
 
-def fit_pinv(i_arr: np.ndarray, r_arr: np.ndarray) -> Estimate:
+def fit_pinv(i_arr: np.ndarray, r_arr: np.ndarray, **_: object) -> Estimate:
     """The method's estimator: M = R pinv(I)."""
     return Estimate(r_arr @ np.linalg.pinv(i_arr), "pinv")
 
@@ -119,7 +132,9 @@ def ridge_loo_errors(i_arr: np.ndarray, r_arr: np.ndarray, lambdas: np.ndarray) 
     return out
 
 
-def fit_ridge(i_arr: np.ndarray, r_arr: np.ndarray, lam: float | None = None) -> Estimate:
+def fit_ridge(
+    i_arr: np.ndarray, r_arr: np.ndarray, lam: float | None = None, **_: object
+) -> Estimate:
     """Tikhonov estimator; lambda (absolute) by closed-form LOO unless given."""
     k = i_arr.shape[0]
     scale = np.trace(i_arr @ i_arr.T) / k
@@ -187,6 +202,7 @@ def fit_wiener(
     r_arr: np.ndarray,
     beta: float | None = None,
     noise: float | None = None,
+    **_: object,
 ) -> Estimate:
     """Wiener estimator; beta and noise by LOO on the training patches unless both given."""
     s_mat, alpha = fit_sensitivities(i_arr, r_arr)
@@ -215,10 +231,99 @@ def fit_wiener(
     )
 
 
-FITTERS: dict[str, Callable[[np.ndarray, np.ndarray], Estimate]] = {
+def sensitivity_residual(i_arr: np.ndarray, r_arr: np.ndarray, s_mat: np.ndarray) -> np.ndarray:
+    """Per-channel variance (K,) of the linear model's misfit ``I - S R`` on the training chart
+    (the part of the intensities the fitted sensitivities do not explain), scaled by
+    ``N / (N - 36 / 6)`` for the fitted degrees of freedom (at least 1)."""
+    n = i_arr.shape[1]
+    resid = i_arr - s_mat @ r_arr
+    return np.mean(resid**2, axis=1) * n / max(n - 6.0, 1.0)
+
+
+def fit_bayes(
+    i_arr: np.ndarray,
+    r_arr: np.ndarray,
+    noise_model: NoiseModel | None = None,
+    prior: np.ndarray | None = None,
+    **_: object,
+) -> Estimate:
+    """Bayesian (Wiener) estimator with a natural-reflectance prior and the session's noise.
+
+    ``M = K S^T (S K S^T + N)^-1``: S (K, 36) the smooth sensitivities fitted on the chart
+    (``fit_sensitivities``); K the second moment of ``prior`` (36, P) reflectances, default
+    ``prior.natural_reflectances()`` (190 natural spectra independent of every chart), pooled with
+    the training chart's; N = diag(model misfit of S on the chart + per-pixel sensor noise at
+    the prior's mean intensity from ``noise_model``).  Without a noise model the sensor term is
+    0 (patch means: noise averaged out).
+    """
+    s_mat, alpha = fit_sensitivities(i_arr, r_arr)
+    refl = natural_reflectances() if prior is None else np.asarray(prior, np.float64)
+    pooled = np.concatenate([refl, r_arr], axis=1)
+    k_r = second_moment(pooled)
+    misfit = sensitivity_residual(i_arr, r_arr, s_mat)
+    level = s_mat @ pooled.mean(axis=1)
+    sensor = noise_model.variance(level) if noise_model is not None else np.zeros(len(level))
+    m = _wiener_matrix_diag(s_mat, k_r, misfit + sensor)
+    params: dict[str, object] = {"smooth_alpha": alpha}
+    if noise_model is not None:
+        params.update(noise_model.to_attrs())
+    return Estimate(m, "bayes", params)
+
+
+def _wiener_matrix_diag(s_mat: np.ndarray, k_r: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    sk = s_mat @ k_r
+    gram = sk @ s_mat.T + np.diag(noise)
+    return np.linalg.solve(gram, sk).T
+
+
+UNCERTAINTY_QUANTILE = 0.95
+"""Share of the training chart's leave-one-out patches whose error the 2-sigma band holds."""
+
+
+def calibrate_uncertainty(
+    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None, **kwargs: object
+) -> float:
+    """The prior-error coefficient ``b`` of ``posterior_std`` from the training chart.
+
+    ``b = q95(e_i^2 / ||I_i||^2) / 4`` with ``e_i`` the leave-one-out RMS error (over the 36
+    wavelengths) of patch i and ``I_i`` its intensities: 95 % of the chart's held-out patches lie
+    within 2 sigma.  Uses only the training data (plain arrays as ``fit_matrix``).
+    """
+    i_arr, r_arr = _check(intensities, reflectances)
+    loo = loo_predict(i_arr, r_arr, method, **kwargs)
+    ratio = np.mean((loo - r_arr) ** 2, axis=0) / np.maximum(np.sum(i_arr**2, axis=0), 1e-12)
+    return float(np.quantile(ratio, UNCERTAINTY_QUANTILE) / 4.0)
+
+
+def posterior_std(
+    matrix: np.ndarray | xr.DataArray,
+    intensities: np.ndarray,
+    bias_per_energy: float,
+    noise_model: NoiseModel | None = None,
+) -> np.ndarray:
+    """Per-pixel standard deviation (N,) of ``r = M I`` (RMS over the 36 wavelengths).
+
+    ``sigma^2 = b ||I||^2 + sum_k w_k var(I_k)``: ``b`` = ``bias_per_energy`` (the estimator's
+    model error per unit intensity energy, ``calibrate_uncertainty``: a dark pixel has a small
+    reflectance and a small error), ``w_k`` = the mean over wavelengths of ``M[:, k]^2`` and
+    ``var`` the per-pixel noise of ``noise_model`` (None: no noise term).  ``intensities``
+    (K, N) as for ``reconstruct``; NaN intensities give NaN.
+    """
+    m = np.asarray(matrix, np.float64)
+    i_arr = np.asarray(intensities, np.float64)
+    if i_arr.ndim != 2 or i_arr.shape[0] != m.shape[1]:
+        raise InputError(f"M {m.shape} does not match intensities {i_arr.shape}")
+    var = float(bias_per_energy) * np.sum(i_arr**2, axis=0)
+    if noise_model is not None:
+        var = var + np.mean(m**2, axis=0) @ noise_model.variance(i_arr)
+    return np.sqrt(var)
+
+
+FITTERS: dict[str, Callable[..., Estimate]] = {
     "pinv": fit_pinv,
     "ridge": fit_ridge,
     "wiener": fit_wiener,
+    "bayes": fit_bayes,
 }
 
 
@@ -234,11 +339,14 @@ def resolve_method(method: str | None) -> str:
 
 
 def estimate(
-    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None
+    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None, **kwargs: object
 ) -> Estimate:
-    """Fit M with ``method`` (plain arrays, see module docstring); returns an Estimate."""
+    """Fit M with ``method`` (plain arrays, see module docstring); returns an Estimate.
+
+    ``kwargs`` go to the method (``bayes``: ``noise_model``, ``prior``); others ignore them.
+    """
     i_arr, r_arr = _check(intensities, reflectances)
-    return FITTERS[resolve_method(method)](i_arr, r_arr)
+    return FITTERS[resolve_method(method)](i_arr, r_arr, **kwargs)
 
 
 def fit_matrix(
@@ -246,15 +354,18 @@ def fit_matrix(
     reflectances: np.ndarray,
     method: str | None = None,
     channels: Sequence[str] | None = None,
+    **kwargs: object,
 ) -> xr.DataArray:
     """Reconstruction matrix M (wavelength: 36, channel: K) from training patches.
 
     ``intensities`` (K, N): flat-field normalised channel means (white ~ 1), channel order
     R_bg G_bg B_bg R_y G_y B_y for K = 6 (or the first K of ``channels``); ``reflectances``
     (36, N): reference reflectance 0..1 at 380..730 nm step 10; ``method``: one of METHODS,
-    None = DEFAULT_METHOD.  Hyper-parameters are in ``M.attrs``.
+    None = DEFAULT_METHOD.  Hyper-parameters are in ``M.attrs``.  Keyword arguments go to the
+    method: ``bayes`` takes ``noise_model`` (``spectral.noise.NoiseModel``, the session's
+    per-pixel noise from its dark and white frames) and ``prior`` (36, P reflectances).
     """
-    est = estimate(intensities, reflectances, method)
+    est = estimate(intensities, reflectances, method, **kwargs)
     k = est.matrix.shape[1]
     labels = list(channels) if channels is not None else list(CHANNELS[:k])
     if len(labels) != k:
@@ -287,7 +398,7 @@ def reconstruct(matrix: np.ndarray | xr.DataArray, intensities: np.ndarray) -> n
 
 
 def loo_predict(
-    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None
+    intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None, **kwargs: object
 ) -> np.ndarray:
     """Leave-one-out reconstructions (36, N): patch i predicted by M fitted on the others."""
     i_arr, r_arr = _check(intensities, reflectances)
@@ -296,5 +407,5 @@ def loo_predict(
     out = np.empty_like(r_arr)
     for i in range(n):
         keep = np.arange(n) != i
-        out[:, i] = fitter(i_arr[:, keep], r_arr[:, keep]).matrix @ i_arr[:, i]
+        out[:, i] = fitter(i_arr[:, keep], r_arr[:, keep], **kwargs).matrix @ i_arr[:, i]
     return out
