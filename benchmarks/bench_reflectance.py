@@ -53,7 +53,7 @@ import pandas as pd
 from spectropol.constants import CAMERAS, CHANNELS
 from spectropol.demosaic import demosaic
 from spectropol.flatfield import correct
-from spectropol.spectral import DEFAULT_METHOD, fit_matrix
+from spectropol.spectral import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, posterior_std
 from spectropol.spectral.metrics import de2000
 from spectropol.spectral.noise import NoiseModel, noise_model
 from spectropol.stereo import fuse
@@ -267,6 +267,7 @@ def main() -> None:
           + ", shot " + " ".join(f"{v:.2e}" for v in noise.shot))  # fmt: skip
     fitted = {m: fit_matrix(i_train, r_train, m, noise_model=noise) for m in methods}
     matrices = {m: f.values for m, f in fitted.items()}
+    bias = calibrate_uncertainty(i_train, r_train, DEFAULT_METHOD)
     e_white = _white_irradiance(rig)
     scenes = {}
     for name in scene_names(cfg):
@@ -296,6 +297,20 @@ def main() -> None:
         for k, v in metrics(s["target"], oracle @ s["b"], s["kind"], rng).items():
             rows.append({"scene": name, "kind": k, "stage": "d", "method": "oracle", **v})
     table = pd.DataFrame(rows)
+    # uncertainty: share of pixels whose true RMS error is within 2 sigma, per kind
+    cover = []
+    for name, s in scenes.items():
+        for stage in ("a", "b"):
+            est = matrices[DEFAULT_METHOD] @ s[stage]
+            err = np.sqrt(np.mean((est - s["target"]) ** 2, axis=0))
+            inside = err <= 2 * posterior_std(matrices[DEFAULT_METHOD], s[stage], bias, noise)
+            for k, kind in enumerate(KINDS):
+                m = s["kind"] == k
+                cover.append({"scene": name, "stage": stage, "kind": kind, "pixels": int(m.sum()),
+                              "inside": int(inside[m].sum())})  # fmt: skip
+    cover = pd.DataFrame(cover)
+    pooled = cover.groupby(["stage", "kind"])[["pixels", "inside"]].sum()
+    pooled["within_2sigma"] = pooled.inside / pooled.pixels.where(pooled.pixels > 0)
     elapsed = time.perf_counter() - t0
     print(
         f"reflectance budget: size={args.size}, {len(scenes)} scenes, <= {args.pixels} px "
@@ -308,6 +323,9 @@ def main() -> None:
     mean = allk.groupby(["stage", "method"])[["rmse", "de2000", "share_ok"]].mean()
     print("mean over scenes (all kinds):")
     print(mean.to_string(float_format=lambda v: f"{v:.4f}"))
+    print(f"uncertainty ({DEFAULT_METHOD}, b = {bias:.3g} from the train chart's LOO): share "
+          "of pixels with RMSE <= 2 sigma, pooled over scenes (goal 0.90..0.98)")  # fmt: skip
+    print(pooled.to_string(float_format=lambda v: f"{v:.3f}"))
     d = mean.loc[("d", "oracle"), "rmse"]
     shares = {}
     for method in methods:
@@ -333,7 +351,10 @@ def main() -> None:
         "elapsed_s": elapsed, "loadavg": load, "methods": methods,
         "default_method": DEFAULT_METHOD, "old_default": OLD_DEFAULT,
         "channel_gain_c": gain.tolist(), "stage_shares_rmse": shares, "goals": goals,
-        "transfer_ratio_per_scene": ratio,
+        "transfer_ratio_per_scene": ratio, "uncertainty_bias_per_energy": bias,
+        "noise_model": noise.to_attrs(),
+        "coverage": json.loads(pooled.reset_index().to_json(orient="records")),
+        "coverage_per_scene": json.loads(cover.to_json(orient="records")),
         "rows": json.loads(table.to_json(orient="records")),
     }, indent=2) + "\n")  # fmt: skip
     print(f"wrote {OUT}")

@@ -276,8 +276,13 @@ def _wiener_matrix_diag(s_mat: np.ndarray, k_r: np.ndarray, noise: np.ndarray) -
     return np.linalg.solve(gram, sk).T
 
 
-UNCERTAINTY_QUANTILE = 0.95
-"""Share of the training chart's leave-one-out patches whose error the 2-sigma band holds."""
+UNCERTAINTY_QUANTILE = 0.9
+"""Share of the training chart's leave-one-out patches whose error the 2-sigma band holds.
+
+0.9 (not 0.95): the 24 patches' error per unit intensity energy is heavy-tailed (the black and
+the most saturated patches), and on the synthetic rig's scene pixels 0.9 put 94-97 % of the
+pixels of every material kind within 2 sigma where 0.95 put 95-99 % (small-size
+``benchmarks/bench_reflectance.py``; the value was chosen there, the full-size run checks it)."""
 
 
 def calibrate_uncertainty(
@@ -285,9 +290,9 @@ def calibrate_uncertainty(
 ) -> float:
     """The prior-error coefficient ``b`` of ``posterior_std`` from the training chart.
 
-    ``b = q95(e_i^2 / ||I_i||^2) / 4`` with ``e_i`` the leave-one-out RMS error (over the 36
-    wavelengths) of patch i and ``I_i`` its intensities: 95 % of the chart's held-out patches lie
-    within 2 sigma.  Uses only the training data (plain arrays as ``fit_matrix``).
+    ``b = q(e_i^2 / ||I_i||^2) / 4`` with ``e_i`` the leave-one-out RMS error (over the 36
+    wavelengths) of patch i, ``I_i`` its intensities and q the ``UNCERTAINTY_QUANTILE``
+    quantile: that share of the chart's held-out patches lies within 2 sigma.  Uses only the training data (plain arrays as ``fit_matrix``).
     """
     i_arr, r_arr = _check(intensities, reflectances)
     loo = loo_predict(i_arr, r_arr, method, **kwargs)
