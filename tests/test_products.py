@@ -109,6 +109,34 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
         assert (got[~valid] == 0).all()  # undefined pixels are black
 
 
+def test_reflectance_std_from_the_matrix_uncertainty_model(tmp_path, random_scene):
+    """M.zarr's uncertainty model gives reflectance_std = spectral.posterior_std per pixel."""
+    from spectropol.spectral import NoiseModel, posterior_std
+
+    intensity, valid, m = random_scene
+    _write_cube(tmp_path / "scene.zarr", intensity, valid)
+    _write_matrix(tmp_path / "M.csv", m)
+    noise = NoiseModel(read=np.full(6, 1e-6), shot=np.linspace(1e-5, 6e-5, 6))
+    attrs = {"uncertainty_bias_per_energy": 0.004, **noise.to_attrs()}
+    coords = {"wavelength": WAVELENGTHS_NM, "channel": list(CHANNELS)}
+    labels = xr.DataArray(m, dims=("wavelength", "channel"), coords=coords, name="M", attrs=attrs)
+    write_zarr(labels, tmp_path / "M.zarr")
+    out = products.product_paths("scene", tmp_path / "products")
+    inputs = {"cube": str(tmp_path / "scene.zarr"), "matrix": str(tmp_path / "M.csv"),
+              "matrix_zarr": str(tmp_path / "M.zarr")}  # fmt: skip
+    products.build_scene_products(inputs, out, {"tile_rows": 16}, "synthetic", "scene")
+    std = read_zarr(out["reflectance"])["reflectance_std"]
+    assert std.dims == ("y", "x") and std.dtype == np.float32
+    s0 = intensity.astype(np.float64).sum(axis=1) / 2
+    want = posterior_std(m, s0[:, valid], 0.004, noise)
+    np.testing.assert_allclose(std.values[valid], want, rtol=1e-4)
+    assert np.isnan(std.values[~valid]).all()
+    # without an uncertainty model (M.csv only) there is no such variable
+    (tmp_path / "plain").mkdir()
+    plain, _ = _run(tmp_path / "plain", intensity, valid, m, {})
+    assert "reflectance_std" not in read_zarr(plain["reflectance"])
+
+
 def test_tiling_does_not_change_results(tmp_path, random_scene):
     intensity, valid, m = random_scene
     a, _ = _run(tmp_path, intensity, valid, m, {"tile_rows": 7}, name="a")
@@ -332,6 +360,7 @@ def test_scene_inputs_follow_the_source(tmp_path):
     assert raw == {
         "cube": "results/cubes/scenes/pens.zarr",
         "matrix": "results/calibration/spectral/M.csv",
+        "matrix_zarr": "results/calibration/spectral/M.zarr",
     }
     with pytest.raises(InputError, match="scene 'nope' is not in the raw session"):
         products.scene_inputs(Plan("raw", tmp_path, {}, scenes=["pens"]), "nope")

@@ -12,7 +12,9 @@ from spectropol.core.constants import CHANNELS, WAVELENGTHS_NM
 from spectropol.core.errors import InputError
 from spectropol.io import read_zarr, write_zarr
 from spectropol.spectral import (
+    METHODS,
     calibrate_chart,
+    calibrate_uncertainty,
     evaluate_charts,
     fit_matrix,
     measure_chart,
@@ -82,6 +84,9 @@ def test_calibration_writes_labelled_matrix(session, tmp_path):
     np.testing.assert_allclose(np.asarray(read_matrix(paths["M.csv"])), np.asarray(m), rtol=1e-8)
     stored = read_zarr(paths["M.zarr"], ("M",))["M"]
     assert stored.attrs["method"] == "pinv" and stored.dims == ("wavelength", "channel")
+    # the per-pixel uncertainty model products read: b from the chart's leave-one-out
+    expect_b = calibrate_uncertainty(train["values"], train["refl"], "pinv")
+    assert stored.attrs["uncertainty_bias_per_energy"] == pytest.approx(expect_b, rel=0.05)
     table = pd.read_csv(paths["patches_train.csv"])
     assert table["source"].iloc[0] == "detect"
     np.testing.assert_allclose(table[["row", "col"]].to_numpy(), train["truth"], atol=1.0)
@@ -100,12 +105,12 @@ def test_evaluation_tables_and_figures(session, tmp_path):
     metrics = evaluate_charts(patches, root / "test.zarr", root / "train" / "reference.csv",
                               root / "test" / "reference.csv", settings, outputs)  # fmt: skip
     table = pd.read_csv(outputs["metrics"])
-    assert set(table["method"]) == {"pinv", "ridge", "wiener"}
+    assert set(table["method"]) == set(METHODS)
     assert set(table["channels"]) == {3, 6} and set(table["evaluation"]) == {"test", "loo"}
     agg = table[(table["kind"] == "aggregate") & (table["patch"] == "mean")]
-    assert len(agg) == 3 * 2 * 2
+    assert len(agg) == len(METHODS) * 2 * 2
     per_test = table[(table["kind"] == "patch") & (table["evaluation"] == "test")]
-    assert len(per_test) == 3 * 2 * 28
+    assert len(per_test) == len(METHODS) * 2 * 28
     six = agg.set_index(["evaluation", "channels", "method"])
     # noiseless responses: 6 channels beat the BG39 camera's 3 alone on the test chart
     assert six.loc[("test", 6, "pinv"), "rmse"] < six.loc[("test", 3, "pinv"), "rmse"]

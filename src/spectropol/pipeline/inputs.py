@@ -60,7 +60,8 @@ def spectral_settings(config: Mapping[str, Any]) -> dict[str, Any]:
 
 def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
     """Inputs of rule ``scene_products`` for ``scene``: the published pair + Misc files in
-    published mode, else the fused cube and M.csv."""
+    published mode, else the fused cube, M.csv and M.zarr
+    (whose attrs hold the reflectance uncertainty model)."""
     plan.check_name("scenes", scene)
     if plan.source == "published":
         from ..io.published import data_path, misc_paths  # noqa: PLC0415 - published mode only
@@ -70,6 +71,7 @@ def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
     return {
         "cube": str(RESULTS.fused("scenes", scene)),
         "matrix": str(RESULTS.spectral / "M.csv"),
+        "matrix_zarr": str(RESULTS.spectral / "M.zarr"),
     }
 
 

@@ -22,7 +22,7 @@ import contextlib
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from typing import Any
 
@@ -59,6 +59,32 @@ class Tile:
     valid: np.ndarray
     reflectance: np.ndarray
     xyz: np.ndarray
+    reflectance_std: np.ndarray | None = None  # (h, W) std of r (``ReflectanceUncertainty``)
+
+
+@dataclass(frozen=True)
+class ReflectanceUncertainty:
+    """Per-pixel std of r = M S0: ``sigma^2 = bias ||S0||^2 + floor + slope @ S0``.
+
+    ``bias``: the estimator's model error per unit intensity energy
+    (``spectral.calibrate_uncertainty``); ``floor`` (scalar) and ``slope`` (6,) the sensor
+    noise propagated through M (``spectral.posterior_std``; 0 without a noise model).
+    """
+
+    bias: float
+    floor: float = 0.0
+    slope: np.ndarray = field(default_factory=lambda: np.zeros(len(CHANNELS)))
+
+    @classmethod
+    def from_attrs(cls, attrs: Any, matrix: np.ndarray) -> ReflectanceUncertainty | None:
+        """From M.zarr attrs (``uncertainty_bias_per_energy``, optional ``noise_read`` /
+        ``noise_shot``); None when M carries no uncertainty model."""
+        if "uncertainty_bias_per_energy" not in attrs:
+            return None
+        w = np.mean(np.asarray(matrix, np.float64) ** 2, axis=0)
+        read = np.asarray(attrs.get("noise_read", np.zeros(len(CHANNELS))), np.float64)
+        shot = np.asarray(attrs.get("noise_shot", np.zeros(len(CHANNELS))), np.float64)
+        return cls(float(attrs["uncertainty_bias_per_energy"]), float(w @ read), w * shot)
 
 
 @dataclass
@@ -93,6 +119,7 @@ class _TileBuffers:
         self.stokes = Stokes.empty((len(CHANNELS), n))
         self.reflectance = np.empty((2, len(WAVELENGTHS_NM), n), np.float32)
         self.valid = np.empty(n, bool)
+        self.std = np.empty(n, np.float32)
 
 
 @dataclass(frozen=True)
@@ -103,6 +130,7 @@ class _Kernel:
     xyz_matrix: np.ndarray  # (3, 6)
     mode: str
     min_s0: float
+    uncertainty: ReflectanceUncertainty | None = None
 
     def block(
         self,
@@ -129,6 +157,11 @@ class _Kernel:
                 out = buf.reflectance[k, :, px.start + a : px.start + b]
                 np.matmul(self.matrix, src[:, a:b], out=out)
             np.matmul(self.xyz_matrix, src, out=xyz[k, :, px])
+        if self.uncertainty is not None:
+            u = self.uncertainty
+            var = np.float32(u.bias) * np.einsum("km,km->m", st.s0, st.s0)
+            var += np.float32(u.floor) + u.slope.astype(np.float32) @ np.maximum(st.s0, 0)
+            np.sqrt(var, out=buf.std[px])
         for i, s in enumerate((st.s0, st.s1, st.s2)):
             np.sum(s, axis=0, out=s012[i, px])
         finite = np.isfinite(s012[0, px] + st.u.sum(axis=0))  # S0 and U finite in all channels
@@ -155,6 +188,7 @@ def iter_tiles(
     keep: SceneArrays | None = None,
     n_buffers: int = 2,
     threads: int | None = None,
+    uncertainty: ReflectanceUncertainty | None = None,
 ) -> Iterator[Tile]:
     """Products of each row tile of ``source``, top to bottom.
 
@@ -162,7 +196,7 @@ def iter_tiles(
     source's shape; a new one when None), complete after the last tile. Stokes and reflectance
     of a yielded tile live in one of ``n_buffers`` reused buffers: finish with a tile (e.g. its
     write) before asking for the tile ``n_buffers`` later. ``threads``: compute threads
-    (default: the process's cores).
+    (default: the process's cores). ``uncertainty``: adds the per-pixel std of r to the tiles.
     """
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):
@@ -178,6 +212,7 @@ def iter_tiles(
         recipe.xyz_from_intensity(matrix),
         settings.intensity,
         settings.min_s0,
+        uncertainty,
     )
     slices = row_slices(h, settings.tile_rows)
     n_max = (slices[0].stop - slices[0].start) * w
@@ -233,6 +268,7 @@ def _compute_tile(
         buf.valid[:n].reshape(h, w),
         buf.reflectance[:, :, :n].reshape(2, -1, h, w),
         keep.xyz[:, :, rows],
+        buf.std[:n].reshape(h, w) if kernel.uncertainty is not None else None,
     )
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
 from .colour import ColourRecipe
-from .compute import SceneArrays, Tile, iter_tiles
+from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import aolp_image, dolp_image, preview_image
 from .polarimetry import dolp_aolp
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
@@ -46,8 +46,11 @@ def scene_products(
     recipe: ColourRecipe,
     attrs: Mapping[str, Any] | None = None,
     threads: int | None = None,
+    uncertainty: ReflectanceUncertainty | None = None,
 ) -> dict[str, Any]:
     """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
+
+    ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.
 
     Tiles are written by one background thread while the next tile is computed (two tile
     buffers) on ``threads`` threads (default: the process's cores). Returns a summary (shape,
@@ -78,7 +81,8 @@ def scene_products(
 
         pool = stack.enter_context(ThreadPoolExecutor(max_workers=1))
         pending: Future | None = None
-        for tile in iter_tiles(source, matrix, recipe, settings, keep, 2, threads):
+        tiles = iter_tiles(source, matrix, recipe, settings, keep, 2, threads, uncertainty)
+        for tile in tiles:
             if pending is not None:
                 pending.result()  # frees the buffers the next tile is computed into
             pending = pool.submit(write, tile)
@@ -132,11 +136,13 @@ def build_scene_products(
 
     Published mode inputs: ``bg``, ``y``, ``M_s``, ``norm_factors``, ``cmfs`` (database files);
     otherwise ``cube`` (fused cube zarr) and ``matrix`` (M.csv, fitted with
-    ``spectral_intensity``). ``threads``: compute threads (the rule's ``threads:``).
+    ``spectral_intensity``), optionally ``matrix_zarr`` (M.zarr: its uncertainty model adds
+    ``reflectance_std``). ``threads``: compute threads (the rule's ``threads:``).
     """
     from ..io import published
 
     settings = resolve_settings(products_cfg, source, spectral_intensity)
+    uncertainty = None
     if source == "published":
         misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
         scene_src: TileSource = published.PublishedScene(
@@ -146,5 +152,10 @@ def build_scene_products(
     else:
         scene_src = FusedCube(inputs["cube"])
         matrix, recipe = load_matrix(inputs["matrix"]), make_recipe(settings)
+        if inputs.get("matrix_zarr"):
+            from ..spectral import read_matrix
+
+            m_attrs = read_matrix(inputs["matrix_zarr"]).attrs
+            uncertainty = ReflectanceUncertainty.from_attrs(m_attrs, matrix)
     attrs = {"scene": scene, "source": source}
-    return scene_products(scene_src, matrix, settings, outputs, recipe, attrs, threads)
+    return scene_products(scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty)

@@ -127,7 +127,8 @@ def stokes_dataset(tile: Tile, width: int, attrs: dict[str, Any], min_s0: float)
 
 
 def reflectance_dataset(tile: Tile, width: int, attrs: dict[str, Any]) -> xr.Dataset:
-    """The reflectance.zarr variable of ``tile``: r and r' (source, wavelength, y, x)."""
+    """The reflectance.zarr variables of ``tile``: r and r' (source, wavelength, y, x), and
+    ``reflectance_std`` (y, x), the per-pixel std of r, when the tile has it."""
     coords = _coords(tile, width)
     del coords["channel"]
     coords["source"] = (
@@ -141,7 +142,19 @@ def reflectance_dataset(tile: Tile, width: int, attrs: dict[str, Any]) -> xr.Dat
         tile.reflectance,
         {"units": "1", "long_name": "spectral reflectance factor"},
     )
-    return xr.Dataset({"reflectance": var}, coords=coords, attrs=attrs)
+    data = {"reflectance": var}
+    if tile.reflectance_std is not None:
+        data["reflectance_std"] = xr.Variable(
+            ("y", "x"),
+            tile.reflectance_std,
+            {
+                "units": "1",
+                "long_name": "standard deviation of r (RMS over wavelength)",
+                "model": "sigma^2 = bias ||S0||^2 + propagated sensor noise "
+                "(spectropol.spectral.posterior_std; M.zarr attrs)",
+            },
+        )
+    return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def _coords(tile: Tile, width: int) -> dict[str, Any]:

@@ -292,7 +292,8 @@ def calibrate_uncertainty(
 
     ``b = q(e_i^2 / ||I_i||^2) / 4`` with ``e_i`` the leave-one-out RMS error (over the 36
     wavelengths) of patch i, ``I_i`` its intensities and q the ``UNCERTAINTY_QUANTILE``
-    quantile: that share of the chart's held-out patches lies within 2 sigma.  Uses only the training data (plain arrays as ``fit_matrix``).
+    quantile: that share of the chart's held-out patches lies within 2 sigma.  Uses only the
+    training data (plain arrays as ``fit_matrix``).
     """
     i_arr, r_arr = _check(intensities, reflectances)
     loo = loo_predict(i_arr, r_arr, method, **kwargs)

@@ -2,7 +2,9 @@
 
 ``calibrate_chart``: measure the training chart, fit M with ``spectral.method`` (None = the
 project default), write ``M.csv`` (rows wavelength_nm, columns channels), ``M.zarr`` (labelled
-DataArray ``M``) and ``patches_<chart>.csv``.
+DataArray ``M``; attrs include ``uncertainty_bias_per_energy``, the per-pixel uncertainty model
+of ``calibrate_uncertainty`` that products turn into ``reflectance_std``) and
+``patches_<chart>.csv``.
 
 ``evaluate_charts``: measure the test chart, evaluate every estimator with 6 and 3 channels on
 it and by leave-one-out on the training patches, write ``metrics.csv``, ``patches_<chart>.csv``
@@ -23,12 +25,23 @@ from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..core.errors import InputError
 from ..io import read_zarr, write_csv, write_zarr
 from .chart import measure_chart, read_patch_table, usable
-from .estimators import DEFAULT_METHOD, fit_matrix, resolve_method
+from .estimators import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, resolve_method
 from .evaluate import evaluate, summary
 from .figures import metrics_figure, spectra_figure
 from .reference import read_reference
 
 LOG = logging.getLogger(__name__)
+
+
+def _plain(value: object) -> object:
+    """An attr value as zarr stores it: numbers as float, number lists as float lists, else str."""
+    if isinstance(value, int | float | np.floating):
+        return float(value)
+    if isinstance(value, list | tuple | np.ndarray) and all(
+        isinstance(v, int | float | np.floating) for v in value
+    ):
+        return [float(v) for v in value]
+    return str(value)
 
 
 def write_matrix(matrix: xr.DataArray, csv_path: str | Path, zarr_path: str | Path) -> None:
@@ -39,10 +52,7 @@ def write_matrix(matrix: xr.DataArray, csv_path: str | Path, zarr_path: str | Pa
         columns=[str(c) for c in matrix["channel"].values],
     )
     write_csv(csv_path, frame, float_format="%.9g")
-    attrs = {
-        k: (float(v) if isinstance(v, int | float | np.floating) else str(v))
-        for k, v in matrix.attrs.items()
-    }
+    attrs = {k: _plain(v) for k, v in matrix.attrs.items()}
     write_zarr(matrix.assign_attrs(attrs).rename("M"), zarr_path)
 
 
@@ -95,6 +105,7 @@ def calibrate_chart(
         intensity=str(settings.get("intensity", "half_sum")),
         window_px=int(settings.get("window_px", 10)),
         patch_source=str(table["source"].iloc[0]),
+        uncertainty_bias_per_energy=calibrate_uncertainty(intens, refl, method),
     )
     LOG.info("fitted M with %s on %d patches: %s", method, len(names), dict(matrix.attrs))
     write_csv(out_patches, table, index=False, float_format="%.7g")
