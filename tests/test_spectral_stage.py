@@ -99,8 +99,17 @@ def test_evaluation_tables_and_figures(session, tmp_path):
     patches = tmp_path / "patches_train.csv"
     calibrate_chart(root / "train.zarr", root / "train" / "reference.csv", settings,
                     tmp_path / "M.csv", tmp_path / "M.zarr", patches)  # fmt: skip
-    keys = ("metrics", "patches", "spectra_train", "spectra_test", "metrics_train", "metrics_test")
-    outputs = {k: tmp_path / (f"{k}.png" if k.startswith(("spectra", "metrics_")) else f"{k}.csv")
+    keys = (
+        "metrics",
+        "patches",
+        "spectra_train",
+        "spectra_test",
+        "metrics_train",
+        "metrics_test",
+        "channels",
+    )
+    outputs = {k: tmp_path / (f"{k}.png" if k.startswith(("spectra", "metrics_", "channels"))
+                               else f"{k}.csv")
                for k in keys}  # fmt: skip
     metrics = evaluate_charts(patches, root / "test.zarr", root / "train" / "reference.csv",
                               root / "test" / "reference.csv", settings, outputs)  # fmt: skip
@@ -116,7 +125,7 @@ def test_evaluation_tables_and_figures(session, tmp_path):
     assert six.loc[("test", 6, "pinv"), "rmse"] < six.loc[("test", 3, "pinv"), "rmse"]
     assert six.loc[("test", 6, "pinv"), "rmse"] < 0.05
     assert len(metrics) == len(table)
-    for key in ("spectra_train", "spectra_test", "metrics_train", "metrics_test"):
+    for key in ("spectra_train", "spectra_test", "metrics_train", "metrics_test", "channels"):
         img = cv2.imread(str(outputs[key]))
         assert img is not None and img.shape[0] > 200 and img.std() > 5
 

@@ -59,6 +59,11 @@ rule spectral_evaluation:
             caption="../report/spectral.rst",
             category="Spectral calibration",
         ),
+        channels=report(
+            f"{SPECTRAL}/channels.png",
+            caption="../report/spectral.rst",
+            category="Spectral calibration",
+        ),
     log:
         "results/logs/spectral_evaluation.log",
     benchmark:

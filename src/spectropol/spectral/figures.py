@@ -3,6 +3,8 @@
 * ``spectra_figure``: one panel per patch (chart grid layout), reference and estimated
   reflectance (0..1) against wavelength (nm) for a few methods.
 * ``metrics_figure``: per-patch RMSE and CIEDE2000 bars, one colour per method.
+* ``channels_figure``: 3 (R_bg G_bg B_bg) versus 6 channels: mean RMSE and CIEDE2000 per method
+  on the test chart and by leave-one-out, with the metrics table under the bars.
 """
 
 from __future__ import annotations
@@ -102,5 +104,57 @@ def metrics_figure(
     axes[0].legend(fontsize=7)
     axes[1].set_xticks(x, [n[:18] for n in names], rotation=70, fontsize=6)
     fig.suptitle(f"per-patch metrics, {evaluation}, {channels} channels", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def channels_figure(metrics: pd.DataFrame, path: str | Path) -> None:
+    """Mean RMSE and CIEDE2000 per method with 3 and 6 channels (test chart, LOO) and a table."""
+    agg = metrics[(metrics["kind"] == "aggregate") & (metrics["patch"] == "mean")]
+    methods = list(dict.fromkeys(agg["method"]))
+    evaluations = [e for e in ("test", "loo") if e in set(agg["evaluation"])]
+    table = agg.set_index(["evaluation", "channels", "method"])
+    fig = plt.figure(figsize=(9.0, 7.0), dpi=90)
+    grid = fig.add_gridspec(2, 2, height_ratios=(3, 2))
+    x = np.arange(len(methods))
+    for col, (metric, label) in enumerate(
+        (("rmse", "mean RMSE (reflectance 0..1)"), ("de2000", "mean CIEDE2000"))
+    ):
+        ax = fig.add_subplot(grid[0, col])
+        bars = [(e, c) for e in evaluations for c in (3, 6)]
+        width = 0.8 / len(bars)
+        for k, (evaluation, channels) in enumerate(bars):
+            values = [table.loc[(evaluation, channels, m), metric] for m in methods]
+            ax.bar(
+                x + (k - (len(bars) - 1) / 2) * width,
+                values,
+                width,
+                color=COLOURS[k % len(COLOURS)],
+                label=f"{evaluation}, {channels} ch",
+            )
+        ax.set_xticks(x, methods, fontsize=8)
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7)
+    rows = [(e, c) for e in evaluations for c in (3, 6)]
+    cells = [
+        [
+            f"{table.loc[(e, c, m), 'rmse']:.4f} / {table.loc[(e, c, m), 'de2000']:.2f}"
+            for m in methods
+        ]
+        for e, c in rows
+    ]
+    ax = fig.add_subplot(grid[1, :])
+    ax.axis("off")
+    tab = ax.table(
+        cellText=cells,
+        rowLabels=[f"{e}, {c} channels" for e, c in rows],
+        colLabels=methods,
+        loc="center",
+    )
+    tab.auto_set_font_size(False)
+    tab.set_fontsize(8)
+    ax.set_title("mean RMSE / CIEDE2000 (D65, 2 deg) over patches", fontsize=8)
+    fig.suptitle("3 (BG39 camera) versus 6 channels (both cameras)", fontsize=9)
     fig.tight_layout()
     _save(fig, path)

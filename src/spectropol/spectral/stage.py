@@ -27,7 +27,7 @@ from ..io import read_zarr, write_csv, write_zarr
 from .chart import measure_chart, read_patch_table, usable
 from .estimators import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, resolve_method
 from .evaluate import evaluate, summary
-from .figures import metrics_figure, spectra_figure
+from .figures import channels_figure, metrics_figure, spectra_figure
 from .reference import read_reference
 
 LOG = logging.getLogger(__name__)
@@ -125,7 +125,8 @@ def evaluate_charts(
     truth_zarr: str | Path | None = None,
 ) -> pd.DataFrame:
     """Evaluate every estimator; ``outputs`` keys: metrics, patches, spectra_train,
-    spectra_test, metrics_train, metrics_test (paths).  Returns the metrics table."""
+    spectra_test, metrics_train, metrics_test and optionally channels (3 versus 6 channels
+    figure with the metrics table) (paths).  Returns the metrics table."""
     settings = dict(settings or {})
     ref_train, ref_test = read_reference(ref_train_csv), read_reference(ref_test_csv)
     train = read_patch_table(train_patches)
@@ -146,5 +147,7 @@ def evaluate_charts(
         )
     metrics_figure(metrics, "loo", outputs["metrics_train"])
     metrics_figure(metrics, "test", outputs["metrics_test"])
+    if "channels" in outputs:
+        channels_figure(metrics, outputs["channels"])
     LOG.info("mean metrics:\n%s", summary(metrics).to_string())
     return metrics
