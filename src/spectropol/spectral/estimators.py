@@ -282,7 +282,8 @@ UNCERTAINTY_QUANTILE = 0.9
 0.9 (not 0.95): the 24 patches' error per unit intensity energy is heavy-tailed (the black and
 the most saturated patches), and on the synthetic rig's scene pixels 0.9 put 94-97 % of the
 pixels of every material kind within 2 sigma where 0.95 put 95-99 % (small-size
-``benchmarks/bench_reflectance.py``; the value was chosen there, the full-size run checks it)."""
+``benchmarks/bench_reflectance.py``, where the value was chosen); at full size the chain's
+pixels are at 90.1 % (matte), 97.9 % (textured) and 99.1 % (glossy: over the 98 % band)."""
 
 
 def calibrate_uncertainty(
