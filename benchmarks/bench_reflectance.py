@@ -282,7 +282,7 @@ def main() -> None:
         s["c"] = s["ideal"] * gain[:, None]
     # d: the pooled least-squares oracle on b's intensities
     target_all = np.concatenate([s["target"] for s in scenes.values()], axis=1)
-    oracle = target_all @ np.linalg.pinv(i_b)
+    oracle = fit_matrix(i_b, target_all, "pinv").values  # R pinv(I), on the scene pixels
     rows = []
     for name, s in scenes.items():
         for method in methods:
