@@ -50,9 +50,9 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from spectropol.constants import CAMERAS, CHANNELS
-from spectropol.demosaic import demosaic
-from spectropol.flatfield import correct
+from spectropol.core.constants import CAMERAS, CHANNELS
+from spectropol.preprocess.demosaic import demosaic
+from spectropol.preprocess.flatfield import correct
 from spectropol.spectral import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, posterior_std
 from spectropol.spectral.metrics import de2000
 from spectropol.spectral.noise import NoiseModel, noise_model

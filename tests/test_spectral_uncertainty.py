@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spectropol.errors import InputError
+from spectropol.core.errors import InputError
 from spectropol.spectral import (
     NoiseModel,
     calibrate_uncertainty,

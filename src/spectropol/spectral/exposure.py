@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .estimators import _check, fit_sensitivities
 
 EXPOSURE_TOLERANCE = 0.05
