@@ -1,0 +1,123 @@
+"""The per-scene viewer page in headless Chromium: render, a click on a known pixel shows that
+pixel's spectrum and Stokes values, a screenshot, no console message."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from spectropol.io import read_zarr
+from spectropol.viewer import MAX_PAGE_BYTES, build_viewer, data_step
+from spectropol.viewer.headless import chromium_path, run_page
+
+from .product_helpers import add_optional_variables, make_products
+
+SCREENSHOTS = os.environ.get("SPECTROPOL_SCREENSHOT_DIR")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if chromium_path() is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is missing in CI (.ci/run installs Debian's chromium)")
+        pytest.skip("no chromium here (apt-get install -y chromium)")
+
+
+def _selection(dom: str) -> dict:
+    found = re.search(r'<pre id="selection-json">(.*?)</pre>', dom, re.S)
+    assert found, dom[:2000]
+    return json.loads(found.group(1).replace("&quot;", '"').replace("&amp;", "&"))
+
+
+def _open(page: Path, query: str, shot: Path) -> dict:
+    run = run_page(page.as_uri() + query)
+    assert run.console == [], run.console  # no error, no log line at all
+    assert 'data-ready="1"' in run.stdout
+    shot_run = run_page(page.as_uri() + query, screenshot=shot)
+    assert shot_run.console == [], shot_run.console
+    image = cv2.imread(str(shot))
+    assert image.shape == (900, 1400, 3) and image.std() > 10  # something was drawn
+    return {"dom": run.stdout, "selection": _selection(run.stdout)}
+
+
+def _check_pixel(pick: dict, folder: Path, row: int, col: int, sources: list[str]) -> None:
+    refl = read_zarr(folder / "reflectance.zarr")
+    st = read_zarr(folder / "stokes.zarr")
+    assert (pick["row"], pick["col"]) == (row, col)
+    labels = {"I": "r", "U": "r'", "D": "r_d"}
+    assert sorted(pick["curves"]) == sorted(labels[s] for s in sources)
+    for src in sources:
+        want = refl["reflectance"].sel(source=src, y=row, x=col).values
+        got = np.array(pick["curves"][labels[src]], dtype=np.float64)
+        np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4)  # float16 in the page
+    for name in ("S0", "S1", "S2", "DoLP", "AoLP"):
+        want = st[name].sel(y=row, x=col).values
+        got = np.array([np.nan if v is None else v for v in pick["stokes"][name]], np.float64)
+        tol = {"AoLP": 0.2, "DoLP": 2e-3}.get(name, 1e-3)
+        np.testing.assert_allclose(got, want, atol=tol, rtol=2e-3, err_msg=name)
+
+
+def test_viewer_click_shows_the_pixel(tmp_path, browser):
+    folder = make_products(tmp_path, "plain")
+    info = build_viewer(folder, folder / "viewer.html")
+    assert info["step"] == 1 and info["bytes"] < MAX_PAGE_BYTES
+    shot = Path(SCREENSHOTS or tmp_path) / "viewer_plain.png"
+    page = _open(folder / "viewer.html", "?click=21,31&click2=30,12&layer=dolp", shot)
+    sel = page["selection"]
+    _check_pixel(sel["A"], folder, 21, 31, ["I", "U"])
+    _check_pixel(sel["B"], folder, 30, 12, ["I", "U"])
+    assert sel["A"]["bands"] == {} and "fusion" not in sel["A"]  # absent products: no band
+    for layer in ("srgb", "srgb_u", "dolp", "aolp", "s0_R_bg", "s0_B_y"):
+        assert f'id="layer-{layer}"' in page["dom"]
+    assert 'id="layer-confidence"' not in page["dom"]
+    assert 'id="stokes-A"' in page["dom"] and 'id="stokes-B"' in page["dom"]
+
+
+def test_viewer_shows_labels_uncertainty_and_separation(tmp_path, browser):
+    folder = make_products(tmp_path, "full")
+    add_optional_variables(folder)
+    build_viewer(folder, folder / "viewer.html")
+    shot = Path(SCREENSHOTS or tmp_path) / "viewer_full.png"
+    page = _open(folder / "viewer.html", "?click=10,40&layer=confidence", shot)
+    pick = page["selection"]["A"]
+    _check_pixel(pick, folder, 10, 40, ["I", "U", "D"])
+    refl = read_zarr(folder / "reflectance.zarr")
+    unc = refl["reflectance_uncertainty"].sel(source="I", y=10, x=40).values
+    np.testing.assert_allclose(pick["bands"]["r"], unc, rtol=1e-3)
+    assert set(pick["bands"]) == {"r", "r'", "r_d"}
+    flags = "matched interpolated occluded outside".split()
+    assert pick["fusion"] == flags[int(refl["fusion"].values[10, 40])]
+    assert abs(pick["confidence"] - float(refl["confidence"].values[10, 40])) < 1e-3
+    for layer in ("confidence", "fusion"):
+        assert f'id="layer-{layer}"' in page["dom"]
+
+
+def test_sampled_grid_picks_the_nearest_sample(tmp_path, browser):
+    """A budget below the full data gives a coarser grid: the pixel shown is its sample."""
+    folder = make_products(tmp_path, "coarse", shape=(60, 80))
+    info = build_viewer(folder, folder / "viewer.html", max_data_bytes=60 * 80 * 200 // 9)
+    step = info["step"]
+    assert step == 3
+    page = _open(folder / "viewer.html", "?click=30,41", tmp_path / "coarse.png")
+    # samples at step // 2 + k * step = 1, 4, ..., 31, ...; 41 -> 40
+    _check_pixel(page["selection"]["A"], folder, 31, 40, ["I", "U"])
+
+
+def test_data_step_bounds_full_size_pages():
+    """A full-size scene (2048 x 2448) with 3 sources + uncertainty fits the budget."""
+    from spectropol.viewer.data import MAX_DATA_BYTES
+
+    bpp = 2 * (36 * 6 + 18) + 6
+    step = data_step((2048, 2448), bpp)
+    n = -(-2048 // step) * -(-2448 // step)
+    assert (
+        n * bpp <= MAX_DATA_BYTES
+        and (-(-2048 // (step - 1)) * -(-2448 // (step - 1))) * bpp > MAX_DATA_BYTES
+    )
+    assert MAX_DATA_BYTES * 4 / 3 < MAX_PAGE_BYTES * 0.6  # room for the layer images
