@@ -14,6 +14,8 @@ include: "workflow/rules/preprocess.smk"
 include: "workflow/rules/stereo.smk"
 include: "workflow/rules/spectral.smk"
 include: "workflow/rules/products.smk"
+include: "workflow/rules/viewer.smk"
+include: "workflow/rules/depth.smk"
 include: "workflow/rules/publish.smk"
 include: "workflow/rules/report.smk"
 

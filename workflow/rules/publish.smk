@@ -25,6 +25,8 @@ rule publish_release:
         calibration=release_calibration(),
         fused=release_fused(),
         left=PLAN.rig["left"],
+        # ENVI copies of the reflectance cubes in the release (products.envi_release)
+        envi=config.get("products", {}).get("envi_release", True),
         repo=workflow.basedir,
     script:
         "../scripts/publish_release.py"

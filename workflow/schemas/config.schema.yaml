@@ -116,6 +116,10 @@ properties:
         oneOf:
           - {type: string, enum: [auto]}
           - {type: number, minimum: 0}
+      envi_release:
+        description: the release holds each scene's reflectance as ENVI files (envi/)
+        type: boolean
+        default: true
     additionalProperties: false
 required: [source]
 additionalProperties: false

@@ -17,5 +17,6 @@ table = build_release(
     fused=sm.params.fused,
     matrix_path=sm.input.matrix[0] if sm.input.matrix else None,
     left=sm.params.left,
+    envi=sm.params.envi,
 )
 logging.info("release %s: %d catalogued products", sm.output[0], len(table))

@@ -40,6 +40,8 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     "scene_products": (1297, 473, 12.7, 3.1),
     "flatfield_figure": (754, 225, 4.9, 6.3),
     "publish_release": (1200, 571, 62.6, 3.6),
+    "scene_viewer": (1500, 400, 60, 10),
+    "scene_depth": (1500, 400, 30, 5),
 }
 
 

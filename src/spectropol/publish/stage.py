@@ -176,6 +176,9 @@ def release_readme(prov: Mapping[str, Any], scenes: Iterable[str]) -> str:
         "- `products/<scene>/`: stokes.zarr, reflectance.zarr, sRGB and polarization previews",
         "- `calibration/`: flat-field masters, stereo.json, spectral matrix and metrics",
         "- `published_layout/`: the same database in the published layout (Data/, Misc/)",
+        "- `products/<scene>/viewer.html`: interactive viewer (open from disk, no server)",
+        "- `products/<scene>/depth.zarr`, `points.ply`: depth (mm) and coloured point cloud",
+        "- `envi/<scene>_<r|r_prime|r_d>.hdr/.img`: reflectance as ENVI (float32, BSQ, nm)",
         "",
         f"Scenes: {scene_list}",
         "",
@@ -212,8 +215,12 @@ def build_release(
     fused: Mapping[str, str | Path] | None = None,
     matrix_path: str | Path | None = None,
     left: str = "bg",
+    envi: bool = False,
 ) -> pd.DataFrame:
     """Assemble a self-contained release folder; returns its catalog.
+
+    ``envi``: also write every scene's reflectance as ENVI files under ``envi/``
+    (``spectropol.io.envi.export_reflectance``).
 
     ``calibration`` maps names inside ``calibration/`` to source files or stores. When
     ``fused`` cubes and ``matrix_path`` are given, the database is also exported in the
@@ -230,6 +237,12 @@ def build_release(
             copy_tree(src, tmp / "calibration" / name)
         if fused and matrix_path is not None:
             export_published_layout(fused, read_matrix(matrix_path), left, tmp / "published_layout")
+        if envi:
+            from .io.envi import export_reflectance
+
+            for scene in scenes:
+                store = tmp / "products" / scene / "reflectance.zarr"
+                export_reflectance(store, tmp / "envi", scene)
         table = write_catalog(tmp, scenes)
         write_release_readme(tmp / "README.md", provenance(config, repo), scenes)
     return table

@@ -3,10 +3,12 @@
 Two grids, both in the full-resolution product pixels of ``results/products/<scene>/``:
 
 * the *display* grid: every layer image (sRGB, sRGB of U, DoLP, AoLP, S0 per channel, fusion
-  confidence and label when the products carry them) resized (area average) so that its longer
-  side is at most ``max_display_px``, embedded as PNG;
+  confidence and label when the products carry them) resized (area average; nearest for AoLP
+  and the label) so that its longer side is at most ``max_display_px``, halved while the PNGs
+  exceed ``MAX_LAYER_BYTES``;
 * the *data* grid: every ``step``-th pixel (rows and columns, starting at ``step // 2``), chosen
-  as the smallest step that keeps the per-pixel arrays within ``max_data_bytes``. Its values are
+  as the smallest step that keeps the per-pixel arrays within ``max_data_bytes`` and the page
+  near ``TARGET_PAGE_BYTES``. Its values are
   the product values of those exact pixels (no averaging), stored as float16 (3 significant
   digits, enough to read a spectrum; the zarr stores keep float32): reflectance of every source
   (r, r', r_d when the separation's source ``D`` exists), the reflectance uncertainty when the
@@ -37,8 +39,14 @@ MAX_DISPLAY_PX: int = 1024
 """Longest side (px) of the embedded layer images."""
 
 MAX_DATA_BYTES: int = 9 * 2**20
-"""Budget of the per-pixel arrays before base64 (4/3 larger in the page): with the layer PNGs a
-full-size page stays well below 25 MB."""
+"""Budget of the per-pixel arrays before base64 (4/3 larger in the page)."""
+
+MAX_LAYER_BYTES: int = 10 * 2**20
+"""Most bytes of the layer images in the page (base64); above it the display size is halved."""
+
+TARGET_PAGE_BYTES: int = 22 * 2**20
+"""Page size aimed at (bytes): the data budget shrinks when the layers leave less room, so
+pages stay below the 25 MB limit whatever the images compress to."""
 
 SOURCE_NAMES: dict[str, str] = {"I": "r", "U": "r'", "D": "r_d"}
 """Reflectance sources of ``reflectance.zarr`` and the curve each is shown as."""
@@ -98,15 +106,6 @@ def _read_rgb(path: Path) -> np.ndarray:
     return image[..., ::-1]
 
 
-def _resize(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """``image`` resized to ``size`` = (rows, cols) by area averaging (NaN-free input)."""
-    import cv2
-
-    if image.shape[:2] == size:
-        return image
-    return cv2.resize(image, (size[1], size[0]), interpolation=cv2.INTER_AREA)
-
-
 def _grey(values: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 of ``values`` 0..99.5th percentile, NaN black."""
     finite = values[np.isfinite(values)]
@@ -140,8 +139,27 @@ def uncertainty_variable(ds: xr.Dataset) -> str | None:
     return None
 
 
-def _sample(var: xr.DataArray, rows: slice, cols: slice) -> np.ndarray:
-    return np.asarray(var.isel(y=rows, x=cols).values)
+def _sample(
+    var: xr.DataArray, rows: slice, cols: slice, order: tuple[str, ...], block_rows: int = 256
+) -> np.ndarray:
+    """Values of ``var`` at rows ``rows`` and columns ``cols`` (strided slices), dims ``order``.
+
+    Read in blocks of ``block_rows`` stored rows (bounded memory), strided in numpy: lazy
+    strided indexing of zarr-backed arrays is an order of magnitude slower.
+    """
+    h = var.sizes["y"]
+    wanted = np.arange(h)[rows]
+    axis_y, axis_x = var.dims.index("y"), var.dims.index("x")
+    parts = []
+    for b0 in range(0, h, block_rows):
+        inside = wanted[(wanted >= b0) & (wanted < b0 + block_rows)]
+        if not inside.size:
+            continue
+        block = np.asarray(var.isel(y=slice(int(inside[0]), int(inside[-1]) + 1)).values)
+        block = np.take(block, inside - inside[0], axis=axis_y)
+        parts.append(block[(slice(None),) * axis_x + (cols,)])
+    out = np.concatenate(parts, axis=axis_y)
+    return np.ascontiguousarray(np.transpose(out, [var.dims.index(d) for d in order]))
 
 
 def viewer_data(
@@ -182,40 +200,37 @@ def viewer_data(
     n_bands = refl.sizes["wavelength"]
     n_unc = 0 if unc is None else max(1, len(unc_sources))
     bpp = 2 * (n_bands * (len(sources) + n_unc) + 3 * len(CHANNELS)) + 3 * len(labels)
-    step = data_step((h, w), bpp, max_data_bytes)
+    out = ViewerData()
+    channels = [str(c) for c in stokes["channel"].values]
+    store_of = {v: (stokes if v in stokes else refl) for v in labels}
+    images = _layer_images(folder, stokes, store_of, channels)
+    size = _encode_layers(out, images, (h, w), max_display_px)
+    layer_bytes = 4 * sum(len(png) for _, png in out.layers.values()) // 3
+    budget = min(max_data_bytes, max(2**20, 3 * (TARGET_PAGE_BYTES - layer_bytes) // 4))
+    step = data_step((h, w), bpp, budget)
     rows, cols = slice(step // 2, None, step), slice(step // 2, None, step)
     data_rows = np.arange(h)[rows]
     data_cols = np.arange(w)[cols]
-
-    out = ViewerData()
-    channels = [str(c) for c in stokes["channel"].values]
     wavelengths = [float(v) for v in refl["wavelength"].values]
-    refl_var = refl["reflectance"].transpose("source", "y", "x", "wavelength")
-    for src in sources:
-        values = _sample(refl_var.sel(source=src), rows, cols)
+    yxw = ("y", "x", "wavelength")
+    for k, src in enumerate(sources):
+        values = _sample(refl["reflectance"].isel(source=k), rows, cols, yxw)
         out.arrays[f"refl_{src}"] = values.astype(np.float16)
     unc_curves: dict[str, str] = {}
     if unc is not None:
-        dims = ("source", "y", "x", "wavelength") if unc_sources else ("y", "x", "wavelength")
-        unc_t = unc.transpose(*dims)
-        for src in unc_sources or ["I"]:
-            sel = unc_t.sel(source=src) if unc_sources else unc_t
-            out.arrays[f"unc_{src}"] = _sample(sel, rows, cols).astype(np.float16)
+        for k, src in enumerate(unc_sources or ["I"]):
+            sel = unc.isel(source=k) if unc_sources else unc
+            out.arrays[f"unc_{src}"] = _sample(sel, rows, cols, yxw).astype(np.float16)
             unc_curves[src] = f"unc_{src}"
-    s012 = {}
     for k in ("S0", "S1", "S2"):
-        s012[k] = _sample(stokes[k].transpose("y", "x", "channel"), rows, cols)
-        out.arrays[k] = s012[k].astype(np.float16)
-    store_of = {v: (stokes if v in stokes else refl) for v in labels}
+        out.arrays[k] = _sample(stokes[k], rows, cols, ("y", "x", "channel")).astype(np.float16)
     if "fusion" in labels:
-        out.arrays["fusion"] = _sample(store_of["fusion"]["fusion"], rows, cols).astype(np.uint8)
+        fusion = _sample(store_of["fusion"]["fusion"], rows, cols, ("y", "x"))
+        out.arrays["fusion"] = fusion.astype(np.uint8)
     if "confidence" in labels:
-        conf = _sample(store_of["confidence"]["confidence"], rows, cols)
+        conf = _sample(store_of["confidence"]["confidence"], rows, cols, ("y", "x"))
         out.arrays["confidence"] = conf.astype(np.float16)
 
-    scale = min(1.0, max_display_px / max(h, w))
-    size = (max(1, round(h * scale)), max(1, round(w * scale)))
-    _layers(out, folder, stokes, store_of, channels, size)
     min_s0 = float(stokes.attrs.get("min_s0", 0.0) or 0.0)
     fusion_flags = None
     if "fusion" in labels:
@@ -240,43 +255,78 @@ def viewer_data(
     return out
 
 
-def _layers(
-    out: ViewerData,
-    folder: Path,
-    stokes: xr.Dataset,
-    store_of: dict[str, xr.Dataset],
-    channels: list[str],
-    size: tuple[int, int],
-) -> None:
-    """Fill ``out.layers`` (display grid) from the product images and stores."""
-    out.layers["srgb"] = ("sRGB (r)", _png(_resize(_read_rgb(folder / "srgb.png"), size)))
+def _layer_images(
+    folder: Path, stokes: xr.Dataset, store_of: dict[str, xr.Dataset], channels: list[str]
+) -> dict[str, tuple[str, np.ndarray, int]]:
+    """Full-resolution RGB uint8 layers: name -> (label, image, cv2 resize interpolation)."""
+    import cv2
+
+    area, nearest = cv2.INTER_AREA, cv2.INTER_NEAREST
+    images = {"srgb": ("sRGB (r)", _read_rgb(folder / "srgb.png"), area)}
     unpol = folder / "srgb_unpolarized.png"
     if unpol.is_file():
-        out.layers["srgb_u"] = ("sRGB of U (r')", _png(_resize(_read_rgb(unpol), size)))
+        images["srgb_u"] = ("sRGB of U (r')", _read_rgb(unpol), area)
     s0 = stokes["S0"].transpose("channel", "y", "x").values
-    sums = [np.nansum(stokes[k].values, axis=0) for k in ("S0", "S1", "S2")]
+    sums = [
+        np.nansum(stokes[k].transpose("channel", "y", "x").values, axis=0) for k in ("S1", "S2")
+    ]
     min_s0 = float(stokes.attrs.get("min_s0", 0.0) or 0.0)
-    dolp, aolp, _ = dolp_aolp(*sums, min_s0=math.sqrt(len(channels)) * min_s0)
-    out.layers["dolp"] = (
-        "DoLP, broadband (0..1, viridis)",
-        _png(_resize(colour_map(dolp, 0.0, 1.0, "viridis"), size)),
+    dolp, aolp, _ = dolp_aolp(
+        np.nansum(s0, axis=0), *sums, min_s0=math.sqrt(len(channels)) * min_s0
     )
-    out.layers["aolp"] = (
+    images["dolp"] = (
+        "DoLP, broadband (0..1, viridis)",
+        colour_map(dolp, 0.0, 1.0, "viridis"),
+        area,
+    )
+    images["aolp"] = (
         "AoLP, broadband (-90..90 deg, twilight)",
-        _png(_resize(colour_map(aolp, *AOLP_RANGE_DEG, "twilight"), size)),
+        colour_map(aolp, *AOLP_RANGE_DEG, "twilight"),
+        nearest,  # a cyclic map: averaging colours across the wrap would invent angles
     )
     for i, ch in enumerate(channels):
-        out.layers[f"s0_{ch}"] = (f"S0 {ch}", _png(_resize(_grey(s0[i]), size)))
+        images[f"s0_{ch}"] = (f"S0 {ch}", _grey(s0[i]), area)
     if "confidence" in store_of:
         conf = store_of["confidence"]["confidence"].values
-        out.layers["confidence"] = (
+        images["confidence"] = (
             "fusion confidence (0..1, viridis)",
-            _png(_resize(colour_map(conf, 0.0, 1.0, "viridis"), size)),
+            colour_map(conf, 0.0, 1.0, "viridis"),
+            area,
         )
     if "fusion" in store_of:
-        import cv2
-
         flags = np.clip(store_of["fusion"]["fusion"].values, 0, len(FUSION_COLOURS) - 1)
-        image = FUSION_COLOURS[flags.astype(np.intp)]
-        image = cv2.resize(image, (size[1], size[0]), interpolation=cv2.INTER_NEAREST)
-        out.layers["fusion"] = ("fusion label (matched/interpolated/occluded/outside)", _png(image))
+        images["fusion"] = (
+            "fusion label (green matched, yellow interpolated, red occluded, black outside)",
+            FUSION_COLOURS[flags.astype(np.intp)],
+            nearest,
+        )
+    return images
+
+
+def _encode_layers(
+    out: ViewerData,
+    images: dict[str, tuple[str, np.ndarray, int]],
+    shape: tuple[int, int],
+    max_display_px: int,
+) -> tuple[int, int]:
+    """Fill ``out.layers`` with PNGs at the largest display size (longest side at most
+    ``max_display_px``, halved while the layers exceed ``MAX_LAYER_BYTES``); returns the size."""
+    import cv2
+
+    h, w = shape
+    longest = min(max_display_px, max(h, w))
+    while True:
+        scale = longest / max(h, w)
+        size = (max(1, round(h * scale)), max(1, round(w * scale)))
+        out.layers = {}
+        for name, (label, image, interp) in images.items():
+            small = (
+                image
+                if image.shape[:2] == size
+                else cv2.resize(image, (size[1], size[0]), interpolation=interp)
+            )
+            out.layers[name] = (label, _png(small))
+        total = 4 * sum(len(png) for _, png in out.layers.values()) // 3
+        if total <= MAX_LAYER_BYTES or longest <= 128:
+            return size
+        longest //= 2

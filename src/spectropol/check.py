@@ -1,0 +1,171 @@
+"""Check a raw session or a published database exactly as the workflow would, without Snakemake.
+
+The same functions, so the same messages:
+
+1. the config (``spectropol.config.load_config``: the schema the workflow validates);
+2. before any work (Snakemake parse time): ``spectropol.workflow.resolve_plan`` - folders,
+   ``rig.yaml``, every frame's TIFF header, frame sizes (raw), ``Data/`` pairs (published) -
+   and the names of requested scenes (``Plan.check_name``, the rules' input functions);
+3. the pixels, as the rules read them (skipped with ``pixels=False``): raw - each camera's dark
+   and white stacks (``read_raw_stack``, ``master_dark``, ``master_white``: values above
+   2^bit_depth - 1, saturated or dark whites) and every other frame (``read_raw_frame``);
+   published - each scene's pair (``PublishedScene``: pages, layouts, sizes) and the Misc files
+   (``read_misc``).
+
+Problems of step 3 are collected per frame set, scene and Misc file, so every one is listed.
+Step 3 runs only when step 2 passes, as in the workflow (which reads no pixel before).
+Checks that need calibration results (chart patches inside the fused chart, checkerboard
+detection, stereo RMS) are made by the calibration rules and are not repeated here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import load_config
+from .constants import CAMERAS
+from .errors import InputError
+from .workflow import Plan, resolve_plan
+
+
+@dataclass
+class CheckReport:
+    """What ``check_input`` found: the problems (InputError each) and what it checked."""
+
+    source: str
+    problems: list[InputError] = field(default_factory=list)
+    checked: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when no problem was found."""
+        return not self.problems
+
+
+def detect_source(directory: str | Path) -> str:
+    """``published`` for a folder holding ``Data/`` (the published layout), else ``raw``."""
+    return "published" if (Path(directory) / "Data").is_dir() else "raw"
+
+
+def _expand(err: InputError) -> list[InputError]:
+    """The single problems of a combined InputError (``raise_problems``), or the error."""
+    return list(getattr(err, "problems", None) or [err])
+
+
+def _workflow_plan(config: Mapping[str, Any]) -> Plan:
+    """The workflow's check before any work: its plan (InputError listing every problem).
+
+    The one call site of the session validation, so that it follows the workflow's entry point.
+    """
+    return resolve_plan(config)
+
+
+def _collect(problems: list[InputError], step: Callable[[], Any]) -> Any:
+    try:
+        return step()
+    except InputError as err:
+        problems.extend(_expand(err))
+        return None
+
+
+def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> None:
+    from .flatfield import master_dark, master_white
+    from .io import read_raw_frame, read_raw_stack
+
+    bit_depth = int(plan.rig["bit_depth"])
+    layout = plan.rig.get("layout", "IMX250MYR")
+    method = config.get("demosaic", {}).get("method", "eari")
+    saturation = config.get("flatfield", {}).get("white_saturation", 0.98)
+    problems = report.problems
+    for cam in CAMERAS:
+        darks = _collect(problems, lambda cam=cam: read_raw_stack(plan.dark[cam], bit_depth))
+        dark = None
+        if darks is not None:
+            dark = _collect(problems, lambda f=darks: master_dark(f, method, layout, bit_depth))
+        shape = None if dark is None else dark["dark_raw"].shape
+        whites = _collect(
+            problems, lambda c=cam, s=shape: read_raw_stack(plan.white[c], bit_depth, s)
+        )
+        if whites is not None and dark is not None:
+            first = str(plan.white[cam][0])
+            _collect(
+                problems,
+                lambda w=whites, d=dark, f=first: master_white(w, d, saturation, path=f),
+            )
+        report.checked.append(f"{cam}: {len(plan.dark[cam])} dark, {len(plan.white[cam])} white")
+        frames = [plan.frame("checkerboard", v, cam) for v in plan.checkerboard]
+        frames += [plan.frame("charts", c, cam) for c in plan.charts]
+        frames += [plan.frame("scenes", s, cam) for s in plan.scenes]
+        for path in frames:
+            _collect(problems, lambda p=path, s=shape: read_raw_frame(p, bit_depth, s))
+        report.checked.append(f"{cam}: {len(frames)} capture frames")
+
+
+def _published_pixels(plan: Plan, scenes: Sequence[str], report: CheckReport) -> None:
+    from .io.published import PublishedScene, data_path, misc_paths, read_misc
+
+    paths = misc_paths(plan.raw_dir)
+    misc = _collect(
+        report.problems, lambda: read_misc(paths["M_s"], paths["norm_factors"], paths["cmfs"])
+    )
+    report.checked.append("Misc: M_s.mat, norm_factors.mat, ciexyz31.csv")
+    norms = misc.norm_factors if misc is not None else [1.0] * 6
+    for scene in scenes:
+        bg, y = (data_path(plan.raw_dir, cam, scene) for cam in CAMERAS)
+        _collect(report.problems, lambda bg=bg, y=y: PublishedScene(bg, y, norms))
+    report.checked.append(f"{len(scenes)} scenes (both Data files each)")
+
+
+def check_input(
+    directory: str | Path,
+    source: str | None = None,
+    config_files: Iterable[str | Path] = (),
+    overrides: Mapping[str, Any] | None = None,
+    scenes: Sequence[str] = (),
+    pixels: bool = True,
+) -> CheckReport:
+    """Check a raw session or a published database as the workflow would (module doc).
+
+    Parameters
+    ----------
+    directory
+        The raw session root or the published database root.
+    source
+        ``raw`` or ``published`` (default: ``detect_source``).
+    config_files
+        Config files merged over the defaults, as ``snakemake --configfile``.
+    overrides
+        Config values merged last, as ``snakemake --config``.
+    scenes
+        Scene names to look up as a target would (default: none; pixel checks cover all).
+    pixels
+        Also read the pixels as the rules do (step 3).
+
+    Returns
+    -------
+    CheckReport
+    """
+    source = source or detect_source(directory)
+    key = "raw_dir" if source == "raw" else "published_dir"
+    merged = dict(overrides or {}, source=source, **{key: str(directory)})
+    report = CheckReport(source)
+    config = _collect(report.problems, lambda: load_config(*config_files, overrides=merged))
+    if config is None:
+        return report
+    report.checked.append("config")
+    plan = _collect(report.problems, lambda: _workflow_plan(config))
+    if plan is None:
+        return report
+    report.checked.append(f"{source} session layout and headers ({len(plan.scenes)} scenes)")
+    for scene in scenes:
+        _collect(report.problems, lambda s=scene: plan.check_name("scenes", s))
+    if report.problems or not pixels:
+        return report
+    if source == "raw":
+        _raw_pixels(plan, config, report)
+    else:
+        _published_pixels(plan, list(plan.scenes), report)
+    return report

@@ -1,0 +1,13 @@
+"""Rule scene_depth: one scene's depth.zarr and coloured point cloud."""
+
+import logging
+
+from spectropol.products.depth import scene_depth
+from spectropol.runtime import job_setup
+
+job_setup(snakemake)  # noqa: F821
+sm = snakemake  # noqa: F821
+summary = scene_depth(
+    sm.input.cube, sm.input.stereo, sm.input.srgb, sm.output.depth, sm.output.points
+)
+logging.info("depth %s: %s", sm.wildcards.scene, summary)
