@@ -24,7 +24,13 @@ from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tre
 
 pytestmark = pytest.mark.workflow
 CONFIG = f"--configfile={SMALL}"
-SCENE_CHAIN = {"preprocess_capture", "fuse_capture", "scene_products"}
+SCENE_CHAIN = {
+    "preprocess_capture",
+    "fuse_capture",
+    "scene_products",
+    "scene_viewer",
+    "scene_depth",
+}
 AGGREGATES = {"all", "products", "publish", "publish_release"}
 SIMULATE_RULES = {"simulate_rig", "simulate_dark", "simulate_white", "simulate_checkerboard",
                   "simulate_checkerboard_truth", "simulate_chart", "simulate_scene"}  # fmt: skip
@@ -54,6 +60,11 @@ def test_build_has_every_product_and_nothing_left_to_do(built):
             assert (built / "results" / "products" / scene / name).stat().st_size > 0
         stokes = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
         assert {"S0", "S1", "S2", "DoLP", "AoLP", "U"} <= set(stokes.data_vars)
+        for name in ("viewer.html", "points.ply"):  # also in the release
+            assert (release / "products" / scene / name).stat().st_size > 0
+        assert "Z" in read_zarr(release / "products" / scene / "depth.zarr")
+        for label in ("r", "r_prime"):
+            assert (release / "envi" / f"{scene}_{label}.img").stat().st_size > 0
 
 
 def test_report_has_every_category(built, tmp_path):

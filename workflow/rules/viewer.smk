@@ -8,12 +8,8 @@ rule scene_viewer:
         srgb=f"{PRODUCTS}/{{scene}}/srgb.png",
         srgb_unpolarized=f"{PRODUCTS}/{{scene}}/srgb_unpolarized.png",
     output:
-        report(
-            f"{PRODUCTS}/{{scene}}/viewer.html",
-            caption="../report/viewer.rst",
-            category="Scene viewers",
-            subcategory="{scene}",
-        ),
+        # linked from the report's scene captions (workflow/report/scene.rst), not embedded
+        f"{PRODUCTS}/{{scene}}/viewer.html",
     log:
         "results/logs/scene_viewer/{scene}.log",
     benchmark:

@@ -40,8 +40,11 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     "scene_products": (1297, 473, 12.7, 3.1),
     "flatfield_figure": (754, 225, 4.9, 6.3),
     "publish_release": (1200, 571, 62.6, 3.6),
-    "scene_viewer": (1500, 400, 60, 10),
-    "scene_depth": (1500, 400, 30, 5),
+    # issue 18, measured 2026-12-18 (load ~5): small = the benchmark: files of a small build
+    # (max of 4 scenes); full = the rule's function alone under /usr/bin/time on a full-size
+    # product of random values (the viewer's worst case: PNG layers compress worst)
+    "scene_viewer": (803, 342, 24.8, 17.2),
+    "scene_depth": (401, 218, 14.2, 15.8),
 }
 
 

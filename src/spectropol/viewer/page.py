@@ -27,7 +27,7 @@ def _note(data: ViewerData) -> str:
     dh, dw = meta["display_shape"]
     rows, cols = meta["data_rows"][2], meta["data_cols"][2]
     step = meta["step"]
-    every = "every pixel" if step == 1 else f"every {step}th pixel in rows and columns"
+    every = "every pixel" if step == 1 else f"1 pixel in {step} along rows and columns"
     parts = [
         f"products {w} x {h} px; layers shown at {dw} x {dh} px",
         f"spectra and Stokes values of {every} ({cols} x {rows} samples, float16;"

@@ -173,22 +173,25 @@
     ctx.drawImage(layers[current], 0, 0, image.width, image.height);
     const sx = image.width / W;
     const sy = image.height / H;
+    // marker sizes in canvas pixels that look the same whatever the canvas is scaled to
+    const css = image.getBoundingClientRect().width || image.width;
+    const u = image.width / css;
     for (const [name, p] of Object.entries(picks)) {
       if (!p) continue;
       const x = (p.col + 0.5) * sx;
       const y = (p.row + 0.5) * sy;
       ctx.strokeStyle = name === "A" ? "#ff2d2d" : "#2dd4ff";
-      ctx.lineWidth = 2;
+      ctx.lineWidth = 2 * u;
       ctx.beginPath();
-      ctx.arc(x, y, 6, 0, 2 * Math.PI);
-      ctx.moveTo(x - 10, y);
-      ctx.lineTo(x + 10, y);
-      ctx.moveTo(x, y - 10);
-      ctx.lineTo(x, y + 10);
+      ctx.arc(x, y, 7 * u, 0, 2 * Math.PI);
+      ctx.moveTo(x - 12 * u, y);
+      ctx.lineTo(x + 12 * u, y);
+      ctx.moveTo(x, y - 12 * u);
+      ctx.lineTo(x, y + 12 * u);
       ctx.stroke();
       ctx.fillStyle = ctx.strokeStyle;
-      ctx.font = "bold 13px sans-serif";
-      ctx.fillText(name, x + 8, y - 8);
+      ctx.font = "bold " + Math.round(15 * u) + "px sans-serif";
+      ctx.fillText(name, x + 9 * u, y - 9 * u);
     }
   }
 
