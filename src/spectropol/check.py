@@ -46,8 +46,10 @@ class CheckReport:
 
 
 def detect_source(directory: str | Path) -> str:
-    """``published`` for a folder holding ``Data/`` (the published layout), else ``raw``."""
-    return "published" if (Path(directory) / "Data").is_dir() else "raw"
+    """``published`` for a folder holding ``Data/`` or ``Misc/`` (the published layout), else
+    ``raw``."""
+    root = Path(directory)
+    return "published" if (root / "Data").is_dir() or (root / "Misc").is_dir() else "raw"
 
 
 def _expand(err: InputError) -> list[InputError]:

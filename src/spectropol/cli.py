@@ -201,7 +201,9 @@ def parser() -> argparse.ArgumentParser:
     )
     check.add_argument("directory", help="raw session root or published database root")
     check.add_argument(
-        "--source", choices=("raw", "published"), help="default: published if DIR/Data exists"
+        "--source",
+        choices=("raw", "published"),
+        help="default: published if DIR/Data or DIR/Misc exists",
     )
     check.add_argument(
         "--configfile", action="append", metavar="FILE", help="config merged over the defaults"
