@@ -29,7 +29,7 @@ def browser():
         pytest.skip("no chromium here (apt-get install -y chromium)")
 
 
-def _selection(dom: str) -> dict:
+def selection(dom: str) -> dict:
     found = re.search(r'<pre id="selection-json">(.*?)</pre>', dom, re.S)
     assert found, dom[:2000]
     return json.loads(found.group(1).replace("&quot;", '"').replace("&amp;", "&"))
@@ -43,10 +43,10 @@ def _open(page: Path, query: str, shot: Path) -> dict:
     assert shot_run.console == [], shot_run.console
     image = cv2.imread(str(shot))
     assert image.shape == (900, 1400, 3) and image.std() > 10  # something was drawn
-    return {"dom": run.stdout, "selection": _selection(run.stdout)}
+    return {"dom": run.stdout, "selection": selection(run.stdout)}
 
 
-def _check_pixel(pick: dict, folder: Path, row: int, col: int, sources: list[str]) -> None:
+def check_pixel(pick: dict, folder: Path, row: int, col: int, sources: list[str]) -> None:
     refl = read_zarr(folder / "reflectance.zarr")
     st = read_zarr(folder / "stokes.zarr")
     assert (pick["row"], pick["col"]) == (row, col)
@@ -70,8 +70,8 @@ def test_viewer_click_shows_the_pixel(tmp_path, browser):
     shot = Path(SCREENSHOTS or tmp_path) / "viewer_plain.png"
     page = _open(folder / "viewer.html", "?click=21,31&click2=30,12&layer=dolp", shot)
     sel = page["selection"]
-    _check_pixel(sel["A"], folder, 21, 31, ["I", "U"])
-    _check_pixel(sel["B"], folder, 30, 12, ["I", "U"])
+    check_pixel(sel["A"], folder, 21, 31, ["I", "U"])
+    check_pixel(sel["B"], folder, 30, 12, ["I", "U"])
     assert sel["A"]["bands"] == {} and "fusion" not in sel["A"]  # absent products: no band
     for layer in ("srgb", "srgb_u", "dolp", "aolp", "s0_R_bg", "s0_B_y"):
         assert f'id="layer-{layer}"' in page["dom"]
@@ -86,7 +86,7 @@ def test_viewer_shows_labels_uncertainty_and_separation(tmp_path, browser):
     shot = Path(SCREENSHOTS or tmp_path) / "viewer_full.png"
     page = _open(folder / "viewer.html", "?click=10,40&layer=confidence", shot)
     pick = page["selection"]["A"]
-    _check_pixel(pick, folder, 10, 40, ["I", "U", "D"])
+    check_pixel(pick, folder, 10, 40, ["I", "U", "D"])
     refl = read_zarr(folder / "reflectance.zarr")
     unc = refl["reflectance_uncertainty"].sel(source="I", y=10, x=40).values
     np.testing.assert_allclose(pick["bands"]["r"], unc, rtol=1e-3)
@@ -106,7 +106,7 @@ def test_sampled_grid_picks_the_nearest_sample(tmp_path, browser):
     assert step == 3
     page = _open(folder / "viewer.html", "?click=30,41", tmp_path / "coarse.png")
     # samples at step // 2 + k * step = 1, 4, ..., 31, ...; 41 -> 40
-    _check_pixel(page["selection"]["A"], folder, 31, 40, ["I", "U"])
+    check_pixel(page["selection"]["A"], folder, 31, 40, ["I", "U"])
 
 
 def test_data_step_bounds_full_size_pages():

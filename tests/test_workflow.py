@@ -7,6 +7,7 @@ One full small build is shared by the tests of this module (a session-scoped fix
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -206,3 +207,30 @@ def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
     assert resumed.keys() == reference.keys()
     differ = [k for k in reference if reference[k] != resumed[k]]
     assert not differ, differ[:10]
+
+
+def test_each_scene_viewer_shows_a_clicked_pixel(built):
+    """Every scene's built viewer page renders in headless Chromium without a console message,
+    and a click on a sampled pixel of valid products shows that pixel's spectra and Stokes."""
+    from spectropol.viewer.headless import chromium_path, run_page
+
+    from .test_viewer import check_pixel, selection
+
+    if chromium_path() is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is missing in CI (.ci/run installs Debian's chromium)")
+        pytest.skip("no chromium here")
+    products = built / "results" / "products"
+    for folder in sorted(p for p in products.iterdir() if p.is_dir()):
+        page = folder / "viewer.html"
+        meta = re.search(r'"data_rows":\[(\d+),(\d+),(\d+)\],"data_cols":\[(\d+),(\d+),(\d+)\]',
+                         page.read_text(encoding="utf-8"))  # fmt: skip
+        row0, step, n_rows, col0, _, n_cols = map(int, meta.groups())
+        valid = read_zarr(folder / "stokes.zarr")["valid"].values
+        rows, cols = row0 + step * np.arange(n_rows), col0 + step * np.arange(n_cols)
+        ok = np.argwhere(valid[np.ix_(rows, cols)])
+        i, j = ok[len(ok) // 2]  # a valid sample near the middle of the list
+        row, col = int(rows[i]), int(cols[j])
+        run = run_page(page.as_uri() + f"?click={row},{col}")
+        assert run.console == [], (folder.name, run.console)
+        check_pixel(selection(run.stdout)["A"], folder, row, col, ["I", "U"])

@@ -51,7 +51,7 @@ pages stay below the 25 MB limit whatever the images compress to."""
 SOURCE_NAMES: dict[str, str] = {"I": "r", "U": "r'", "D": "r_d"}
 """Reflectance sources of ``reflectance.zarr`` and the curve each is shown as."""
 
-UNCERTAINTY_HINTS: tuple[str, ...] = ("uncert", "sigma", "std")
+UNCERTAINTY_HINTS: tuple[str, ...] = ("unc", "sigma", "std", "err")
 """A reflectance.zarr variable whose name holds one of these is the per-pixel uncertainty."""
 
 
