@@ -40,8 +40,9 @@ def make_products(root: Path, scene: str = "tiny", shape=(40, 56), seed: int = 3
     return root / "products" / scene
 
 
-def add_optional_variables(folder: Path, seed: int = 5) -> None:
-    """Add what other stages will write: fusion/confidence labels, uncertainty, source D."""
+def add_optional_variables(folder: Path, seed: int = 5, per_band: bool = True) -> None:
+    """Add what other stages write: fusion/confidence labels, source D and an uncertainty,
+    per band and source (``per_band``) or as ``reflectance_std`` (y, x), one value per pixel."""
     rng = np.random.default_rng(seed)
     refl = xr.open_zarr(folder / "reflectance.zarr").load()
     h, w = refl.sizes["y"], refl.sizes["x"]
@@ -50,7 +51,7 @@ def add_optional_variables(folder: Path, seed: int = 5) -> None:
     r = refl["reflectance"]
     d = (0.5 * r.sel(source="I")).expand_dims(source=["D"])
     r3 = xr.concat([r, d], dim="source")
-    std = (0.02 + 0.01 * rng.random(r3.shape)).astype(np.float32)
+    std = (0.02 + 0.01 * rng.random(r3.shape if per_band else (h, w))).astype(np.float32)
     attrs = dict(refl.attrs)
     labels = {
         "fusion": (
@@ -63,7 +64,11 @@ def add_optional_variables(folder: Path, seed: int = 5) -> None:
     new = xr.Dataset(
         {
             "reflectance": r3,
-            "reflectance_uncertainty": (r3.dims, std, {"units": "1"}),
+            ("reflectance_uncertainty" if per_band else "reflectance_std"): (
+                r3.dims if per_band else ("y", "x"),
+                std,
+                {"units": "1"},
+            ),
             **labels,
         },
         attrs=attrs,

@@ -98,6 +98,18 @@ def test_viewer_shows_labels_uncertainty_and_separation(tmp_path, browser):
         assert f'id="layer-{layer}"' in page["dom"]
 
 
+def test_one_uncertainty_per_pixel_is_a_flat_band(tmp_path, browser):
+    """``reflectance_std`` (y, x) (the spectral stage's contract): one sigma for every band."""
+    folder = make_products(tmp_path, "std")
+    add_optional_variables(folder, per_band=False)
+    build_viewer(folder, folder / "viewer.html")
+    page = _open(folder / "viewer.html", "?click=7,3", tmp_path / "std.png")
+    pick = page["selection"]["A"]
+    want = float(read_zarr(folder / "reflectance.zarr")["reflectance_std"].values[7, 3])
+    assert set(pick["bands"]) == {"r"}  # no source dim: the uncertainty of r
+    np.testing.assert_allclose(pick["bands"]["r"], np.full(36, want), rtol=1e-3)
+
+
 def test_sampled_grid_picks_the_nearest_sample(tmp_path, browser):
     """A budget below the full data gives a coarser grid: the pixel shown is its sample."""
     folder = make_products(tmp_path, "coarse", shape=(60, 80))

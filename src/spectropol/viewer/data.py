@@ -130,9 +130,15 @@ def data_step(shape: tuple[int, int], bytes_per_pixel: int, budget: int = MAX_DA
 
 
 def uncertainty_variable(ds: xr.Dataset) -> str | None:
-    """Name of the reflectance uncertainty variable of a reflectance store, or None."""
+    """Name of the reflectance uncertainty variable of a reflectance store, or None.
+
+    A variable other than ``reflectance`` over (y, x) and optionally ``source`` and
+    ``wavelength`` whose name holds one of ``UNCERTAINTY_HINTS``: per band, or (without a
+    wavelength dim, e.g. ``reflectance_std`` (y, x)) one value for every band of the pixel.
+    """
     for name, var in ds.data_vars.items():
-        if name == "reflectance" or not {"wavelength", "y", "x"} <= set(var.dims):
+        dims = set(var.dims)
+        if name == "reflectance" or not {"y", "x"} <= dims <= {"source", "wavelength", "y", "x"}:
             continue
         if any(h in name.lower() for h in UNCERTAINTY_HINTS):
             return str(name)
@@ -199,7 +205,8 @@ def viewer_data(
     labels = [v for v in ("fusion", "confidence") if v in stokes or v in refl]
     n_bands = refl.sizes["wavelength"]
     n_unc = 0 if unc is None else max(1, len(unc_sources))
-    bpp = 2 * (n_bands * (len(sources) + n_unc) + 3 * len(CHANNELS)) + 3 * len(labels)
+    unc_bands = n_bands if unc is not None and "wavelength" in unc.dims else 1
+    bpp = 2 * (n_bands * len(sources) + unc_bands * n_unc + 3 * len(CHANNELS)) + 3 * len(labels)
     out = ViewerData()
     channels = [str(c) for c in stokes["channel"].values]
     store_of = {v: (stokes if v in stokes else refl) for v in labels}
@@ -220,7 +227,8 @@ def viewer_data(
     if unc is not None:
         for k, src in enumerate(unc_sources or ["I"]):
             sel = unc.isel(source=k) if unc_sources else unc
-            out.arrays[f"unc_{src}"] = _sample(sel, rows, cols, yxw).astype(np.float16)
+            order = yxw if unc_bands > 1 else ("y", "x")
+            out.arrays[f"unc_{src}"] = _sample(sel, rows, cols, order).astype(np.float16)
             unc_curves[src] = f"unc_{src}"
     for k in ("S0", "S1", "S2"):
         out.arrays[k] = _sample(stokes[k], rows, cols, ("y", "x", "channel")).astype(np.float16)
@@ -246,7 +254,11 @@ def viewer_data(
         "wavelengths_nm": wavelengths,
         "channels": channels,
         "sources": [{"key": s, "label": SOURCE_NAMES.get(s, s)} for s in sources],
-        "uncertainty": {"variable": unc_name, "curves": unc_curves} if unc_name else None,
+        "uncertainty": (
+            {"variable": unc_name, "curves": unc_curves, "per_band": unc_bands > 1}
+            if unc_name
+            else None
+        ),
         "min_s0": min_s0,
         "aolp_range_deg": list(AOLP_RANGE_DEG),
         "fusion_flags": fusion_flags,
@@ -266,6 +278,9 @@ def _layer_images(
     unpol = folder / "srgb_unpolarized.png"
     if unpol.is_file():
         images["srgb_u"] = ("sRGB of U (r')", _read_rgb(unpol), area)
+    diffuse = folder / "srgb_diffuse.png"
+    if diffuse.is_file():
+        images["srgb_d"] = ("sRGB of the diffuse part (r_d)", _read_rgb(diffuse), area)
     s0 = stokes["S0"].transpose("channel", "y", "x").values
     sums = [
         np.nansum(stokes[k].transpose("channel", "y", "x").values, axis=0) for k in ("S1", "S2")

@@ -102,7 +102,11 @@
     for (const src of meta.sources) {
       curves[src.label] = Array.from(arrays["refl_" + src.key].subarray(k * nBands, (k + 1) * nBands));
       const unc = meta.uncertainty && meta.uncertainty.curves[src.key];
-      if (unc) bands[src.label] = Array.from(arrays[unc].subarray(k * nBands, (k + 1) * nBands));
+      if (unc && meta.uncertainty.per_band) {
+        bands[src.label] = Array.from(arrays[unc].subarray(k * nBands, (k + 1) * nBands));
+      } else if (unc) {
+        bands[src.label] = new Array(nBands).fill(arrays[unc][k]); // one value for every band
+      }
     }
     const stokes = {};
     for (const name of ["S0", "S1", "S2"]) {
