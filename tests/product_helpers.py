@@ -9,7 +9,7 @@ import pandas as pd
 import xarray as xr
 
 from spectropol import products
-from spectropol.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
+from spectropol.core.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
 from spectropol.io import write_zarr
 
 

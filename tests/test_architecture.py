@@ -22,6 +22,8 @@ RANK = {
     "products": 5,
     "publish": 6,
     "pipeline": 7,
+    "viewer": 6,
+    "tools": 8,
 }
 """Layer of each sub-package; a module may import its own layer's package or lower ones."""
 

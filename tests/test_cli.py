@@ -15,14 +15,14 @@ import scipy.io
 import spectral
 import tifffile
 
-from spectropol.cli import main
-from spectropol.config import load_config
-from spectropol.errors import InputError
-from spectropol.flatfield import master_dark, master_white
+from spectropol.core.errors import InputError
 from spectropol.io import read_raw_stack, read_zarr
 from spectropol.io.published import PublishedScene
+from spectropol.pipeline.config import load_config
+from spectropol.pipeline.plan import resolve_plan
+from spectropol.preprocess.flatfield import master_dark, master_white
 from spectropol.publish import cmf_table
-from spectropol.workflow import resolve_plan
+from spectropol.tools.cli import main
 
 from .product_helpers import make_products
 from .test_bad_inputs import _empty, _frame, _remove, _session
@@ -304,7 +304,7 @@ def test_view_builds_and_prints_the_page(tmp_path, capsys):
 
 @pytest.mark.parametrize("command", ["check", "info", "export", "view"])
 def test_help_and_usage_exit_codes(command):
-    exe = [sys.executable, "-m", "spectropol.cli"]
+    exe = [sys.executable, "-m", "spectropol.tools.cli"]
     run = subprocess.run([*exe, command, "--help"], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0 and "exit codes: 0" in run.stdout
     run = subprocess.run([*exe, command, "--bogus"], capture_output=True, text=True, timeout=60)

@@ -11,7 +11,8 @@ import xarray as xr
 from spectropol.io import read_zarr, write_zarr
 from spectropol.products.depth import points_from_disparity, scene_depth
 from spectropol.stereo import from_rig
-from spectropol.stereo.simulate import make_rig, relative_pose
+from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
+from spectropol.synth.stereo_toy import relative_pose
 
 SHAPE = (256, 320)
 CROP = (17, 29)  # [row, col] of the cube in rectified-left px

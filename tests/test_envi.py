@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import spectral
 
-from spectropol.constants import WAVELENGTHS_NM
-from spectropol.errors import InputError
+from spectropol.core.constants import WAVELENGTHS_NM
+from spectropol.core.errors import InputError
 from spectropol.io import read_zarr
 from spectropol.io.envi import export_reflectance
 

@@ -2,8 +2,8 @@
 
 import logging
 
+from spectropol.pipeline.runtime import job_setup
 from spectropol.products.depth import scene_depth
-from spectropol.runtime import job_setup
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821

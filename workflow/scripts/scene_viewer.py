@@ -3,7 +3,7 @@
 import logging
 from pathlib import Path
 
-from spectropol.runtime import job_setup
+from spectropol.pipeline.runtime import job_setup
 from spectropol.viewer import build_viewer
 
 job_setup(snakemake)  # noqa: F821

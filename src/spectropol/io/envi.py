@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .atomic import atomic_path, write_text
 from .zarrio import read_zarr
 

@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 import xarray as xr
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..io.atomic import atomic_path
 from ..io.zarrio import read_zarr, write_zarr
 from ..stereo.params import StereoParams, load_params

@@ -29,11 +29,11 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..constants import CHANNELS
-from ..errors import InputError
+from ..core.constants import CHANNELS
+from ..core.errors import InputError
 from ..io.zarrio import read_zarr
-from ..polarimetry import AOLP_RANGE_DEG, dolp_aolp
 from ..products.images import colour_map
+from ..products.polarimetry import AOLP_RANGE_DEG, dolp_aolp
 
 MAX_DISPLAY_PX: int = 1024
 """Longest side (px) of the embedded layer images."""

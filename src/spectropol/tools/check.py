@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import load_config
-from .constants import CAMERAS
-from .errors import InputError
-from .workflow import Plan, resolve_plan
+from ..core.constants import CAMERAS
+from ..core.errors import InputError
+from ..pipeline.config import load_config
+from ..pipeline.plan import Plan, resolve_plan
 
 
 @dataclass
@@ -74,8 +74,8 @@ def _collect(problems: list[InputError], step: Callable[[], Any]) -> Any:
 
 
 def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> None:
-    from .flatfield import master_dark, master_white
-    from .io import read_raw_frame, read_raw_stack
+    from ..io import read_raw_frame, read_raw_stack
+    from ..preprocess.flatfield import master_dark, master_white
 
     bit_depth = int(plan.rig["bit_depth"])
     layout = plan.rig.get("layout", "IMX250MYR")
@@ -107,7 +107,7 @@ def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> N
 
 
 def _published_pixels(plan: Plan, scenes: Sequence[str], report: CheckReport) -> None:
-    from .io.published import PublishedScene, data_path, misc_paths, read_misc
+    from ..io.published import PublishedScene, data_path, misc_paths, read_misc
 
     paths = misc_paths(plan.raw_dir)
     misc = _collect(

@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from .errors import InputError
+from ..core.errors import InputError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_USAGE = 0, 1, 2
 
@@ -142,7 +142,7 @@ def scene_folders(path: str | Path, scenes: Sequence[str] = ()) -> list[Path]:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """``spectropol export PATH -o OUT``: ENVI files of every scene's reflectance."""
-    from .io.envi import export_reflectance
+    from ..io.envi import export_reflectance
 
     for folder in scene_folders(args.path, args.scene or ()):
         hdrs = export_reflectance(
@@ -170,7 +170,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                 path=page,
                 fix="give a scene name under --results, a scene folder or a viewer.html",
             )
-        from .viewer import build_viewer
+        from ..viewer import build_viewer
 
         info = build_viewer(folder, page)
         print(f"built {page} ({info['bytes'] / 2**20:.1f} MB)")

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .io.zarrio import read_zarr
+from .. import __version__
+from ..io.zarrio import read_zarr
 
 SCENE_FILES: tuple[str, ...] = (
     "stokes.zarr",
