@@ -106,7 +106,8 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
         want = np.round(np.clip(want, 0, 1) * 255)
         got = _png(out[key]).astype(int)
         assert np.abs(got[valid] - want[valid]).max() <= 1
-        assert (got[~valid] == 0).all()  # undefined pixels are black
+        # outside pixels (no fusion label: not valid -> outside) are grey with a light hatch
+        assert set(map(tuple, got[~valid])) == {(128, 128, 128), (176, 176, 176)}
 
 
 def test_reflectance_std_from_the_matrix_uncertainty_model(tmp_path, random_scene):
@@ -177,7 +178,7 @@ def test_noise_floor_masks_dolp_and_reports_the_measured_value_above_it(tmp_path
     np.testing.assert_allclose(st["S0"].values[:, :, 0], 0.001, rtol=1e-5)  # S0 as computed
     # broadband: six channels summed, floor sqrt(6) x 0.0015 = 0.0037: S0 0.006 is above it
     assert summary["broadband_dolp_defined"] == 0.75
-    assert (_png(out["dolp"])[:h, 6:12] == 0).all()  # undefined: black
+    assert (_png(out["dolp"])[:h, 6:12] == 128).all()  # undefined: plain mid grey, not black
     assert (_png(out["dolp"])[:h, :6] != 0).any(axis=-1).all()
     unfloored, _ = _run(tmp_path, intensity, np.ones((h, w), bool), m, {"min_s0": 0}, name="z")
     assert read_zarr(unfloored["stokes"])["defined"].values.all()  # floor 0: S0 > 0 suffices

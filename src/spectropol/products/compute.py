@@ -4,7 +4,8 @@ A tile (``tile_rows`` image rows, one zarr chunk row) is computed in blocks of w
 about ``BLOCK_PIXELS`` pixels. Each block, while its intensities are in the core's cache, gets:
 
 1. Stokes S0 S1 S2, DoLP, AoLP, U per channel (``products.polarimetry``, in place) with the
-   noise floor ``min_s0``; pixels outside ``valid`` are NaN in every float product.
+   noise floor ``min_s0``; pixels the source does not define (fusion label ``outside``) are
+   NaN in every float product.
 2. Reflectance r = M S0 and r' = M U: float32 (36 x 6) matrix products of ``GEMM_PIXELS``
    pixels (single-threaded BLAS) into the tile's reflectance buffer.
 3. XYZ of r and r' through the recipe's (3 x 6) matrix ``weights.T @ M``, and the broadband
@@ -13,7 +14,8 @@ about ``BLOCK_PIXELS`` pixels. Each block, while its intensities are in the core
 
 Blocks of a tile run on ``threads`` threads (numpy and BLAS release the GIL). Tile outputs
 live in ``n_buffers`` reused buffers, so fresh memory is not paged in per tile; only XYZ
-(2 x 3 bands) and the broadband Stokes are whole-image arrays.
+(2 x 3 bands), the broadband Stokes and the fusion label / confidence (for the previews) are
+whole-image arrays.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..core.errors import InputError
 from .colour import ColourRecipe
+from .fusion import FusionTile, labels_from_mask
 from .polarimetry import Stokes, stokes_from_angles
 from .settings import ProductSettings
 from .sources import TileSource, row_slices
@@ -51,7 +54,8 @@ class Tile:
     """Products of one row tile: Stokes (6, h, W), reflectance (2, 36, h, W), XYZ (2, 3, h, W).
 
     ``stokes`` and ``reflectance`` are views of reused buffers; ``xyz`` is a view of the
-    scene's ``SceneArrays.xyz``.
+    scene's ``SceneArrays.xyz``. ``valid`` (h, W): pixels the products were computed on (not
+    ``outside``); ``labels``: the source's fusion label, confidence and flat-field validity.
     """
 
     rows: slice
@@ -59,6 +63,7 @@ class Tile:
     valid: np.ndarray
     reflectance: np.ndarray
     xyz: np.ndarray
+    labels: FusionTile
     reflectance_std: np.ndarray | None = None  # (h, W) std of r (``ReflectanceUncertainty``)
 
 
@@ -97,6 +102,8 @@ class SceneArrays:
     xyz: np.ndarray  # (2, 3, H, W)
     s012: np.ndarray  # (3, H, W): channel sums of S0, S1, S2
     intensity_sum: np.ndarray  # (2, 6): sums of S0 and U over pixels finite in all channels
+    fusion: np.ndarray  # (H, W) uint8: the source's fusion label
+    confidence: np.ndarray  # (H, W) float32: the source's fusion confidence
     n_pixels: int = 0
 
     @classmethod
@@ -104,7 +111,11 @@ class SceneArrays:
         """Arrays for an image of ``shape`` (H, W), filled by ``iter_tiles``."""
         h, w = shape
         return cls(
-            np.empty((2, 3, h, w), np.float32), np.empty((3, h, w), np.float32), np.zeros((2, 6))
+            np.empty((2, 3, h, w), np.float32),
+            np.empty((3, h, w), np.float32),
+            np.zeros((2, 6)),
+            np.empty((h, w), np.uint8),
+            np.empty((h, w), np.float32),
         )
 
     def mean_spectra(self, matrix: np.ndarray) -> np.ndarray:
@@ -262,12 +273,17 @@ def _compute_tile(
         keep.intensity_sum += sums  # in block order: the same sums for any thread count
         keep.n_pixels += count
     stokes = Stokes(*(getattr(buf.stokes, f)[:, :n].reshape(6, h, w) for f in _STOKES_FIELDS))
+    valid = buf.valid[:n].reshape(h, w)
+    labels = source.labels(rows) if hasattr(source, "labels") else labels_from_mask(valid)
+    keep.fusion[rows] = labels.fusion
+    keep.confidence[rows] = labels.confidence
     return Tile(
         rows,
         stokes,
-        buf.valid[:n].reshape(h, w),
+        valid,
         buf.reflectance[:, :, :n].reshape(2, -1, h, w),
         keep.xyz[:, :, rows],
+        labels,
         buf.std[:n].reshape(h, w) if kernel.uncertainty is not None else None,
     )
 

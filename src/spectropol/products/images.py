@@ -2,19 +2,95 @@
 
 ``dolp.png``: DoLP mapped linearly 0..1 onto viridis (values above 1 saturate); ``aolp.png``:
 AoLP, -90..90 deg mapped onto the cyclic twilight map; both with a labelled colour bar below
-the image and undefined pixels black; ``preview.png``: a one-page montage of the colour images,
-DoLP, AoLP, S0 and the mean spectra.
+the image; ``preview.png``: a one-page montage of the colour images, DoLP, AoLP, S0 and the
+mean spectra.
+
+No pixel of a preview is black for want of data (``FusionMarks``): pixels without a value are
+plain mid grey; pixels ``outside`` the right camera's view are mid grey with a light grey
+diagonal hatch (/); pixels of low fusion confidence (< ``LOW_CONFIDENCE``) keep their colour
+dimmed, under a light hatch of the other diagonal (\\). The hatch period is a multiple of the
+preview's subsampling step, so the montage shows the same hatch.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from ..core.constants import WAVELENGTHS_NM
+from .fusion import OUTSIDE
 from .polarimetry import AOLP_RANGE_DEG
+
+NO_VALUE_GREY = 128
+"""Grey level (R = G = B) of pixels without a value, and of ``outside`` pixels."""
+HATCH_GREY = 176
+"""Grey level of the hatch lines over ``outside`` pixels."""
+LOW_CONFIDENCE = 0.5
+"""Fusion confidence under which a pixel is marked as low confidence."""
+DIM = 0.6
+"""Factor applied to the colour of low-confidence pixels."""
+PREVIEW_PX = 600
+"""Longest side (px) of an image in the preview montage."""
+
+
+def preview_step(shape: tuple[int, ...]) -> int:
+    """Subsampling step of an image of ``shape`` (H, W, ...) in the preview montage."""
+    return max(1, math.ceil(max(shape[:2]) / PREVIEW_PX))
+
+
+@dataclass(frozen=True)
+class FusionMarks:
+    """Where a preview marks pixels: ``outside`` and ``low`` (low confidence), (H, W) bool."""
+
+    outside: np.ndarray
+    low: np.ndarray
+
+    @classmethod
+    def of(cls, fusion: np.ndarray, confidence: np.ndarray) -> FusionMarks:
+        """Marks of a fusion label map and confidence (H, W) (``spectropol.products.fusion``)."""
+        outside = np.asarray(fusion) == OUTSIDE
+        with np.errstate(invalid="ignore"):
+            low = ~outside & ~(np.asarray(confidence) >= LOW_CONFIDENCE)
+        return cls(outside, low)
+
+    def hatch(self, shape: tuple[int, int], anti: bool = False) -> np.ndarray:
+        """(H, W) bool diagonal lines ``/`` (``\\`` if ``anti``), 8 preview steps apart and 2
+        steps wide."""
+        step = preview_step(shape)
+        period = 8 * step
+        yy = np.arange(shape[0], dtype=np.int32)[:, None]
+        xx = np.arange(shape[1], dtype=np.int32)[None, :]
+        return ((xx - yy if anti else xx + yy) % period) < 2 * step
+
+    def apply(self, image: np.ndarray, no_value: np.ndarray | None = None) -> np.ndarray:
+        """``image`` (H, W, 3) uint8 with the marks (a new array); ``no_value`` (H, W) bool:
+        pixels without a value, painted plain grey."""
+        out = np.array(image, dtype=np.uint8, copy=True)
+        shape = out.shape[:2]
+        if no_value is not None:
+            out[no_value] = NO_VALUE_GREY
+        if self.low.any():
+            light = self.low & self.hatch(shape, anti=True)
+            dim = self.low & ~light
+            out[dim] = (out[dim] * DIM).astype(np.uint8)
+            out[light] = ((out[light].astype(np.uint16) + 255) // 2).astype(np.uint8)
+        if self.outside.any():
+            out[self.outside] = NO_VALUE_GREY
+            out[self.outside & self.hatch(shape)] = HATCH_GREY
+        return out
+
+    def legend(self) -> str:
+        """One line naming the marks and the share of pixels under each."""
+        n = max(self.outside.size, 1)
+        return (
+            f"grey, hatched /: outside the right camera's view ({100 * self.outside.sum() / n:.1f}"
+            f" %); dimmed, hatched \\: fusion confidence < {LOW_CONFIDENCE:g}"
+            f" ({100 * self.low.sum() / n:.1f} %); plain grey: no value"
+        )
 
 
 @lru_cache(maxsize=4)
@@ -27,12 +103,13 @@ def _lut(name: str) -> np.ndarray:
 
 
 def colour_map(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
-    """(H, W, 3) uint8: ``values`` mapped linearly lo..hi onto ``cmap`` (clipped), NaN black."""
+    """(H, W, 3) uint8: ``values`` mapped linearly lo..hi onto ``cmap`` (clipped), NaN mid grey
+    (``NO_VALUE_GREY``)."""
     scaled = np.clip((np.asarray(values, dtype=np.float32) - lo) * (255.0 / (hi - lo)), 0, 255)
     nan = np.isnan(scaled)
     scaled[nan] = 0
     out = _lut(cmap)[(scaled + 0.5).astype(np.uint8)]
-    out[nan] = 0
+    out[nan] = NO_VALUE_GREY
     return out
 
 
@@ -67,27 +144,41 @@ def with_colour_bar(image: np.ndarray, cmap: str, labels: list[str], title: str)
     return np.concatenate([image, strip], axis=0)
 
 
-def dolp_image(dolp: np.ndarray) -> np.ndarray:
-    """DoLP 0..1 on viridis with a colour bar (NaN black)."""
+def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray:
+    """DoLP 0..1 on viridis with ``marks`` and a colour bar (NaN mid grey)."""
     img = colour_map(dolp, 0.0, 1.0, "viridis")
+    img = img if marks is None else marks.apply(img)
     return with_colour_bar(img, "viridis", ["0", "0.25", "0.5", "0.75", "1"], "DoLP")
 
 
-def aolp_image(aolp: np.ndarray) -> np.ndarray:
-    """AoLP -90..90 deg on the cyclic twilight map with a colour bar (NaN black)."""
+def aolp_image(aolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray:
+    """AoLP -90..90 deg on the cyclic twilight map with ``marks`` and a colour bar (NaN mid
+    grey)."""
     img = colour_map(aolp, *AOLP_RANGE_DEG, "twilight")
+    img = img if marks is None else marks.apply(img)
     labels = ["-90", "-45", "0", "45", "90"]
     return with_colour_bar(img, "twilight", labels, "AoLP (deg)")
 
 
 def preview_image(
-    images: Mapping[str, np.ndarray], s0: np.ndarray, spectra: np.ndarray, title: str
+    images: Mapping[str, np.ndarray],
+    s0: np.ndarray,
+    spectra: np.ndarray,
+    title: str,
+    marks: FusionMarks | None = None,
 ) -> np.ndarray:
-    """One-page montage (RGB uint8): colour, unpolarized colour, DoLP, AoLP, S0, mean spectra."""
+    """One-page montage (RGB uint8): colour, unpolarized colour, DoLP, AoLP, S0, mean spectra.
+
+    ``images`` are shown as given (mark them first); S0 gets ``marks`` and the figure a line
+    explaining them.
+    """
+    from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
 
-    step = max(1, int(np.ceil(max(s0.shape) / 600)))
+    step = preview_step(s0.shape)
     fig = Figure(figsize=(15, 9), dpi=100)
     axes = fig.subplots(2, 3)
     fig.subplots_adjust(left=0.02, right=0.98, top=0.92, bottom=0.07, wspace=0.08, hspace=0.15)
@@ -96,10 +187,11 @@ def preview_image(
         ax.set_title(name)
         ax.axis("off")
     ax = axes.flat[4]
-    shown = s0[::step, ::step]
-    hi = np.nanpercentile(shown, 99.5) if np.isfinite(shown).any() else 1.0
-    im = ax.imshow(shown, cmap="gray", vmin=0, vmax=hi)
-    fig.colorbar(im, ax=ax, shrink=0.8)
+    hi = float(np.nanpercentile(s0[::step, ::step], 99.5)) if np.isfinite(s0).any() else 1.0
+    hi = hi if hi > 0 else 1.0
+    grey = colour_map(s0, 0.0, hi, "gray")
+    ax.imshow((grey if marks is None else marks.apply(grey))[::step, ::step])
+    fig.colorbar(ScalarMappable(Normalize(0, hi), colormaps["gray"]), ax=ax, shrink=0.8)
     ax.set_title("S0, sum of channels")
     ax.axis("off")
     ax = axes.flat[5]
@@ -109,6 +201,8 @@ def preview_image(
     ax.set_ylabel("mean reflectance")
     ax.legend()
     fig.suptitle(title)
+    if marks is not None:
+        fig.text(0.5, 0.015, marks.legend(), ha="center", fontsize=10)
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()

@@ -10,6 +10,7 @@ import numpy as np
 from ..core.constants import ANGLES_DEG, CHANNELS
 from ..core.errors import InputError
 from ..io import read_zarr
+from .fusion import FusionTile, cube_labels, label_attrs
 
 
 class TileSource(Protocol):
@@ -23,12 +24,31 @@ class TileSource(Protocol):
     shape: tuple[int, int]
 
     def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
-        """(intensity (6, 4, h, W) float32, valid (h, W) bool) of image ``rows``."""
+        """(intensity (6, 4, h, W) float32, defined (h, W) bool) of image ``rows``: products
+        are computed where ``defined``."""
+        ...
+
+
+class LabelledSource(TileSource, Protocol):
+    """A tile source with a fusion label (``spectropol.products.fusion``); sources without one
+    are labelled ``matched`` where defined, else ``outside``."""
+
+    attrs: dict
+    label_attrs: dict[str, dict]
+
+    def labels(self, rows: slice) -> FusionTile:
+        """Fusion label, confidence and flat-field validity of image ``rows``."""
         ...
 
 
 class FusedCube:
-    """A fused cube store ``results/cubes/scenes/<scene>.zarr`` read row tile by row tile."""
+    """A fused cube store ``results/cubes/scenes/<scene>.zarr`` read row tile by row tile.
+
+    Products are defined on every pixel whose fusion label is not ``outside``
+    (``spectropol.products.fusion``, which also labels older cubes without ``fusion``).
+    ``attrs`` holds the cube's ``crop_origin`` [row, col] (rectified-left px), so that the
+    products can be located in the rectified frame.
+    """
 
     block_reads = False
 
@@ -52,15 +72,32 @@ class FusedCube:
         self._ci = [have_c.index(c) for c in CHANNELS]
         self._ai = [have_a.index(a) for a in ANGLES_DEG]
         self._intensity = da.variable
-        self._valid = ds["valid"].variable
+        self._labels = {
+            k: ds[k].variable for k in ("valid", "fusion", "confidence", "disparity") if k in ds
+        }
+        for name, var in self._labels.items():
+            if var.dims != ("y", "x"):
+                raise InputError(
+                    f"{name} has dims {var.dims}, expected (y, x)",
+                    path=path,
+                    fix="rerun fuse_capture",
+                )
+        self.label_attrs = label_attrs(self._labels)
+        self.attrs: dict = {}
+        if "crop_origin" in ds.attrs:
+            self.attrs["crop_origin"] = [int(v) for v in ds.attrs["crop_origin"]]
         self.shape: tuple[int, int] = (da.sizes["y"], da.sizes["x"])
 
+    def labels(self, rows: slice) -> FusionTile:
+        """Fusion label, confidence and flat-field validity of image ``rows``."""
+        return cube_labels(self._labels, rows)
+
     def tile(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
-        """(intensity (6, 4, h, W) float32, valid (h, W) bool) of image ``rows``."""
+        """(intensity (6, 4, h, W) float32, defined (h, W) bool: not ``outside``) of ``rows``."""
         cube = np.asarray(self._intensity[:, :, rows].values, dtype=np.float32)
         if self._ci != list(range(6)) or self._ai != list(range(4)):
             cube = cube[self._ci][:, self._ai]
-        return cube, np.asarray(self._valid[rows].values, dtype=bool)
+        return cube, self.labels(rows).defined
 
 
 def row_slices(height: int, tile_rows: int) -> list[slice]:

@@ -9,7 +9,8 @@ Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / 
 published recipe each is divided by its own XYZ maximum, as the recipe is applied to r');
 ``dolp.png`` / ``aolp.png``: broadband DoLP/AoLP from the channel-summed Stokes, NaN where the
 summed S0 is at or under ``sqrt(6) * min_s0`` (the floor scaled with the noise of a sum of six
-channels); ``preview.png``.
+channels); ``preview.png``. Every image marks ``outside`` and low-confidence pixels
+(``images.FusionMarks``); none is black for want of data.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
 from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
-from .images import aolp_image, dolp_image, preview_image
+from .images import FusionMarks, aolp_image, dolp_image, preview_image
 from .polarimetry import dolp_aolp
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
@@ -53,13 +54,17 @@ def scene_products(
     ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.
 
     Tiles are written by one background thread while the next tile is computed (two tile
-    buffers) on ``threads`` threads (default: the process's cores). Returns a summary (shape,
-    seconds, fraction of pixels with broadband DoLP).
+    buffers) on ``threads`` threads (default: the process's cores). ``attrs`` go to both stores
+    (a source's own ``attrs``, e.g. ``crop_origin``, come first) and the stores' ``fusion`` /
+    ``confidence`` take the source's ``label_attrs`` when it has them. Returns a summary (shape,
+    seconds, fraction of pixels with broadband DoLP, fraction of non-``outside`` pixels with
+    every product value).
     """
     t0 = time.perf_counter()
     h, w = source.shape
     attrs = dict(
-        attrs or {},
+        getattr(source, "attrs", {}),
+        **(attrs or {}),
         intensity=settings.intensity,
         recipe=recipe.name,
         aolp_interval="[-90, 90) deg",
@@ -75,9 +80,15 @@ def scene_products(
         st_store = TiledZarr(st_path, store_chunks("stokes", tr, w), h)
         rf_store = TiledZarr(rf_path, store_chunks("reflectance", tr, w), h)
 
+        labels = getattr(source, "label_attrs", None)
+        complete = [0, 0]  # non-outside pixels, and those with every product value
+
         def write(tile: Tile) -> None:
-            st_store.write(stokes_dataset(tile, w, attrs, settings.min_s0))
-            rf_store.write(reflectance_dataset(tile, w, attrs))
+            st_store.write(stokes_dataset(tile, w, attrs, settings.min_s0, labels))
+            rf_store.write(reflectance_dataset(tile, w, attrs, labels))
+            n, k = product_completeness(tile)
+            complete[0] += n
+            complete[1] += k
 
         pool = stack.enter_context(ThreadPoolExecutor(max_workers=1))
         pending: Future | None = None
@@ -94,8 +105,34 @@ def scene_products(
     title = str(attrs.get("scene", ""))
     defined = write_images(keep, spectra, recipe, outputs, title, settings.min_s0)
     seconds = time.perf_counter() - t0
-    log.info("products of %s (%d x %d) in %.1f s", attrs.get("scene", "scene"), h, w, seconds)
-    return {"shape": [h, w], "seconds": seconds, "broadband_dolp_defined": defined}
+    share = complete[1] / complete[0] if complete[0] else float("nan")
+    log.info(
+        "products of %s (%d x %d) in %.1f s; %.2f %% of the non-outside pixels have every value",
+        attrs.get("scene", "scene"),
+        h,
+        w,
+        seconds,
+        100 * share,
+    )
+    return {
+        "shape": [h, w],
+        "seconds": seconds,
+        "broadband_dolp_defined": defined,
+        "complete_share": share,
+    }
+
+
+def product_completeness(tile: Tile) -> tuple[int, int]:
+    """(non-``outside`` pixels, those with every product value) of ``tile``: finite S0, S1, S2,
+    U in every channel and finite r and r' in every band (DoLP/AoLP are NaN by design where S0
+    sits at the noise floor, so they do not count)."""
+    inside = tile.labels.defined
+    st = tile.stokes
+    finite = inside.copy()
+    for values in (st.s0, st.s1, st.s2, st.u):
+        finite &= np.isfinite(values).all(axis=0)
+    finite &= np.isfinite(tile.reflectance).all(axis=(0, 1))
+    return int(inside.sum()), int(finite.sum())
 
 
 def write_images(
@@ -107,19 +144,23 @@ def write_images(
     min_s0: float = 0.0,
 ) -> float:
     """Write the PNG products; returns the fraction of pixels with a broadband DoLP."""
-    srgb = np.stack([recipe.to_srgb8(keep.xyz[k]) for k in range(2)])
+    marks = FusionMarks.of(keep.fusion, keep.confidence)
+    srgb = [
+        marks.apply(recipe.to_srgb8(keep.xyz[k]), ~np.isfinite(keep.xyz[k]).all(axis=0))
+        for k in range(2)
+    ]
     dolp, aolp, defined = dolp_aolp(*keep.s012, min_s0=math.sqrt(len(CHANNELS)) * min_s0)
     images = {
         "sRGB": srgb[0],
         "sRGB, unpolarized part": srgb[1],
-        "DoLP (0..1)": dolp_image(dolp),
-        "AoLP (-90..90 deg)": aolp_image(aolp),
+        "DoLP (0..1)": dolp_image(dolp, marks),
+        "AoLP (-90..90 deg)": aolp_image(aolp, marks),
     }
     write_png(outputs["srgb"], srgb[0])
     write_png(outputs["srgb_unpolarized"], srgb[1])
     write_png(outputs["dolp"], images["DoLP (0..1)"])
     write_png(outputs["aolp"], images["AoLP (-90..90 deg)"])
-    write_png(outputs["preview"], preview_image(images, keep.s012[0], spectra, title))
+    write_png(outputs["preview"], preview_image(images, keep.s012[0], spectra, title, marks))
     return float(defined.mean())
 
 

@@ -1,4 +1,9 @@
-"""The zarr stores of a scene's products (stokes.zarr, reflectance.zarr), written tile by tile."""
+"""The zarr stores of a scene's products (stokes.zarr, reflectance.zarr), written tile by tile.
+
+Both stores carry the source's fusion label ``fusion`` (uint8, CF ``flag_values`` /
+``flag_meanings``) and ``confidence`` (0..1) per pixel, and its attrs (e.g. the fused cube's
+``crop_origin``), so that each product can be read and located on its own.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ import xarray as xr
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..io.zarrio import COMPLETE_ATTR
 from .compute import Tile
+from .fusion import CONFIDENCE_ATTRS, FUSION_ATTRS
 from .polarimetry import AOLP_RANGE_DEG
 
 STOKES_VARS: tuple[str, ...] = ("S0", "S1", "S2", "DoLP", "AoLP", "U")
@@ -95,8 +101,31 @@ class TiledZarr:
             zarr.consolidate_metadata(self.path)
 
 
-def stokes_dataset(tile: Tile, width: int, attrs: dict[str, Any], min_s0: float) -> xr.Dataset:
-    """The stokes.zarr variables of ``tile``: S0 S1 S2 DoLP AoLP U, ``defined``, ``valid``."""
+def label_variables(
+    tile: Tile, label_attrs: dict[str, dict[str, Any]] | None = None
+) -> dict[str, xr.Variable]:
+    """``fusion`` and ``confidence`` (y, x) of ``tile``, with ``label_attrs[name]`` attributes
+    (default ``FUSION_ATTRS`` / ``CONFIDENCE_ATTRS``)."""
+    label_attrs = label_attrs or {}
+    return {
+        "fusion": xr.Variable(
+            ("y", "x"), tile.labels.fusion, label_attrs.get("fusion", FUSION_ATTRS)
+        ),
+        "confidence": xr.Variable(
+            ("y", "x"), tile.labels.confidence, label_attrs.get("confidence", CONFIDENCE_ATTRS)
+        ),
+    }
+
+
+def stokes_dataset(
+    tile: Tile,
+    width: int,
+    attrs: dict[str, Any],
+    min_s0: float,
+    label_attrs: dict[str, dict[str, Any]] | None = None,
+) -> xr.Dataset:
+    """The stokes.zarr variables of ``tile``: S0 S1 S2 DoLP AoLP U, ``defined``, ``valid``,
+    ``fusion``, ``confidence`` (``label_variables``)."""
     dims = ("channel", "y", "x")
     st = tile.stokes
     intensity = {"units": "1", "description": "normalised intensity (flat-field white ~ 1)"}
@@ -122,13 +151,24 @@ def stokes_dataset(tile: Tile, width: int, attrs: dict[str, Any], min_s0: float)
     data["defined"] = xr.Variable(
         dims, st.defined, {"long_name": f"DoLP/AoLP defined (S0 > min_s0 = {min_s0:g}, finite)"}
     )
-    data["valid"] = xr.Variable(("y", "x"), tile.valid, {"long_name": "pixel valid in input"})
+    data["valid"] = xr.Variable(
+        ("y", "x"),
+        tile.labels.valid,
+        {"long_name": "flat-field valid: both cameras' flat-field masks good at this pixel"},
+    )
+    data |= label_variables(tile, label_attrs)
     return xr.Dataset(data, coords=_coords(tile, width), attrs=attrs)
 
 
-def reflectance_dataset(tile: Tile, width: int, attrs: dict[str, Any]) -> xr.Dataset:
-    """The reflectance.zarr variables of ``tile``: r and r' (source, wavelength, y, x), and
-    ``reflectance_std`` (y, x), the per-pixel std of r, when the tile has it."""
+def reflectance_dataset(
+    tile: Tile,
+    width: int,
+    attrs: dict[str, Any],
+    label_attrs: dict[str, dict[str, Any]] | None = None,
+) -> xr.Dataset:
+    """The reflectance.zarr variables of ``tile``: r and r' (source, wavelength, y, x),
+    ``fusion`` and ``confidence`` (``label_variables``), and ``reflectance_std`` (y, x), the
+    per-pixel std of r, when the tile has it."""
     coords = _coords(tile, width)
     del coords["channel"]
     coords["source"] = (
@@ -142,7 +182,7 @@ def reflectance_dataset(tile: Tile, width: int, attrs: dict[str, Any]) -> xr.Dat
         tile.reflectance,
         {"units": "1", "long_name": "spectral reflectance factor"},
     )
-    data = {"reflectance": var}
+    data = {"reflectance": var} | label_variables(tile, label_attrs)
     if tile.reflectance_std is not None:
         data["reflectance_std"] = xr.Variable(
             ("y", "x"),
