@@ -167,3 +167,20 @@ def test_marks_never_leave_outside_black_and_keep_other_pixels():
     np.testing.assert_array_equal(got[:10, 4:], 0)  # matched, confident: unchanged
     assert (got[10:, 8:] == 127).any() and (got[10:, 8:] == 0).any()  # light hatch, dimmed 0
     assert black.max() == 0  # the input is not modified
+
+
+def test_disparity_figure_shows_every_label_in_its_colour(tmp_path):
+    import cv2
+    from matplotlib.colors import to_rgb
+
+    from spectropol.stereo.figures import FUSION_COLOURS, disparity_figure
+
+    _, _, fusion, confidence = _labelled_scene()
+    disparity = np.where(fusion == OUTSIDE, np.nan, 30.0).astype(np.float32)
+    path = tmp_path / "disparity.png"
+    disparity_figure(disparity, fusion, confidence, path, FUSION_FLAGS, "scenes/x")
+    img = cv2.imread(str(path))[..., ::-1].reshape(-1, 3)
+    colours = {tuple(v) for v in np.unique(img, axis=0)}
+    for name in FUSION_FLAGS:
+        want = tuple(int(round(255 * c)) for c in to_rgb(FUSION_COLOURS[name]))
+        assert want in colours, name  # each label's colour is drawn (map and legend)

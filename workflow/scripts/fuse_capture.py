@@ -4,7 +4,8 @@ import logging
 
 from spectropol.io import write_zarr
 from spectropol.pipeline.runtime import job_setup
-from spectropol.stereo.figures import disparity_preview
+from spectropol.products.fusion import cube_labels, label_attrs
+from spectropol.stereo.figures import disparity_figure
 from spectropol.stereo.stage import check_fused, fuse_files
 
 job_setup(snakemake)  # noqa: F821
@@ -13,5 +14,13 @@ cubes = dict(zip(sm.params.cameras, sm.input.cubes, strict=True))
 fused = fuse_files(cubes, sm.input.stereo, sm.params.stereo)
 write_zarr(fused, sm.output.cube, chunks={"y": 256})
 check_fused(fused, sm.output.cube)
-disparity_preview(fused["disparity"].values, sm.output.preview)
+labels = cube_labels(fused)  # fusion / confidence, or their rule for cubes without them
+disparity_figure(
+    fused["disparity"].values,
+    labels.fusion,
+    labels.confidence,
+    sm.output.preview,
+    label_attrs(fused)["fusion"]["flag_meanings"].split(),
+    f"{sm.wildcards.kind}/{sm.wildcards.name}",
+)
 logging.info("fused cube %.1f %% valid -> %s", 100 * float(fused["valid"].mean()), sm.output.cube)
