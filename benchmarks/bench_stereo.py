@@ -15,7 +15,14 @@ vignetting), then measures, against the rig's true K, D, R, T:
   ``stereo.depth_range_mm`` are not scored; e.g. the table's near edge), density (estimated /
   non-occluded), the dense score (fraction of non-occluded pixels estimated within 2 px:
   missing counts as bad), and seconds per pair for ``fuse`` (rectify + disparity + warp of all
-  24 channels).
+  24 channels);
+* per scene and method, the effect on the products (``product_metrics``, a second table): the
+  share of the pixels not ``outside`` (fusion label; older cubes: no disparity) that have every
+  product value (all 24 intensities finite, so S0..U, r and r' are), and the reflectance error:
+  RMSE of r = M S0 between the cube fused with the estimated disparity and the same cube fused
+  with the true disparity (``fuse(..., disparity_map=truth)``), over the diffuse scored pixels
+  (true broadband DoLP < ``DIFFUSE_DOLP`` and no colour above ``DIFFUSE_S0``), M the ridge fit of
+  the spectral model's ColorChecker (``spectropol.synth.spectral_toy``).
 
 True disparity lives on the rectified-left grid of the *estimated* calibration: each rectified
 pixel's raw-left source and true depth give a 3-D point, the true rig projects it into the right
@@ -36,6 +43,9 @@ import cv2
 import numpy as np
 
 from spectropol.preprocess.demosaic import demosaic_array
+from spectropol.products.fusion import cube_labels
+from spectropol.spectral.estimators import fit_ridge
+from spectropol.synth.spectral_toy import reflectances, responses
 from spectropol.stereo import calibrate, fuse, rectify_points
 from spectropol.stereo.board import board_from_rig
 from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps
@@ -45,6 +55,10 @@ OUT = Path(__file__).parent / "out" / "stereo.json"
 METHODS = ("sgbm", "robust")
 DEPTH_RANGE_MM = (350.0, 1000.0)
 """config stereo.depth_range_mm default; pixels whose true depth lies outside are not scored."""
+DIFFUSE_DOLP = 0.1
+"""Pixels whose true broadband DoLP (left camera, incident) is below this count as diffuse..."""
+DIFFUSE_S0 = 0.9
+"""...if no colour's true S0 (full scale) exceeds this (no highlight near saturation)."""
 
 
 def flat_cube(rendered) -> np.ndarray:
@@ -133,6 +147,51 @@ def disparity_metrics(ds, d_true: np.ndarray, domain: np.ndarray) -> dict:
     }
 
 
+def product_matrix() -> np.ndarray:
+    """M (36, 6): ridge fit of the spectral model's exact ColorChecker responses."""
+    refl, _ = reflectances("colorchecker")
+    return fit_ridge(responses(refl), refl).matrix
+
+
+def diffuse_mask(rendered_left, params) -> np.ndarray:
+    """(H, W) bool on the estimated rectified-left grid: diffuse pixels (module doc)."""
+    mx, my = rectify_maps(params, "left")
+    planes = rendered_left.stokes.reshape(*rendered_left.stokes.shape[:2], -1)  # (H, W, 3 x 3)
+    st = cv2.remap(planes, mx, my, cv2.INTER_NEAREST, borderValue=np.nan)
+    st = st.reshape(*st.shape[:2], 3, 3)  # (H, W, colour, S0 S1 S2)
+    s0, s1, s2 = st[..., 0].sum(-1), st[..., 1].sum(-1), st[..., 2].sum(-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return (np.hypot(s1, s2) / s0 < DIFFUSE_DOLP) & (st[..., 0].max(-1) <= DIFFUSE_S0)
+
+
+def product_metrics(ds, truth, scored: np.ndarray, matrix: np.ndarray) -> dict:
+    """Completeness and reflectance error of fused dataset ``ds`` (module doc) against
+    ``truth`` (the same cube fused with the true disparity), on ``scored`` (H, W) pixels of the
+    full rectified-left grid."""
+    labels = cube_labels(ds)
+    inside = labels.defined
+    intensity = ds["intensity"].values
+    finite = np.isfinite(intensity).all(axis=(0, 1))
+    out = {"complete_pct": float(100 * (finite & inside).sum() / max(inside.sum(), 1))}
+    (r0, c0), (t0, u0) = ds.attrs["crop_origin"], truth.attrs["crop_origin"]
+    h, w = inside.shape
+    th, tw = truth.sizes["y"], truth.sizes["x"]
+    y0, y1, x0, x1 = max(r0, t0), min(r0 + h, t0 + th), max(c0, u0), min(c0 + w, u0 + tw)
+    est = intensity[:, :, y0 - r0 : y1 - r0, x0 - c0 : x1 - c0].sum(axis=1) / 2  # S0 half_sum
+    ref = truth["intensity"].values[:, :, y0 - t0 : y1 - t0, x0 - u0 : x1 - u0].sum(axis=1) / 2
+    use = scored[y0:y1, x0:x1] & inside[y0 - r0 : y1 - r0, x0 - c0 : x1 - c0]
+    use &= np.isfinite(est).all(0) & np.isfinite(ref).all(0)
+    diff = (est - ref)[:, use].astype(np.float64)  # (6, n)
+    gram = matrix.T @ matrix  # |M d|^2 = d' (M'M) d: no 36-band cube in memory
+    r_ref = matrix @ ref[:, use].astype(np.float64)
+    n = max(diff.shape[1], 1)
+    rmse = float(np.sqrt(np.einsum("in,ij,jn->", diff, gram, diff) / (n * matrix.shape[0])))
+    out["refl_rmse"] = rmse
+    out["refl_rmse_rel_pct"] = float(100 * rmse / np.sqrt(np.mean(r_ref**2))) if use.any() else 0
+    out["refl_pixels"] = int(use.sum())
+    return out
+
+
 def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
     cfg = {"size": size, "seed": seed, "n_checkerboard": n_views, "n_scenes": n_scenes}
     rig = make_rig(cfg)
@@ -166,6 +225,9 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
         near, far = DEPTH_RANGE_MM
         in_range = (d_true >= params.disparity_px(far)) & (d_true <= params.disparity_px(near))
         domain = ~occ & in_range
+        truth_cube = fuse(cubes, params, depth_range_mm=DEPTH_RANGE_MM, disparity_map=d_true)
+        diffuse = domain & diffuse_mask(rend[rig.left], params)
+        matrix = product_matrix()
         scene = {
             "occluded_pct": float(100 * occ.mean()),
             "out_of_depth_range_pct": float(100 * (~occ & ~in_range).mean()),
@@ -175,6 +237,7 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
             ds = fuse(cubes, params, method=method, depth_range_mm=DEPTH_RANGE_MM)
             seconds = time.perf_counter() - t0
             scene[method] = dict(disparity_metrics(ds, d_true, domain), seconds=seconds)
+            scene[method] |= product_metrics(ds, truth_cube, diffuse, matrix)
         result["scenes"][name] = scene
         print(
             f"  {name}: "
@@ -199,6 +262,21 @@ def table(result: dict) -> str:
                 f"{name:<14}{m:<8}{r['bad1_pct']:>8.2f}{r['bad2_pct']:>8.2f}"
                 f"{r['density_pct']:>8.1f}{r['dense_score_pct']:>9.2f}"
                 f"{r['seconds']:>8.2f}"
+            )
+    return "\n".join(lines)
+
+
+def product_table(result: dict) -> str:
+    """Per scene and method: completeness and reflectance error (``product_metrics``)."""
+    lines = [
+        f"{'scene':<14}{'method':<8}{'complete %':>11}{'refl RMSE':>11}{'rel %':>8}{'pixels':>9}"
+    ]
+    for name, scene in result["scenes"].items():
+        for m in METHODS:
+            r = scene[m]
+            lines.append(
+                f"{name:<14}{m:<8}{r['complete_pct']:>11.2f}{r['refl_rmse']:>11.5f}"
+                f"{r['refl_rmse_rel_pct']:>8.2f}{r['refl_pixels']:>9d}"
             )
     return "\n".join(lines)
 
@@ -235,6 +313,7 @@ def main() -> None:
     result["goals"] = goals(result)
     result["load_avg_1min"] = os.getloadavg()[0]
     print(table(result))
+    print(product_table(result))
     print("goals:", json.dumps(result["goals"]))
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(result, indent=2) + "\n")
