@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -57,6 +57,14 @@ class FusionMarks:
             low = ~outside & ~(np.asarray(confidence) >= LOW_CONFIDENCE)
         return cls(outside, low)
 
+    @cached_property
+    def _parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(low & not hatched, low & hatched, outside & hatched): computed once per image."""
+        shape = self.outside.shape
+        light = self.low & self.hatch(shape, anti=True) if self.low.any() else self.low
+        lines = self.outside & self.hatch(shape) if self.outside.any() else self.outside
+        return self.low & ~light, light, lines
+
     def hatch(self, shape: tuple[int, int], anti: bool = False) -> np.ndarray:
         """(H, W) bool diagonal lines ``/`` (``\\`` if ``anti``), 8 preview steps apart and 2
         steps wide."""
@@ -70,17 +78,17 @@ class FusionMarks:
         """``image`` (H, W, 3) uint8 with the marks (a new array); ``no_value`` (H, W) bool:
         pixels without a value, painted plain grey."""
         out = np.array(image, dtype=np.uint8, copy=True)
-        shape = out.shape[:2]
+        if out.shape[:2] != self.outside.shape:
+            raise ValueError(f"image {out.shape[:2]} and marks {self.outside.shape} differ")
         if no_value is not None:
             out[no_value] = NO_VALUE_GREY
+        dim, light, lines = self._parts
         if self.low.any():
-            light = self.low & self.hatch(shape, anti=True)
-            dim = self.low & ~light
             out[dim] = (out[dim] * DIM).astype(np.uint8)
             out[light] = ((out[light].astype(np.uint16) + 255) // 2).astype(np.uint8)
         if self.outside.any():
             out[self.outside] = NO_VALUE_GREY
-            out[self.outside & self.hatch(shape)] = HATCH_GREY
+            out[lines] = HATCH_GREY
         return out
 
     def legend(self) -> str:
