@@ -184,3 +184,13 @@ def test_disparity_figure_shows_every_label_in_its_colour(tmp_path):
     for name in FUSION_FLAGS:
         want = tuple(int(round(255 * c)) for c in to_rgb(FUSION_COLOURS[name]))
         assert want in colours, name  # each label's colour is drawn (map and legend)
+
+
+def test_matrix_with_nan_is_a_clear_input_error():
+    from spectropol.errors import InputError
+
+    m = np.full((36, 6), 1 / 6)
+    m[3, 2] = np.nan
+    settings = products.ProductSettings(tile_rows=16)
+    with pytest.raises(InputError, match="NaN/inf"):  # checked before the source is read
+        next(products.iter_tiles(None, m, products.make_recipe(settings), settings))

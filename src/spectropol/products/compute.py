@@ -212,6 +212,8 @@ def iter_tiles(
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):
         raise InputError(f"reconstruction matrix has shape {matrix.shape}, expected (36, 6)")
+    if not np.isfinite(matrix).all():
+        raise InputError("reconstruction matrix holds NaN/inf", fix="rerun spectral_calibration")
     h, w = source.shape
     keep = SceneArrays.empty((h, w)) if keep is None else keep
     if keep.xyz.shape != (2, 3, h, w) or not (

@@ -63,8 +63,7 @@ def scene_products(
     t0 = time.perf_counter()
     h, w = source.shape
     attrs = dict(
-        getattr(source, "attrs", {}),
-        **(attrs or {}),
+        dict(getattr(source, "attrs", {})) | dict(attrs or {}),
         intensity=settings.intensity,
         recipe=recipe.name,
         aolp_interval="[-90, 90) deg",
@@ -123,15 +122,15 @@ def scene_products(
 
 
 def product_completeness(tile: Tile) -> tuple[int, int]:
-    """(non-``outside`` pixels, those with every product value) of ``tile``: finite S0, S1, S2,
-    U in every channel and finite r and r' in every band (DoLP/AoLP are NaN by design where S0
-    sits at the noise floor, so they do not count)."""
+    """(non-``outside`` pixels, those with every product value) of ``tile``: S0, S1, S2, U
+    finite in every channel, hence r = M S0 and r' = M U in every band and the colours (M is
+    finite); DoLP/AoLP are NaN by design where S0 sits at the noise floor, so they do not
+    count."""
     inside = tile.labels.defined
     st = tile.stokes
     finite = inside.copy()
     for values in (st.s0, st.s1, st.s2, st.u):
         finite &= np.isfinite(values).all(axis=0)
-    finite &= np.isfinite(tile.reflectance).all(axis=(0, 1))
     return int(inside.sum()), int(finite.sum())
 
 
