@@ -45,11 +45,11 @@ import numpy as np
 from spectropol.preprocess.demosaic import demosaic_array
 from spectropol.products.fusion import cube_labels
 from spectropol.spectral.estimators import fit_ridge
-from spectropol.synth.spectral_toy import reflectances, responses
 from spectropol.stereo import calibrate, fuse, rectify_points
 from spectropol.stereo.board import board_from_rig
 from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps
 from spectropol.synth import make_capture, make_rig, render_capture, scene_names, session_plan
+from spectropol.synth.spectral_toy import reflectances, responses
 
 OUT = Path(__file__).parent / "out" / "stereo.json"
 METHODS = ("sgbm", "robust")

@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 
 from spectropol import products
-from spectropol.constants import ANGLES_DEG, CHANNELS
+from spectropol.core.constants import ANGLES_DEG, CHANNELS
 from spectropol.io import read_zarr, write_zarr
 from spectropol.products.fusion import FUSION_FLAGS, OUTSIDE
 from spectropol.products.images import HATCH_GREY, NO_VALUE_GREY, FusionMarks
@@ -187,7 +187,7 @@ def test_disparity_figure_shows_every_label_in_its_colour(tmp_path):
 
 
 def test_matrix_with_nan_is_a_clear_input_error():
-    from spectropol.errors import InputError
+    from spectropol.core.errors import InputError
 
     m = np.full((36, 6), 1 / 6)
     m[3, 2] = np.nan
