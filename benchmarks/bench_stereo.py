@@ -45,14 +45,18 @@ import numpy as np
 from spectropol.preprocess.demosaic import demosaic_array
 from spectropol.products.fusion import cube_labels
 from spectropol.spectral.estimators import fit_ridge
-from spectropol.stereo import calibrate, fuse, rectify_points
+from spectropol.stereo import DEFAULT_METHOD, calibrate, fuse, rectify_points
 from spectropol.stereo.board import board_from_rig
+from spectropol.stereo.dense import dense_disparity
 from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps
 from spectropol.synth import make_capture, make_rig, render_capture, scene_names, session_plan
 from spectropol.synth.spectral_toy import reflectances, responses
 
 OUT = Path(__file__).parent / "out" / "stereo.json"
-METHODS = ("sgbm", "robust")
+METHODS = ("sgbm", "census")
+"""Methods in one run: the baseline ``sgbm`` (as landed: unknown pixels stay unknown) and the
+default; ``--methods`` adds others (e.g. ``robust``)."""
+BASELINE = "sgbm"
 DEPTH_RANGE_MM = (350.0, 1000.0)
 """config stereo.depth_range_mm default; pixels whose true depth lies outside are not scored."""
 DIFFUSE_DOLP = 0.1
@@ -131,19 +135,30 @@ def true_disparity(rig, params, depth_left, depth_right) -> tuple[np.ndarray, np
 
 
 def disparity_metrics(ds, d_true: np.ndarray, domain: np.ndarray) -> dict:
-    """Bad-pixel rates, density and dense score of a fused dataset over ``domain`` pixels."""
+    """Bad-pixel rates, density and dense score of a fused dataset over ``domain`` pixels,
+    the share of its non-``outside`` pixels with a disparity, and bad-2px of ``matched`` ones."""
     r0, c0 = ds.attrs["crop_origin"]
     est = np.full(d_true.shape, np.nan, np.float32)
+    label = np.full(d_true.shape, 3, np.uint8)
     hh, ww = ds["disparity"].shape
-    est[r0 : r0 + hh, c0 : c0 + ww] = np.where(ds["valid"].values, ds["disparity"].values, np.nan)
+    est[r0 : r0 + hh, c0 : c0 + ww] = ds["disparity"].values
+    label[r0 : r0 + hh, c0 : c0 + ww] = ds["fusion"].values
     have = domain & np.isfinite(est)
     err = np.abs(est - d_true)
     n = int(domain.sum())
+    inside = ds["fusion"].values != 3
+    matched = have & (label == 0)
     return {
         "bad1_pct": float(100 * (err[have] > 1).mean()) if have.any() else float("nan"),
         "bad2_pct": float(100 * (err[have] > 2).mean()) if have.any() else float("nan"),
         "density_pct": float(100 * have.sum() / n),
         "dense_score_pct": float(100 * (have & (err <= 2)).sum() / n),
+        "with_value_pct": float(
+            100 * np.isfinite(ds["disparity"].values)[inside].mean() if inside.any() else 0.0
+        ),
+        "outside_pct": float(100 * (~inside).mean()),
+        "matched_pct": float(100 * matched.sum() / n),
+        "matched_bad2_pct": float(100 * (err[matched] > 2).mean()) if matched.any() else 0.0,
     }
 
 
@@ -192,7 +207,7 @@ def product_metrics(ds, truth, scored: np.ndarray, matrix: np.ndarray) -> dict:
     return out
 
 
-def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
+def run(size: str, n_views: int, n_scenes: int, seed: int = 2026, methods: tuple = METHODS) -> dict:
     cfg = {"size": size, "seed": seed, "n_checkerboard": n_views, "n_scenes": n_scenes}
     rig = make_rig(cfg)
     plan = session_plan(cfg)
@@ -216,7 +231,10 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
         "render_seconds": t_render,
         "views_skipped": params.extra.get("views_skipped"),
         "scenes": {},
+        "methods": list(methods),
     }
+    warm = np.random.default_rng(0).random((64, 96, 3, 4), dtype=np.float32)
+    dense_disparity(warm, warm, search=(1.0, 9.0), scale=1)  # numba compilation, not timed
     for name in scene_names(cfg)[:n_scenes]:
         cap = make_capture("scenes", name, rig, seed)
         rend = {cam: render_capture(rig, cap, cam, noise=True) for cam in (rig.left, rig.right)}
@@ -232,16 +250,22 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026) -> dict:
             "occluded_pct": float(100 * occ.mean()),
             "out_of_depth_range_pct": float(100 * (~occ & ~in_range).mean()),
         }
-        for method in METHODS:
+        for method in methods:
             t0 = time.perf_counter()
-            ds = fuse(cubes, params, method=method, depth_range_mm=DEPTH_RANGE_MM)
+            ds = fuse(
+                cubes,
+                params,
+                method=method,
+                depth_range_mm=DEPTH_RANGE_MM,
+                complete=method != BASELINE,
+            )
             seconds = time.perf_counter() - t0
             scene[method] = dict(disparity_metrics(ds, d_true, domain), seconds=seconds)
             scene[method] |= product_metrics(ds, truth_cube, diffuse, matrix)
         result["scenes"][name] = scene
         print(
             f"  {name}: "
-            + ", ".join(f"{m} dense {scene[m]['dense_score_pct']:.2f} %" for m in METHODS),
+            + ", ".join(f"{m} dense {scene[m]['dense_score_pct']:.2f} %" for m in methods),
             flush=True,
         )
     return result
@@ -253,15 +277,16 @@ def table(result: dict) -> str:
         f"stereo benchmark, size {result['size']}, load {os.getloadavg()[0]:.2f}",
         "calibration: " + ", ".join(f"{k} {v:.4g}" for k, v in cal.items()),
         f"{'scene':<14}{'method':<8}{'bad1 %':>8}{'bad2 %':>8}{'dens %':>8}"
-        f"{'dense %':>9}{'s/pair':>8}",
+        f"{'dense %':>9}{'value %':>9}{'match %':>9}{'m.bad2':>8}{'s/pair':>8}",
     ]
     for name, scene in result["scenes"].items():
-        for m in METHODS:
+        for m in result["methods"]:
             r = scene[m]
             lines.append(
                 f"{name:<14}{m:<8}{r['bad1_pct']:>8.2f}{r['bad2_pct']:>8.2f}"
                 f"{r['density_pct']:>8.1f}{r['dense_score_pct']:>9.2f}"
-                f"{r['seconds']:>8.2f}"
+                f"{r['with_value_pct']:>9.2f}{r['matched_pct']:>9.1f}"
+                f"{r['matched_bad2_pct']:>8.2f}{r['seconds']:>8.2f}"
             )
     return "\n".join(lines)
 
@@ -272,7 +297,7 @@ def product_table(result: dict) -> str:
         f"{'scene':<14}{'method':<8}{'complete %':>11}{'refl RMSE':>11}{'rel %':>8}{'pixels':>9}"
     ]
     for name, scene in result["scenes"].items():
-        for m in METHODS:
+        for m in result["methods"]:
             r = scene[m]
             lines.append(
                 f"{name:<14}{m:<8}{r['complete_pct']:>11.2f}{r['refl_rmse']:>11.5f}"
@@ -282,25 +307,20 @@ def product_table(result: dict) -> str:
 
 
 def goals(result: dict) -> dict:
-    """The issue's goals, evaluated on this run."""
+    """The issue's goals (issue 12) for the default method, evaluated on this run."""
     cal, scenes = result["calibration"], result["scenes"]
-    flip = [s for n, s in scenes.items() if n.startswith("flip")]
-    out = {
+    m = DEFAULT_METHOD
+    texture = [s for n, s in scenes.items() if n.startswith("texture")]
+    return {
         "rms<=0.1px": cal["rms_px"] <= 0.1,
         "baseline<=0.1%": cal["baseline_err_pct"] <= 0.1,
         "row_p95<=0.3px": cal["row_err_p95_px"] <= 0.3,
-        "dense_better_every_scene": all(
-            s["robust"]["dense_score_pct"] > s["sgbm"]["dense_score_pct"] for s in scenes.values()
-        ),
-        "seconds<=6": max(s["robust"]["seconds"] for s in scenes.values()) <= 6.0,
+        "dense>=90_every_scene": all(s[m]["dense_score_pct"] >= 90 for s in scenes.values()),
+        "dense>=97_texture": all(s[m]["dense_score_pct"] >= 97 for s in texture),
+        "matched_bad2<=3": all(s[m]["matched_bad2_pct"] <= 3 for s in scenes.values()),
+        "with_value>=99.5": all(s[m]["with_value_pct"] >= 99.5 for s in scenes.values()),
+        "seconds<=6": max(s[m]["seconds"] for s in scenes.values()) <= 6.0,
     }
-    if flip:
-        out["flip_bad2<=sgbm/3_at_no_lower_density"] = all(
-            s["robust"]["bad2_pct"] <= s["sgbm"]["bad2_pct"] / 3
-            and s["robust"]["density_pct"] >= s["sgbm"]["density_pct"]
-            for s in flip
-        )
-    return out
 
 
 def main() -> None:
@@ -308,8 +328,9 @@ def main() -> None:
     ap.add_argument("--size", choices=("small", "full"), default="full")
     ap.add_argument("--views", type=int, default=14)
     ap.add_argument("--scenes", type=int, default=4)
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), help="sgbm first")
     args = ap.parse_args()
-    result = run(args.size, args.views, args.scenes)
+    result = run(args.size, args.views, args.scenes, methods=tuple(args.methods))
     result["goals"] = goals(result)
     result["load_avg_1min"] = os.getloadavg()[0]
     print(table(result))

@@ -81,10 +81,13 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .dense import DenseDisparity, dense_disparity
 from .fill import adopt, agrees, fill_holes, filter_speckles, upsample_edges
 
-METHODS = ("robust", "sgbm")
-DEFAULT_METHOD = "robust"
+METHODS = ("census", "robust", "sgbm")
+DEFAULT_METHOD = "census"
+MULTICHANNEL = ("census",)
+"""Methods that match on every channel of the cubes (the others on the G 0 deg image)."""
 MAX_RANGE_PX = 192
 """Largest disparity range (px) searched at the matching scale."""
 
@@ -279,6 +282,7 @@ def disparity(
     phases: int = 2,
     phase_tol: float = 1.0,
     adopt_zncc: float = 0.95,
+    **kw,
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
 
@@ -291,6 +295,10 @@ def disparity(
     name = method or DEFAULT_METHOD
     if name not in METHODS:
         raise ValueError(f"unknown disparity method {name!r}; use one of {METHODS}")
+    if name == "census":
+        return dense(left, right, search=search, scale=scale, **kw).disparity
+    if kw:
+        raise TypeError(f"method {name!r} takes no options {sorted(kw)}")
     if left.shape != right.shape or left.ndim != 2:
         raise ValueError(f"need two grey images of equal shape, got {left.shape}, {right.shape}")
     s = scale or matching_scale(search)
@@ -334,3 +342,18 @@ def disparity(
     d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
     d = adopt(d, base_own, lo, ro, textured, z_min=adopt_zncc)  # step 6
     return upsample_edges(d, left, lo, s)
+
+
+def dense(
+    left: np.ndarray,
+    right: np.ndarray,
+    *,
+    search: tuple[float, float],
+    scale: int | None = None,
+    **kw,
+) -> DenseDisparity:
+    """The ``census`` method's disparity, label and confidence of rectified cubes (H, W[, C])."""
+    if left.shape != right.shape:
+        raise ValueError(f"need two images of equal shape, got {left.shape}, {right.shape}")
+    s = scale or matching_scale(search)
+    return dense_disparity(left, right, search=search, scale=s, **kw)

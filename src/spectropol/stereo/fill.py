@@ -19,6 +19,7 @@ x_right``.  See :mod:`spectropol.stereo.disparity` for how the default method ch
 from __future__ import annotations
 
 import cv2
+import numba as nb
 import numpy as np
 
 
@@ -167,3 +168,99 @@ def upsample_edges(
         out[ys, xs] = pick
     near = cv2.resize(known.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
     return np.where(near, out * s, np.nan).astype(np.float32)
+
+
+def background_fill(d: np.ndarray, holes: np.ndarray) -> np.ndarray:
+    """Occlusion fill: each ``holes`` pixel takes the smaller (background-side) of the nearest
+    known disparities to its left and right along the row (the only known one at a border).
+
+    Known = finite and not ``holes``; rows with no known pixel stay NaN.
+    """
+    h, w = d.shape
+    known = np.isfinite(d) & ~holes
+    cols = np.arange(w)[None, :].repeat(h, 0)
+    left_idx = np.maximum.accumulate(np.where(known, cols, -1), axis=1)
+    right_idx = np.minimum.accumulate(np.where(known, cols, w)[:, ::-1], axis=1)[:, ::-1]
+    rows = np.arange(h)[:, None]
+    lv = np.where(left_idx >= 0, d[rows, np.clip(left_idx, 0, w - 1)], np.inf)
+    rv = np.where(right_idx < w, d[rows, np.clip(right_idx, 0, w - 1)], np.inf)
+    fill = np.minimum(lv, rv)
+    fill = np.where(np.isfinite(fill), fill, np.nan)
+    return np.where(holes, fill, d).astype(np.float32)
+
+
+@nb.njit(cache=True)
+def _relax(u, fixed, wx, wy, iters):  # pragma: no cover - numba
+    """Gauss-Seidel sweeps of the weighted Laplace equation on the free pixels of ``u``."""
+    h, w = u.shape
+    for _ in range(iters):
+        for y in range(h):
+            for x in range(w):
+                if fixed[y, x]:
+                    continue
+                num = 0.0
+                den = 0.0
+                if x > 0:
+                    num += wx[y, x - 1] * u[y, x - 1]
+                    den += wx[y, x - 1]
+                if x < w - 1:
+                    num += wx[y, x] * u[y, x + 1]
+                    den += wx[y, x]
+                if y > 0:
+                    num += wy[y - 1, x] * u[y - 1, x]
+                    den += wy[y - 1, x]
+                if y < h - 1:
+                    num += wy[y, x] * u[y + 1, x]
+                    den += wy[y, x]
+                if den > 0:
+                    u[y, x] = num / den
+
+
+def _edge_weights(guide: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour weights exp(-|g_i - g_j| / sigma) along x (H, W-1) and y (H-1, W), float64."""
+    g = np.asarray(guide, np.float64)
+    if g.ndim == 3:
+        wx = np.exp(-np.abs(np.diff(g, axis=1)).sum(-1) / sigma)
+        wy = np.exp(-np.abs(np.diff(g, axis=0)).sum(-1) / sigma)
+    else:
+        wx = np.exp(-np.abs(np.diff(g, axis=1)) / sigma)
+        wy = np.exp(-np.abs(np.diff(g, axis=0)) / sigma)
+    return np.maximum(wx, 1e-4), np.maximum(wy, 1e-4)
+
+
+def harmonic_fill(
+    d: np.ndarray, holes: np.ndarray, guide: np.ndarray, sigma: float, iters: int = 60
+) -> np.ndarray:
+    """Edge-aware fill: ``holes`` pixels solve the guide-weighted Laplace equation with the
+    known pixels fixed (a plane through its boundary is reproduced exactly where the guide is
+    flat; weights ``exp(-|dg| / sigma)`` keep the fill from crossing guide edges).
+
+    Coarse-to-fine: the holes of a 2x-reduced copy are solved first (recursively) and start the
+    sweeps, so large holes converge in a few dozen sweeps.  NaN known pixels count as holes.
+    """
+    d = np.asarray(d, np.float32)
+    holes = holes | ~np.isfinite(d)
+    if not holes.any() or holes.all():
+        return d.copy()
+    h, w = d.shape
+    if min(h, w) >= 16 and holes.mean() > 0.0:
+        known = ~holes
+        ks = cv2.resize(known.astype(np.float32), (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+        vs = cv2.resize(
+            np.where(known, d, 0).astype(np.float32), (w // 2, h // 2), interpolation=cv2.INTER_AREA
+        )
+        small = np.where(ks > 0.2, vs / np.maximum(ks, 1e-6), np.nan).astype(np.float32)
+        gs = cv2.resize(
+            np.asarray(guide, np.float32), (w // 2, h // 2), interpolation=cv2.INTER_AREA
+        )
+        coarse = harmonic_fill(small, ~np.isfinite(small), gs, sigma, iters)
+        start = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR)
+    else:
+        start = np.full((h, w), np.nanmean(np.where(holes, np.nan, d)), np.float32)
+    u = np.where(holes, np.nan_to_num(start, nan=float(np.nanmean(d[~holes]))), d)
+    u = u.astype(np.float64)
+    wx, wy = _edge_weights(guide, sigma)
+    wx = np.ascontiguousarray(np.pad(wx, ((0, 0), (0, 1))))
+    wy = np.ascontiguousarray(np.pad(wy, ((0, 1), (0, 0))))
+    _relax(u, np.ascontiguousarray(~holes), wx, wy, iters)
+    return u.astype(np.float32)

@@ -1,19 +1,25 @@
 """Fusion of the two cameras' 12-channel cubes into one 24-channel cube on the left grid.
 
-1. The left cube is rectified (R1/P1).  Disparity is computed on the rectified pair of the
-   G 0 deg channel by either method (on the synthetic scenes G 0 deg matched better than G
-   averaged over the angles).
+1. The left cube is rectified (R1/P1).  The default ``census`` method matches the rectified
+   pair of whole cubes (all 12 channels each, :mod:`spectropol.stereo.dense`) and returns a
+   complete disparity with a label and a confidence; ``sgbm`` / ``robust`` match the G 0 deg
+   images, their unknown pixels are filled edge-free (harmonic fill) and labelled
+   *interpolated* (``complete=False`` keeps them unknown, as the baseline bench does).
 2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
    is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
    (x - d, y) <- raw right pixel), so no image is interpolated twice.
 3. The result is cropped to the common area: the largest rectangle (greedy shrink of the
    bounding box) inside both the left coverage and the right coverage shifted by the median
-   disparity.  ``valid`` marks pixels valid in both flat-fields with a known disparity
-   (occluded, unmatched and masked pixels are False).
+   disparity.
+4. ``fusion`` (uint8, :data:`FUSION_FLAGS`): matched / interpolated / occluded from the method,
+   *outside* where x - d leaves the right camera's image (no right-camera data by geometry);
+   ``disparity`` and ``intensity`` are finite on every other pixel (a NaN left by a masked
+   flat-field pixel is replaced by its neighbours); ``confidence`` in [0, 1] (0 outside);
+   ``valid`` = both cameras' flat-field masks good at the pixel.
 
 The channel order is always CHANNELS (R_bg G_bg B_bg R_y G_y B_y); the camera roles only choose
 the reference grid.  Each camera's 12 channels are resampled in one ``cv2.remap`` call; peak
-memory is about five full-size cubes (input pair, rectified left, warped right, output).
+memory is about six full-size cubes (input pair, rectified left and right, warped right, output).
 """
 
 from __future__ import annotations
@@ -27,11 +33,15 @@ import xarray as xr
 
 from ..core.constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
 from ..core.errors import InputError
-from .disparity import DEFAULT_METHOD, disparity
+from .disparity import DEFAULT_METHOD, MULTICHANNEL, dense, disparity, fill_nan
+from .fill import harmonic_fill
 from .params import StereoParams, load_params
 from .rectify import rectify, rectify_maps, remap, search_range
 
 Cube = xr.Dataset | xr.DataArray | np.ndarray
+
+FUSION_FLAGS = ("matched", "interpolated", "occluded", "outside")
+"""Meanings of the fused cube's ``fusion`` label; index = flag value."""
 
 
 def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]:
@@ -94,6 +104,19 @@ def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
     raise InputError("no common rectified area", fix="check the calibration")
 
 
+def _fill_channels(img: np.ndarray, holes: np.ndarray) -> np.ndarray:
+    """Replace NaN values at ``holes`` pixels (H, W) of (H, W, C) by nearby finite ones."""
+    if not holes.any():
+        return img
+    ys, xs = np.nonzero(holes)
+    r0, r1 = max(ys.min() - 8, 0), ys.max() + 9
+    c0, c1 = max(xs.min() - 8, 0), xs.max() + 9
+    sub = img[r0:r1, c0:c1]
+    for c in range(sub.shape[2]):
+        sub[..., c] = fill_nan(sub[..., c], 2.0)
+    return img
+
+
 def fuse(
     cubes: Mapping[str, Cube],
     params: StereoParams | Mapping[str, Any] | str,
@@ -101,13 +124,18 @@ def fuse(
     method: str | None = None,
     depth_range_mm: tuple[float, float] = (350.0, 1000.0),
     disparity_map: np.ndarray | None = None,
+    complete: bool = True,
     **disparity_kw: Any,
 ) -> xr.Dataset:
     """Fuse per-camera cubes ``{camera: cube}`` into the 24-channel dataset (module doc).
 
     ``disparity_map`` (rectified-left px, full grid) skips matching, e.g. for known truth.
-    Returns variables ``intensity`` (channel, angle, y, x), ``disparity`` (y, x) px and ``valid``
-    (y, x); attrs ``crop_origin`` [row, col] in rectified-left px, ``units``, ``method``.
+    ``complete`` = False keeps a method's unknown pixels NaN (``sgbm``/``robust`` as they were;
+    the ``census`` method is always complete).
+    Returns variables ``intensity`` (channel, angle, y, x), ``disparity`` (y, x) px, ``fusion``
+    (y, x) uint8 label (:data:`FUSION_FLAGS`), ``confidence`` (y, x) [0, 1] and ``valid`` (y, x)
+    (both flat-fields good); attrs ``crop_origin`` [row, col] in rectified-left px, ``units``,
+    ``method``.
     """
     p = load_params(params)
     missing = [c for c in (p.left, p.right) if c not in cubes]
@@ -123,18 +151,31 @@ def fuse(
             )
     name = method or DEFAULT_METHOD
     g = COLOURS.index("G")
+    h, w = p.shape
     search = search_range(p, depth_range_mm)
     rect_l = rectify(left, p, "left")
     del left
-    rect_g_l = rect_l[:, :, g]
-    if disparity_map is None:
-        rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right")
-        d = disparity(rect_g_l[..., 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
-        del rect_g_r
-    else:
+    cov_l = np.isfinite(rect_l[:, :, g]).all(-1)
+    label = np.zeros((h, w), np.uint8)
+    conf: np.ndarray | None = None
+    if disparity_map is not None:
         d = np.asarray(disparity_map, np.float32)
         name = "given"
-    cov_l = np.isfinite(rect_g_l).all(-1)
+    elif name in MULTICHANNEL:
+        rect_r = rectify(right, p, "right")
+        res = dense(rect_l, rect_r, search=search, **disparity_kw)
+        del rect_r
+        d, label, conf = res.disparity, res.label, res.confidence
+    else:
+        rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right")
+        d = disparity(rect_l[:, :, g, 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
+        del rect_g_r
+    if conf is None:  # single-estimate methods: matched where known, the rest filled
+        known = np.isfinite(d)
+        label = np.where(known, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
+        conf = known.astype(np.float32)
+        if complete and (~known & cov_l).any() and known.any():
+            d = harmonic_fill(d, ~known, np.zeros(d.shape, np.float32), 1.0)
     d_ref = float(np.nanmedian(d)) if np.isfinite(d).any() else 0.5 * sum(search)
     cov_r = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "right"))
     shift = np.zeros_like(cov_r)
@@ -143,15 +184,21 @@ def fuse(
     r0, r1, c0, c1 = inner_rectangle(cov_l & shift)
     crop = (slice(r0, r1), slice(c0, c1))
     mx, my = _shifted_maps(p, d)
+    seen_r = np.isfinite(remap(np.ones(p.shape, np.float32), mx, my))
+    outside = ~(seen_r & cov_l)
+    label[outside] = FUSION_FLAGS.index("outside")
+    conf = np.where(outside, 0, conf).astype(np.float32)
     valid = rectify(valid_l.astype(np.float32), p, "left") > 0.999
     valid &= remap(valid_r.astype(np.float32), mx, my) > 0.999
-    valid &= np.isfinite(d)
     out = np.empty((len(CHANNELS), len(ANGLES_DEG), r1 - r0, c1 - c0), np.float32)
-    h, w = p.shape
-    warped_r = remap(right.reshape(h, w, -1), mx, my).reshape(h, w, len(COLOURS), -1)
+    warped_r = remap(right.reshape(h, w, -1), mx, my)
+    del right
     for cam, rect in ((p.left, rect_l), (p.right, warped_r)):
+        sub = np.ascontiguousarray(rect[crop]).reshape(r1 - r0, c1 - c0, -1)
+        holes = ~np.isfinite(sub).all(-1) & ~outside[crop]
+        sub = _fill_channels(sub, holes).reshape(r1 - r0, c1 - c0, len(COLOURS), -1)
         first = CHANNELS.index(channel_labels(cam)[0])
-        out[first : first + len(COLOURS)] = np.moveaxis(rect[crop], (2, 3), (0, 1))
+        out[first : first + len(COLOURS)] = np.moveaxis(sub, (2, 3), (0, 1))
     d_crop, v_crop = d[crop], valid[crop]
     units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")
     return xr.Dataset(
@@ -159,10 +206,24 @@ def fuse(
             "intensity": (("channel", "angle", "y", "x"), out, {"units": units}),
             "disparity": (
                 ("y", "x"),
-                np.where(v_crop, d_crop, np.nan).astype(np.float32),
+                np.where(outside[crop], np.nan, d_crop).astype(np.float32),
                 {"units": "px", "long_name": "x_left - x_right, rectified"},
             ),
-            "valid": (("y", "x"), v_crop),
+            "fusion": (
+                ("y", "x"),
+                label[crop],
+                {
+                    "flag_values": list(range(len(FUSION_FLAGS))),
+                    "flag_meanings": " ".join(FUSION_FLAGS),
+                    "long_name": "fusion label",
+                },
+            ),
+            "confidence": (
+                ("y", "x"),
+                conf[crop],
+                {"units": "1", "long_name": "disparity confidence"},
+            ),
+            "valid": (("y", "x"), v_crop, {"long_name": "both flat-fields good"}),
         },
         coords={
             "channel": np.array(CHANNELS, dtype=object),
