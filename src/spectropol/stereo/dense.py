@@ -224,7 +224,7 @@ def dense_disparity(
     lr_tol: float = 1.0,
     texture_snr: float = 4.0,
     band: int = 3,
-    refine_to: int = 1,
+    refine_to: int = 2,
     fill_sigma: float = 1.0,
     peak_min: float = 0.1,
     refill_unsure: bool = True,
