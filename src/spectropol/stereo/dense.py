@@ -13,17 +13,15 @@
    penalty), summed over channels, averaged over a 5 x 5 box; the whole calibrated search
    range; 8-path semi-global aggregation with P2 lowered across edges of the left image.
 3. Left-right check on the same aggregated volume (the right view's winner
-   ``argmin_d S(x_r + d, d)``): a left pixel is *matched* when both agree within ``lr_tol`` px,
-   its peak ratio (``PEAK_SCALE`` x (1 - best / second best cost > 1 px away)) reaches
-   ``peak_min`` and its local texture (colour means) exceeds ``texture_snr`` x noise.  An
+   ``argmin_d S(x_r + d, d)``): a left pixel is *matched* when both agree within ``lr_tol`` px
+   and its peak ratio (``PEAK_SCALE`` x (1 - best / second best cost > 1 px away)) reaches
+   ``peak_min`` (flat regions have flat census costs, so a low ratio).  An
    inconsistent pixel is *occluded* when the right pixel it points at belongs to a nearer
    surface (right disparity larger by > ``lr_tol``) or falls outside the right image; the rest
    (inconsistent, unsure or flat) is *interpolated*.
 4. Filling (:mod:`spectropol.stereo.fill`): occluded pixels take the background-side (smaller)
    neighbouring disparity along the row; inconsistent and unsure pixels the edge-aware harmonic
-   fill of the rest (plane-exact where the guide is flat, held back at intensity edges);
-   consistent low-texture pixels keep the aggregated value (the aggregation's own
-   interpolation).
+   fill of the rest (plane-exact where the guide is flat, held back at intensity edges).
 5. When ``refine_to`` < ``s`` (full-size frames: ``s`` = 4): the same matching at ``s / 2`` ...
    ``refine_to`` in a band of ``+-band`` px around the upsampled disparity, labels and filling
    redone at each scale; then edge-aware upsampling to full resolution
@@ -40,7 +38,10 @@ remain unsolved (matched at wrong depths with high peak ratios).  Tried: coarse-
 ``s`` x 2 with the full range only there (periodic wood texture aliases by one period at the
 coarse scale on every pixel: texture bad-2px 60 %); ``FLIP_PENALTY`` 24 (= no sign-free
 matching: flip -0.7, texture -1.2 dense); stronger P1/P2 (0.3/3 -> 0.5/6 per bit: texture
-bad-2px 24 -> 20 %); a 2-noise-sigma census threshold (no change on the specular backdrop).
+bad-2px 24 -> 20 %; 0.2/2 at the small size: dense -4 .. -8 on depths, flip, texture); a
+2-noise-sigma census threshold (no change on the specular backdrop); a local-texture test for
+*matched* (noise from the Laplacian's MAD overestimates the noise of fine textures: textured
+planes lost every matched pixel).
 """
 
 from __future__ import annotations
@@ -111,18 +112,6 @@ def noise_sigma(img: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(lap)) / np.sqrt(20.0)) + 1e-12
 
 
-def texture_snr_map(cube: np.ndarray, window: int = 7) -> np.ndarray:
-    """Per pixel max over channels of local std / the channel's noise sigma."""
-    best = np.zeros(cube.shape[:2], np.float32)
-    k = (window, window)
-    for c in range(cube.shape[2]):
-        img = cube[..., c]
-        m = cv2.boxFilter(img, cv2.CV_32F, k)
-        v = cv2.boxFilter(img * img, cv2.CV_32F, k) - m * m
-        best = np.maximum(best, np.sqrt(np.maximum(v, 0)) / noise_sigma(img))
-    return best
-
-
 def _guide(cube: np.ndarray) -> np.ndarray:
     """Grey guide of a cube in noise units / ``GUIDE_STEP`` (P2 and fill weights)."""
     g = cube.mean(-1)
@@ -191,7 +180,6 @@ def _level(
     p1: float,
     p2: float,
     lr_tol: float,
-    texture_snr: float,
     fill_sigma: float,
     peak_min: float,
     refill_unsure: bool,
@@ -202,7 +190,7 @@ def _level(
     ok, occ = _lr(dl, dr, lr_tol)
     peak = np.clip(PEAK_SCALE * (1.0 - best / np.maximum(second, 1.0)), 0, 1)
     sure = peak >= peak_min
-    matched = ok & sure & (texture_snr_map(fl[..., :colours]) > texture_snr)
+    matched = ok & sure
     label = np.full(dl.shape, INTERPOLATED, np.uint8)
     label[matched] = MATCHED
     label[occ] = OCCLUDED
@@ -222,7 +210,6 @@ def dense_disparity(
     p1: float = 0.5,
     p2: float = 6.0,
     lr_tol: float = 1.0,
-    texture_snr: float = 4.0,
     band: int = 3,
     refine_to: int = 2,
     fill_sigma: float = 1.0,
@@ -244,7 +231,7 @@ def dense_disparity(
     left = left.reshape(h0, w0, -1)
     right = right.reshape(h0, w0, -1)
     s = scale
-    opts = (colours, p1, p2, lr_tol, texture_snr, fill_sigma, peak_min, refill_unsure)
+    opts = (colours, p1, p2, lr_tol, fill_sigma, peak_min, refill_unsure)
     fl = features(reduce(left, s), colours, angles)
     fr = features(reduce(right, s), colours, angles)
     h, w = fl.shape[:2]
