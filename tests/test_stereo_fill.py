@@ -5,7 +5,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from spectropol.stereo.fill import abs_zncc, adopt, fill_holes, upsample_edges, warp_right
+from spectropol.stereo.fill import (
+    abs_zncc,
+    adopt,
+    background_fill,
+    fill_holes,
+    harmonic_fill,
+    upsample_edges,
+    warp_right,
+)
 
 
 def textured_pair(shape=(120, 200), d_true=12.0, seed=0):
@@ -102,3 +110,35 @@ def test_upsample_edges_keeps_unknown_coverage():
     out = upsample_edges(small, np.zeros((20, 24), np.float32), np.zeros((10, 12), np.float32), s)
     np.testing.assert_array_equal(np.isnan(out), np.kron(np.isnan(small), np.ones((s, s))) > 0)
     assert np.allclose(out[np.isfinite(out)], 10.0)
+
+
+def test_background_fill_takes_the_far_side_of_an_occlusion():
+    d = np.full((4, 30), 10.0, np.float32)
+    d[:, 18:] = 25.0  # foreground on the right
+    holes = np.zeros(d.shape, bool)
+    holes[:, 12:18] = True  # the band the right camera cannot see, left of the foreground
+    out = background_fill(d, holes)
+    np.testing.assert_array_equal(out[:, 12:18], 10.0)
+    holes[:, :5] = True  # at the image border only one side is known
+    d[:, 18:] = 5.0
+    out = background_fill(d, holes)
+    np.testing.assert_array_equal(out[:, :5], 10.0)
+    np.testing.assert_array_equal(out[:, 12:18], 5.0)
+
+
+def test_harmonic_fill_is_exact_on_a_plane_and_stops_at_guide_edges():
+    h, w = 80, 120
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    plane = 20 + 0.2 * xx - 0.1 * yy
+    holes = np.zeros((h, w), bool)
+    holes[15:65, 20:100] = True  # a large hole: 62 % of the plane
+    out = harmonic_fill(np.where(holes, np.nan, plane), holes, np.zeros((h, w), np.float32), 1.0)
+    np.testing.assert_allclose(out, plane, atol=0.05)
+    # two surfaces separated by a strong guide edge: the fill of a hole on the left surface
+    # follows the left surface, not the mean of both
+    d = np.where(xx < 60, 10.0, 40.0).astype(np.float32)
+    guide = np.where(xx < 60, 0.0, 50.0).astype(np.float32)
+    holes = np.zeros((h, w), bool)
+    holes[20:60, 40:60] = True
+    out = harmonic_fill(np.where(holes, np.nan, d), holes, guide, 1.0)
+    assert np.abs(out[holes] - 10.0).max() < 1.5  # 60 sweeps: measured 1.1 px of a 30 px jump
