@@ -9,7 +9,7 @@ import xarray as xr
 
 from spectropol.core.constants import ANGLES_DEG, CHANNELS, COLOURS
 from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
-from spectropol.stereo.fuse import inner_rectangle
+from spectropol.stereo.fuse import FUSION_FLAGS, inner_rectangle
 from spectropol.stereo.rectify import rectify_maps
 from spectropol.synth.stereo_toy import layered_pair, relative_pose, texture
 from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
@@ -57,7 +57,7 @@ def test_identity_rectification_is_exact(scene):
     np.testing.assert_allclose(out[..., 0] if out.ndim == 3 else out, img, atol=1e-5)
 
 
-@pytest.mark.parametrize("method", ["robust", "sgbm"])
+@pytest.mark.parametrize("method", ["census", "robust", "sgbm"])
 def test_constant_disparity_pair_fuses_exactly(scene, method):
     p = identity_params()
     gl = np.linspace(0.5, 1.0, 12).reshape(3, 4)
@@ -171,3 +171,40 @@ def test_inner_rectangle_holds_only_true():
     r0, r1, c0, c1 = inner_rectangle(mask)
     assert mask[r0:r1, c0:c1].all()
     assert (r1 - r0) * (c1 - c0) >= 0.85 * 45 * 65
+
+
+def test_fused_cube_carries_the_fusion_contract(scene):
+    """census: label and confidence, complete disparity and intensity except ``outside``."""
+    p = identity_params()
+    gains = np.linspace(0.5, 1.0, 12).reshape(3, 4)
+    left = scene[:, : SHAPE[1]].copy()
+    right = scene[:, D_TRUE : D_TRUE + SHAPE[1]].copy()
+    valid_l = np.ones(SHAPE, bool)
+    valid_l[100:104, 200:204] = False  # a flat-field defect: only `valid` knows
+    cube_l = cube_of(left, gains)
+    cube_l["valid"] = (("y", "x"), valid_l)
+    depth = p.focal_px * p.baseline_mm / D_TRUE
+    ds = fuse(
+        {"bg": cube_l, "y": cube_of(right, gains)}, p, depth_range_mm=(0.7 * depth, 2 * depth)
+    )
+    assert ds.attrs["method"] == "census"
+    fusion = ds["fusion"]
+    assert fusion.dtype == np.uint8
+    assert fusion.attrs["flag_values"] == [0, 1, 2, 3]
+    assert fusion.attrs["flag_meanings"].split() == list(FUSION_FLAGS)
+    conf = ds["confidence"].values
+    assert conf.dtype == np.float32 and conf.min() >= 0 and conf.max() <= 1
+    inside = fusion.values != FUSION_FLAGS.index("outside")
+    assert inside.mean() > 0.95
+    assert np.isfinite(ds["disparity"].values[inside]).all()
+    assert np.isfinite(ds["intensity"].values[:, :, inside]).all()
+    assert np.isnan(ds["disparity"].values[~inside]).all()
+    assert (conf[~inside] == 0).all()
+    # matched pixels are right; `valid` keeps only its flat-field meaning
+    matched = fusion.values == FUSION_FLAGS.index("matched")
+    assert matched.mean() > 0.8
+    assert np.mean(np.abs(ds["disparity"].values[matched] - D_TRUE) <= 1) > 0.99
+    r0, c0 = ds.attrs["crop_origin"]
+    v = ds["valid"].values
+    assert not v[100 - r0 : 104 - r0, 200 - c0 : 204 - c0].any()
+    assert v.mean() > 0.99
