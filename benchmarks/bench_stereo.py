@@ -53,9 +53,9 @@ from spectropol.synth import make_capture, make_rig, render_capture, scene_names
 from spectropol.synth.spectral_toy import reflectances, responses
 
 OUT = Path(__file__).parent / "out" / "stereo.json"
-METHODS = ("sgbm", "census")
-"""Methods in one run: the baseline ``sgbm`` (as landed: unknown pixels stay unknown) and the
-default; ``--methods`` adds others (e.g. ``robust``)."""
+METHODS = ("sgbm", "robust", "census")
+"""Methods in one run: the baseline ``sgbm`` (as landed: unknown pixels stay unknown), the
+default ``robust`` and ``census`` (both completed by ``fuse``); ``--methods`` chooses."""
 BASELINE = "sgbm"
 DEPTH_RANGE_MM = (350.0, 1000.0)
 """config stereo.depth_range_mm default; pixels whose true depth lies outside are not scored."""

@@ -32,7 +32,7 @@ flatfield:
   white_saturation: 0.98   # white pixels above this fraction of full scale are masked
 
 stereo:
-  method: census           # census (default) | robust | sgbm
+  method: robust           # robust (default) | census | sgbm
   min_views: 8
   max_rms_px: 0.5
   rms_policy: warn         # warn | fail

@@ -185,7 +185,10 @@ def test_fused_cube_carries_the_fusion_contract(scene):
     cube_l["valid"] = (("y", "x"), valid_l)
     depth = p.focal_px * p.baseline_mm / D_TRUE
     ds = fuse(
-        {"bg": cube_l, "y": cube_of(right, gains)}, p, depth_range_mm=(0.7 * depth, 2 * depth)
+        {"bg": cube_l, "y": cube_of(right, gains)},
+        p,
+        method="census",
+        depth_range_mm=(0.7 * depth, 2 * depth),
     )
     assert ds.attrs["method"] == "census"
     fusion = ds["fusion"]

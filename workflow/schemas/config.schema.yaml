@@ -73,7 +73,7 @@ properties:
     type: object
     default: {}
     properties:
-      method: {type: string, enum: [census, robust, sgbm], default: census}
+      method: {type: string, enum: [robust, census, sgbm], default: robust}
       min_views: {type: integer, minimum: 3, default: 8}
       max_rms_px: {type: number, exclusiveMinimum: 0, default: 0.5}
       rms_policy: {type: string, enum: [warn, fail], default: warn}

@@ -4,7 +4,7 @@ Public API (usable without Snakemake):
 
 * :func:`calibrate` - rig calibration from checkerboard images of both cameras;
 * :func:`rectify` - an image (H, W, ...) of one camera onto the rectified grid;
-* :func:`disparity` - ``census`` (default), ``robust`` or ``sgbm`` disparity of a rectified pair;
+* :func:`disparity` - ``robust`` (default), ``census`` or ``sgbm`` disparity of a rectified pair;
 * :func:`fuse` - the 24-channel cube of a capture;
 * :func:`raw_to_fused` - left-camera raw pixel coordinates -> fused-cube coordinates.
 """

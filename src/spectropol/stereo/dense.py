@@ -32,8 +32,11 @@ first three :data:`spectropol.stereo.fuse.FUSION_FLAGS`) and a confidence in [0,
 the peak ratio; interpolated: 0.3 x exp(-distance to the nearest matched pixel / 20 px);
 occluded: 0.2).
 
-Measured (``benchmarks/bench_stereo.py``; see the closing note of issue 12): flip and depths
-scenes much denser than ``sgbm``; the specular scene's textureless backdrop and glossy spheres
+Measured (``python benchmarks/bench_stereo.py --size small --methods sgbm census robust``, one
+run, load ~24 on 2 cores): dense score specular / depths / flip / texture 8.7 / 57.1 / 64.1 /
+80.1 % (sgbm 11.5 / 20.5 / 24.6 / 84.6, ``robust`` completed by ``fuse`` 13.1 / 62.4 / 68.7 /
+86.9), matched bad-2px 86.8 / 23.5 / 18.3 / 7.7 %, 60-117 s per pair (``robust`` 9-17 s), so
+``robust`` stays the default.  The specular scene's textureless backdrop and glossy spheres
 remain unsolved (matched at wrong depths with high peak ratios).  Tried: coarse-to-fine from
 ``s`` x 2 with the full range only there (periodic wood texture aliases by one period at the
 coarse scale on every pixel: texture bad-2px 60 %); ``FLIP_PENALTY`` 24 (= no sign-free

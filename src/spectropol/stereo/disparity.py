@@ -85,7 +85,7 @@ from .dense import DenseDisparity, dense_disparity
 from .fill import adopt, agrees, fill_holes, filter_speckles, upsample_edges
 
 METHODS = ("census", "robust", "sgbm")
-DEFAULT_METHOD = "census"
+DEFAULT_METHOD = "robust"
 MULTICHANNEL = ("census",)
 """Methods that match on every channel of the cubes (the others on the G 0 deg image)."""
 MAX_RANGE_PX = 192

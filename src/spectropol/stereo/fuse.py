@@ -1,9 +1,9 @@
 """Fusion of the two cameras' 12-channel cubes into one 24-channel cube on the left grid.
 
-1. The left cube is rectified (R1/P1).  The default ``census`` method matches the rectified
-   pair of whole cubes (all 12 channels each, :mod:`spectropol.stereo.dense`) and returns a
-   complete disparity with a label and a confidence; ``sgbm`` / ``robust`` match the G 0 deg
-   images, their unknown pixels are filled edge-free (harmonic fill) and labelled
+1. The left cube is rectified (R1/P1).  The ``census`` method matches the rectified pair of
+   whole cubes (all 12 channels each, :mod:`spectropol.stereo.dense`) and returns a complete
+   disparity with a label and a confidence; ``robust`` (default) / ``sgbm`` match the G 0 deg
+   images, their unknown pixels are filled (harmonic fill) and labelled
    *interpolated* (``complete=False`` keeps them unknown, as the baseline bench does).
 2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
    is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
