@@ -50,11 +50,6 @@ def test_raw_run_on_sample_session_gives_every_product(sample_run):
     assert (test_mean["rmse"] < 0.15).all()
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="needs the stereo side of issue 12 (fused cubes with a fusion label, dense "
-    "disparity); the integrator removes this mark when it lands",
-)
 def test_sample_session_products_are_defined_on_every_non_outside_pixel(sample_run):
     """Every scene: the fused cube carries its own fusion label (without it, ``outside`` would
     only mean "no disparity" and the share would be 1 by construction), and >= 99.5 % of the

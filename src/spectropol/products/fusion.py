@@ -17,10 +17,7 @@ from typing import Any
 
 import numpy as np
 
-try:  # the stereo stage defines the flags (issue 12); older stereo code does not yet
-    from ..stereo.fuse import FUSION_FLAGS
-except ImportError:  # pragma: no cover - removed once the stereo side of issue 12 lands
-    FUSION_FLAGS: tuple[str, ...] = ("matched", "interpolated", "occluded", "outside")
+from ..stereo.fuse import FUSION_FLAGS
 
 MATCHED = np.uint8(FUSION_FLAGS.index("matched"))
 OUTSIDE = np.uint8(FUSION_FLAGS.index("outside"))
