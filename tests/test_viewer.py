@@ -72,10 +72,13 @@ def test_viewer_click_shows_the_pixel(tmp_path, browser):
     sel = page["selection"]
     check_pixel(sel["A"], folder, 21, 31, ["I", "U"])
     check_pixel(sel["B"], folder, 30, 12, ["I", "U"])
-    assert sel["A"]["bands"] == {} and "fusion" not in sel["A"]  # absent products: no band
+    assert sel["A"]["bands"] == {}  # no uncertainty variable: no band
+    # products always carry the fused cube's label (here the fallback of a cube without one)
+    fusion = read_zarr(folder / "reflectance.zarr")["fusion"].values
+    assert sel["A"]["fusion"] == "matched interpolated occluded outside".split()[fusion[21, 31]]
     for layer in ("srgb", "srgb_u", "dolp", "aolp", "s0_R_bg", "s0_B_y"):
         assert f'id="layer-{layer}"' in page["dom"]
-    assert 'id="layer-confidence"' not in page["dom"]
+    assert 'id="layer-confidence"' in page["dom"]
     assert 'id="stokes-A"' in page["dom"] and 'id="stokes-B"' in page["dom"]
 
 

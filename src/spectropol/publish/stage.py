@@ -238,7 +238,7 @@ def build_release(
         if fused and matrix_path is not None:
             export_published_layout(fused, read_matrix(matrix_path), left, tmp / "published_layout")
         if envi:
-            from .io.envi import export_reflectance
+            from ..io.envi import export_reflectance
 
             for scene in scenes:
                 store = tmp / "products" / scene / "reflectance.zarr"
