@@ -23,7 +23,8 @@ from spectropol.publish import (
 def _fused(path, rng, shape=(6, 8)):
     intensity = rng.random((6, 4, *shape), dtype=np.float32)
     valid = np.ones(shape, bool)
-    valid[0, 0] = False
+    valid[0, 0] = False  # a pixel the flat-fields mask: it keeps its fused value
+    intensity[:, :, 0, 1] = np.nan  # a pixel outside the right camera's view: no value
     ds = xr.Dataset(
         {"intensity": (("channel", "angle", "y", "x"), intensity), "valid": (("y", "x"), valid)},
         coords={"channel": list(CHANNELS), "angle": list(ANGLES_DEG)},
@@ -43,10 +44,11 @@ def test_export_published_layout(tmp_path):
     export_published_layout({"s1": tmp_path / "s1.zarr"}, m, "y", tmp_path / "pub")
     pages = tifffile.imread(tmp_path / "pub" / "Data" / "y_s1.tif")
     assert pages.shape == (4, 6, 8, 3) and pages.dtype == np.float32
-    # page k holds angle k; channel c holds the y camera's colour c; invalid pixels are 0
+    # page k holds angle k; channel c holds the y camera's colour c; pixels without a value are 0
     np.testing.assert_array_equal(pages[2, 1:, :, 0], intensity[3, 2, 1:, :])
     np.testing.assert_array_equal(pages[1, 3, 4], intensity[3:, 1, 3, 4])
-    assert (pages[:, 0, 0] == 0).all()
+    assert (pages[:, 0, 1] == 0).all()
+    np.testing.assert_array_equal(pages[:, 0, 0], intensity[3:, :, 0, 0].T)
     bg = tifffile.imread(tmp_path / "pub" / "Data" / "bg_s1.tif")
     np.testing.assert_array_equal(bg[0, 2, 2], intensity[:3, 0, 2, 2])
     mat = scipy.io.loadmat(tmp_path / "pub" / "Misc" / "M_s.mat")["M_s"]

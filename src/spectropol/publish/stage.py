@@ -125,18 +125,18 @@ def export_published_layout(
     """Write fused cubes and M in the published database layout.
 
     Data/<camera>_<scene>.tif: 4 pages (0, 45, 90, 135 deg), each float32 RGB (H, W, 3) of that
-    camera's channels, registered to the left camera; pixels that are not ``valid`` are 0.
+    camera's channels, registered to the left camera; pixels without a value (``outside`` the right
+    camera's view) are 0, every other pixel keeps its fused value, as the products do.
     Misc/M_s.mat: ``M_s`` (36 x 6, channel order R_bg..B_y); Misc/norm_factors.mat: ones (1 x 6),
     as our cubes are already flat-field normalised; Misc/ciexyz31.csv: the CMF table.
     """
     out = Path(out_dir)
     for scene, path in fused.items():
-        ds = read_zarr(path, ("intensity", "valid"))
-        valid = ds["valid"].values
+        ds = read_zarr(path, ("intensity",))
         for cam in CAMERAS:
             labels = [f"{c}_{cam}" for c in COLOURS]
             cube = ds["intensity"].sel(channel=labels).transpose("angle", "y", "x", "channel")
-            pages = np.where(valid[None, :, :, None], cube.values, 0).astype(np.float32)
+            pages = np.nan_to_num(cube.values.astype(np.float32), nan=0.0)
             with atomic_path(out / "Data" / f"{cam}_{scene}.tif") as tmp:
                 tifffile.imwrite(
                     tmp,
