@@ -1,11 +1,23 @@
 """Job set-up for rule scripts: log to the rule's log file, and keep numpy/OpenCV threads
-within the rule's ``threads:`` so parallel jobs never oversubscribe the cores."""
+within the rule's ``threads:`` so parallel jobs never oversubscribe the cores.
+
+Failures of a job are reported by one mechanism, the exception hook installed by
+:func:`job_setup` (rule scripts need no try/except): an :class:`~spectropol.core.errors.InputError`
+prints its message (file, what, fix) on stderr and in the rule's log, without a traceback; any
+other exception keeps its traceback, on stderr and in the log.  Python warnings are logged too
+(``logging.captureWarnings``).  Either way the script exits with status 1.
+"""
 
 from __future__ import annotations
 
 import logging
 import os
+import sys
+import traceback
+from types import TracebackType
 from typing import Any
+
+from spectropol.core.errors import InputError
 
 _limits: Any = None  # keeps the threadpoolctl limit alive for the job's lifetime
 
@@ -26,8 +38,56 @@ def limit_threads(n: int) -> None:
     _limits = threadpool_limits(limits=n)
 
 
+def report_failure(
+    exc_type: type[BaseException],
+    exc: BaseException,
+    tb: TracebackType | None,
+    logger: logging.Logger | None = None,
+    stream: Any = None,
+) -> None:
+    """Report an exception that ended a job: one message for bad input, a traceback otherwise.
+
+    Parameters
+    ----------
+    exc_type, exc, tb
+        As passed to :data:`sys.excepthook`.
+    logger
+        Where the report is logged (default: the ``spectropol.job`` logger, which
+        :func:`job_setup` sends to the rule's log).
+    stream
+        The terminal stream (default: ``sys.stderr``).
+    """
+    logger = logger or logging.getLogger("spectropol.job")
+    stream = stream or sys.stderr
+    if isinstance(exc, InputError):
+        text = f"InputError: {exc}"
+        logger.error("%s", text)
+    elif isinstance(exc, KeyboardInterrupt):
+        text = "interrupted"
+        logger.error("%s", text)
+    else:
+        text = "".join(traceback.format_exception(exc_type, exc, tb)).rstrip()
+        logger.error("unexpected error:\n%s", text)
+    print(text, file=stream, flush=True)
+    logging.shutdown()
+
+
 def job_setup(smk: Any) -> logging.Logger:
-    """Configure logging to ``smk.log[0]`` and thread limits to ``smk.threads``; return a logger."""
+    """Set up a rule script's job: its log, warnings, failure reports and thread limits.
+
+    Parameters
+    ----------
+    smk
+        The ``snakemake`` object of the rule script (``log``, ``threads``, ``rule``,
+        ``wildcards``).
+
+    Returns
+    -------
+    logging.Logger
+        The rule's logger.  All logging of the job (Python warnings included) goes to
+        ``smk.log[0]``; an exception escaping the script is reported by
+        :func:`report_failure` there and on stderr, and the script exits with status 1.
+    """
     if smk.log:
         logging.basicConfig(
             filename=smk.log[0],
@@ -35,6 +95,8 @@ def job_setup(smk: Any) -> logging.Logger:
             format="%(asctime)s %(levelname)s %(name)s: %(message)s",
             force=True,
         )
+    logging.captureWarnings(True)
+    sys.excepthook = report_failure
     limit_threads(getattr(smk, "threads", 1))
     logger = logging.getLogger(f"spectropol.rule.{smk.rule}")
     logger.info("rule %s, threads %s, wildcards %s", smk.rule, smk.threads, dict(smk.wildcards))

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..io.atomic import atomic_path  # noqa: E402
-from ..io.zarrio import read_zarr  # noqa: E402
+from ..io.atomic import atomic_path
+from ..io.figure import subplots
+from ..io.zarrio import read_zarr
 
 
 def flatfield_figure(master: str | Path, path: str | Path, camera: str) -> None:
@@ -20,7 +17,7 @@ def flatfield_figure(master: str | Path, path: str | Path, camera: str) -> None:
     ds = read_zarr(master, ("dark", "white", "valid"))
     white, dark, valid = ds["white"], ds["dark"], ds["valid"].values
     step = max(1, white.sizes["x"] // 800)  # display resolution only
-    fig, axes = plt.subplots(1, 5, figsize=(18, 3.6), constrained_layout=True)
+    fig, axes = subplots(1, 5, figsize=(18, 3.6), constrained_layout=True)
     for ax, colour in zip(axes[:3], ("R", "G", "B"), strict=True):
         plane = white.sel(colour=colour, angle=0).values[::step, ::step]
         rel = plane / np.nanmean(plane)
@@ -38,4 +35,3 @@ def flatfield_figure(master: str | Path, path: str | Path, camera: str) -> None:
     fig.suptitle(f"flat-field masters, camera {camera}")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=80)
-    plt.close(fig)

@@ -1,9 +1,12 @@
 """The 8-bit images of a scene's products: colour-mapped DoLP/AoLP with colour bars, preview.
 
 ``dolp.png``: DoLP mapped linearly 0..1 onto viridis (values above 1 saturate); ``aolp.png``:
-AoLP, -90..90 deg mapped onto the cyclic twilight map; both with a labelled colour bar below
-the image; ``preview.png``: a one-page montage of the colour images, DoLP, AoLP, S0 and the
-mean spectra.
+AoLP modulated by DoLP, the convention of polarization tools: hue = AoLP (-90..90 deg once
+round the hue circle, so the cyclic angle has no seam), brightness = DoLP / ``AOLP_DOLP_FULL``
+(clipped to 1), so unpolarized regions fade to black instead of showing the noise of an
+undefined angle; both with a labelled colour bar (AoLP: a hue x brightness key) below the image
+and undefined pixels mid grey; ``preview.png``: a one-page montage of the colour images,
+DoLP, AoLP, S0 and the mean spectra.
 
 No pixel of a preview is black for want of data (``FusionMarks``): pixels without a value are
 plain mid grey; pixels ``outside`` the right camera's view are mid grey with a light grey
@@ -100,6 +103,9 @@ class FusionMarks:
             f" ({100 * self.low.sum() / n:.1f} %); plain grey: no value"
         )
 
+AOLP_DOLP_FULL = 0.5
+"""DoLP shown at full brightness in ``aolp.png`` (higher DoLP saturates)."""
+
 
 @lru_cache(maxsize=4)
 def _lut(name: str) -> np.ndarray:
@@ -121,16 +127,48 @@ def colour_map(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarra
     return out
 
 
-def with_colour_bar(image: np.ndarray, cmap: str, labels: list[str], title: str) -> np.ndarray:
-    """``image`` with a labelled colour bar strip below it (labels spread evenly)."""
+def with_colour_bar(
+    image: np.ndarray,
+    cmap: str | None,
+    labels: list[str],
+    title: str,
+    key: np.ndarray | None = None,
+) -> np.ndarray:
+    """``image`` with a labelled colour bar strip below it (labels spread evenly).
+
+    Parameters
+    ----------
+    image
+        (H, W, 3) uint8.
+    cmap
+        matplotlib colour map of the bar (unused when ``key`` is given).
+    labels
+        Tick labels spread evenly from the bar's left to its right end.
+    title
+        Caption below the labels.
+    key
+        Optional (rows, n, 3) uint8 colour key drawn instead of the colour map (resampled to
+        the bar's size; e.g. a 2-D hue x brightness key).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H + strip, W, 3) uint8.
+    """
     import cv2
 
     w = image.shape[1]
     scale = max(w / 1000.0, 0.4)
     pad, bar_h, strip_h = int(20 * scale), int(18 * scale), int(90 * scale)
+    if key is not None:
+        bar_h *= 2
+        strip_h += bar_h // 2
     strip = np.full((strip_h, w, 3), 255, np.uint8)
-    bar = _lut(cmap)[np.linspace(0, 255, w - 2 * pad).astype(np.uint8)]
-    strip[pad // 2 : pad // 2 + bar_h, pad : w - pad] = bar[None]
+    if key is None:
+        bar = _lut(cmap)[np.linspace(0, 255, w - 2 * pad).astype(np.uint8)][None]
+    else:
+        bar = cv2.resize(key, (w - 2 * pad, bar_h), interpolation=cv2.INTER_NEAREST)
+    strip[pad // 2 : pad // 2 + bar_h, pad : w - pad] = bar
     ty = pad // 2 + bar_h + int(25 * scale)
     font, thick = cv2.FONT_HERSHEY_SIMPLEX, max(1, int(round(1.5 * scale)))
     for i, text in enumerate(labels):
@@ -159,13 +197,78 @@ def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray
     return with_colour_bar(img, "viridis", ["0", "0.25", "0.5", "0.75", "1"], "DoLP")
 
 
-def aolp_image(aolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray:
-    """AoLP -90..90 deg on the cyclic twilight map with ``marks`` and a colour bar (NaN mid
-    grey)."""
-    img = colour_map(aolp, *AOLP_RANGE_DEG, "twilight")
+def aolp_dolp_colours(
+    aolp: np.ndarray, dolp: np.ndarray, dolp_full: float = AOLP_DOLP_FULL
+) -> np.ndarray:
+    """(H, W, 3) uint8 RGB: hue = AoLP, brightness = DoLP / ``dolp_full`` (clipped), NaN black.
+
+    Parameters
+    ----------
+    aolp
+        Angle of linear polarization (deg, -90..90); NaN where undefined.
+    dolp
+        Degree of linear polarization (0..1); NaN where undefined.
+    dolp_full
+        DoLP shown at full brightness.
+
+    Returns
+    -------
+    numpy.ndarray
+        The RGB image; -90 and 90 deg (the same angle) get the same hue.
+    """
+    import cv2
+
+    lo, hi = AOLP_RANGE_DEG
+    a = np.asarray(aolp, dtype=np.float32)
+    d = np.asarray(dolp, dtype=np.float32)
+    undefined = ~(np.isfinite(a) & np.isfinite(d))
+    hue = np.mod((np.where(undefined, lo, a) - lo) * (180.0 / (hi - lo)), 180.0)  # OpenCV H 0..180
+    value = np.clip(np.where(undefined, 0, d) * (255.0 / dolp_full), 0, 255)
+    hsv = np.stack([hue, np.full_like(hue, 255), value], axis=-1).round().astype(np.uint8)
+    hsv[..., 0] %= 180
+    return cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+
+
+def aolp_image(
+    aolp: np.ndarray,
+    dolp: np.ndarray | None = None,
+    marks: FusionMarks | None = None,
+    dolp_full: float = AOLP_DOLP_FULL,
+) -> np.ndarray:
+    """AoLP image with its legend: hue = AoLP (-90..90 deg), brightness = DoLP (NaN mid grey).
+
+    Parameters
+    ----------
+    aolp
+        Angle of linear polarization (deg, -90..90).
+    dolp
+        Degree of linear polarization (0..1); None shows every defined angle at full
+        brightness.
+    marks
+        Fusion marks drawn over the image (``FusionMarks.apply``).
+    dolp_full
+        DoLP shown at full brightness (the key's top row).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H + strip, W, 3) uint8 RGB with a hue (AoLP) x brightness (DoLP) key below the image.
+    """
+    if dolp is None:
+        dolp = np.where(np.isnan(aolp), np.nan, dolp_full)
+    img = aolp_dolp_colours(aolp, dolp, dolp_full)
+    undefined = ~(np.isfinite(aolp) & np.isfinite(dolp))
+    img[undefined] = NO_VALUE_GREY  # no value: grey (DoLP 0 is black)
     img = img if marks is None else marks.apply(img)
+    lo, hi = AOLP_RANGE_DEG
+    key = aolp_dolp_colours(
+        np.linspace(lo, hi, 256)[None, :].repeat(16, 0),
+        np.linspace(dolp_full, 0, 16)[:, None].repeat(256, 1),
+        dolp_full,
+    )
     labels = ["-90", "-45", "0", "45", "90"]
-    return with_colour_bar(img, "twilight", labels, "AoLP (deg)")
+    title = f"hue: AoLP (deg); brightness: DoLP 0 (bottom) .. {dolp_full:g} (top)"
+    return with_colour_bar(img, None, labels, title, key=key)
 
 
 def preview_image(

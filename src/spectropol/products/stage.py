@@ -7,10 +7,10 @@ gives the published recipe its image-wide XYZ maximum without a second pass.
 
 Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / r'; with the
 published recipe each is divided by its own XYZ maximum, as the recipe is applied to r');
-``dolp.png`` / ``aolp.png``: broadband DoLP/AoLP from the channel-summed Stokes, NaN where the
-summed S0 is at or under ``sqrt(6) * min_s0`` (the floor scaled with the noise of a sum of six
-channels); ``preview.png``. Every image marks ``outside`` and low-confidence pixels
-(``images.FusionMarks``); none is black for want of data.
+``dolp.png`` / ``aolp.png``: broadband DoLP/AoLP (the AoLP hue faded by DoLP) from the
+channel-summed Stokes, NaN where the summed S0 is at or under ``sqrt(6) * min_s0`` (the floor
+scaled with the noise of a sum of six channels); ``preview.png``. Every image marks ``outside``
+and low-confidence pixels (``images.FusionMarks``); none is black for want of data.
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def write_images(
         "sRGB": srgb[0],
         "sRGB, unpolarized part": srgb[1],
         "DoLP (0..1)": dolp_image(dolp, marks),
-        "AoLP (-90..90 deg)": aolp_image(aolp, marks),
+        "AoLP (-90..90 deg)": aolp_image(aolp, dolp, marks),
     }
     write_png(outputs["srgb"], srgb[0])
     write_png(outputs["srgb_unpolarized"], srgb[1])

@@ -1,4 +1,5 @@
-"""Figures of the spectral evaluation (matplotlib, Agg backend), written as PNG atomically.
+"""Figures of the spectral evaluation (matplotlib off-screen, ``io.figure``), written as PNG
+atomically.
 
 * ``spectra_figure``: one panel per patch (chart grid layout), reference and estimated
   reflectance (0..1) against wavelength (nm) for a few methods.
@@ -11,26 +12,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from ..core.constants import WAVELENGTHS_NM  # noqa: E402
-from ..io import write_png  # noqa: E402
-from .evaluate import Prediction  # noqa: E402
-from .positions import grid_shape  # noqa: E402
+from ..core.constants import WAVELENGTHS_NM
+from ..io import write_png
+from ..io.figure import subplots
+from .evaluate import Prediction
+from .positions import grid_shape
 
 COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
 
 
-def _save(fig: plt.Figure, path: str | Path) -> None:
+def _save(fig: Any, path: str | Path) -> None:
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())
-    plt.close(fig)
     write_png(path, np.ascontiguousarray(rgba[..., :3]))
 
 
@@ -39,7 +37,7 @@ def spectra_figure(preds: Mapping[str, Prediction], path: str | Path, title: str
     first = next(iter(preds.values()))
     n = len(first.names)
     rows, cols = grid_shape(n)
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         rows,
         cols,
         figsize=(2.2 * cols, 1.8 * rows),
@@ -86,7 +84,7 @@ def metrics_figure(
     names = list(dict.fromkeys(sel["patch"]))
     x = np.arange(len(names))
     width = 0.8 / max(len(methods), 1)
-    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.35 * len(names)), 6), sharex=True, dpi=90)
+    fig, axes = subplots(2, 1, figsize=(max(8.0, 0.35 * len(names)), 6), sharex=True, dpi=90)
     for ax, metric, label in zip(
         axes, ("rmse", "de2000"), ("RMSE (reflectance 0..1)", "CIEDE2000"), strict=True
     ):

@@ -8,20 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from ..io import atomic_path
+from ..io.figure import subplots
 from .params import StereoParams
 
 
 def error_figure(params: StereoParams, path: str | Path) -> None:
     """Bar chart of per-view RMS reprojection error (px) for both cameras, written as PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     per_view = params.extra.get("per_view_rms_px", {})
     views = list(per_view)
     x = np.arange(len(views))
-    fig, ax = plt.subplots(figsize=(max(5.0, 0.45 * len(views) + 2), 3.2), dpi=120)
+    fig, ax = subplots(figsize=(max(5.0, 0.45 * len(views) + 2), 3.2), dpi=120)
     for i, side in enumerate(("left", "right")):
         cam = params.left if side == "left" else params.right
         ax.bar(
@@ -36,7 +32,6 @@ def error_figure(params: StereoParams, path: str | Path) -> None:
     ax.legend(fontsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
-    plt.close(fig)
 
 
 FUSION_COLOURS: dict[str, str] = {
@@ -73,9 +68,6 @@ def disparity_figure(
     title : figure title (e.g. the capture).
     """
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
@@ -88,7 +80,7 @@ def disparity_figure(
     label_map = ListedColormap(colours)
     label_norm = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
     aspect = d.shape[0] / d.shape[1]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5 * aspect + 2.0), dpi=100, layout="constrained")
+    fig, axes = subplots(1, 3, figsize=(15, 5 * aspect + 2.0), dpi=100, constrained_layout=True)
     grey = matplotlib.colormaps["turbo"].with_extremes(bad="#808080")
     im = axes[0].imshow(d, cmap=grey, vmin=lo, vmax=max(hi, lo + 1e-6), interpolation="nearest")
     fig.colorbar(im, ax=axes[0], location="bottom", shrink=0.8, label="disparity (px)")
@@ -120,4 +112,3 @@ def disparity_figure(
         fig.suptitle(title)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
-    plt.close(fig)
