@@ -5,6 +5,7 @@ config key and saying what to do.  docs/errors.md lists the messages; regenerate
 
 from __future__ import annotations
 
+import io
 import logging
 import os
 import subprocess
@@ -20,6 +21,7 @@ from spectropol.io import read_raw_stack
 from spectropol.io.published import PublishedScene, read_published_tiff, to_unit
 from spectropol.pipeline.config import load_config
 from spectropol.pipeline.plan import resolve_plan
+from spectropol.pipeline.runtime import report_failure
 from spectropol.preprocess.flatfield import correct, demosaic_frame, master_dark, master_white
 from spectropol.spectral.patches import measure_patches
 from spectropol.stereo import Board, calibrate
@@ -39,6 +41,11 @@ def _check(exc: BaseException, names: str | Path, fix: str) -> str:
     msg = str(exc)
     assert str(names) in msg, msg
     assert fix in msg and " -> " in msg, msg
+    # What a rule script prints for it (job_setup's exception hook): the message, no traceback.
+    assert isinstance(exc, InputError), type(exc)
+    terminal = io.StringIO()
+    report_failure(type(exc), exc, exc.__traceback__, logging.getLogger("test"), terminal)
+    assert terminal.getvalue() == f"InputError: {msg}\n" and "Traceback" not in terminal.getvalue()
     log = os.environ.get("BAD_INPUTS_LOG")
     if log:
         test = os.environ.get("PYTEST_CURRENT_TEST", "?").split("::")[-1].split(" ")[0]

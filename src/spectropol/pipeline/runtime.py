@@ -69,7 +69,6 @@ def report_failure(
         text = "".join(traceback.format_exception(exc_type, exc, tb)).rstrip()
         logger.error("unexpected error:\n%s", text)
     print(text, file=stream, flush=True)
-    logging.shutdown()
 
 
 def job_setup(smk: Any) -> logging.Logger:
