@@ -86,3 +86,9 @@ def test_provenance(repo):
     prov = provenance({"b": 1, "a": 2}, repo)
     assert prov["config_sha256"] == config_hash({"a": 2, "b": 1})
     assert prov["version"] and prov["date_utc"].endswith("Z")
+    import numpy
+    import xarray
+
+    deps = prov["dependencies"]  # every runtime dependency, at its installed version
+    assert deps["numpy"] == numpy.__version__ and deps["xarray"] == xarray.__version__
+    assert {"snakemake", "zarr", "colour-science", "pygments"} <= set(deps)

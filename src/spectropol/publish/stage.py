@@ -99,14 +99,42 @@ def config_hash(config: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def dependency_versions() -> dict[str, str]:
+    """Installed version of every runtime dependency of spectropol (``importlib.metadata``).
+
+    Returns
+    -------
+    dict
+        Distribution name (as pyproject.toml spells it) -> version; "not installed" if absent.
+    """
+    import re
+    from importlib import metadata
+
+    out: dict[str, str] = {}
+    for req in metadata.requires("spectropol") or []:
+        if "extra ==" in req:
+            continue
+        name = re.match(r"[A-Za-z0-9_.\-]+", req).group(0)
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
 def provenance(config: Mapping[str, Any], repo: str | Path) -> dict[str, Any]:
-    """Package version, git revision, config hash and date (UTC) of a build."""
+    """Package version, git revision, config hash, date (UTC) and dependency versions of a
+    build."""
+    import platform
+
     return {
         "package": "spectropol",
         "version": __version__,
         "git_revision": git_revision(repo),
         "config_sha256": config_hash(config),
         "date_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "python": platform.python_version(),
+        "dependencies": dependency_versions(),
     }
 
 
@@ -183,7 +211,8 @@ def release_readme(prov: Mapping[str, Any], scenes: Iterable[str]) -> str:
         f"Scenes: {scene_list}",
         "",
         "## Provenance",
-        *[f"- {k}: {v}" for k, v in prov.items()],
+        *[f"- {k}: {v}" for k, v in prov.items() if k != "dependencies"],
+        "- dependencies: " + ", ".join(f"{k} {v}" for k, v in prov.get("dependencies", {}).items()),
         "",
         "## Citation",
         CITATION,
