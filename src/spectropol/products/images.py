@@ -103,6 +103,7 @@ class FusionMarks:
             f" ({100 * self.low.sum() / n:.1f} %); plain grey: no value"
         )
 
+
 AOLP_DOLP_FULL = 0.5
 """DoLP shown at full brightness in ``aolp.png`` (higher DoLP saturates)."""
 

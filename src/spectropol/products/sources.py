@@ -86,6 +86,8 @@ class FusedCube:
         self.attrs: dict = {}
         if "crop_origin" in ds.attrs:
             self.attrs["crop_origin"] = [int(v) for v in ds.attrs["crop_origin"]]
+        if "sha256_stereo.json" in ds.attrs:
+            self.attrs["sha256_stereo.json"] = str(ds.attrs["sha256_stereo.json"])
         self.shape: tuple[int, int] = (da.sizes["y"], da.sizes["x"])
 
     def labels(self, rows: slice) -> FusionTile:

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
+from ..io.provenance import provenance_attrs
 from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import FusionMarks, aolp_image, dolp_image, preview_image
@@ -189,13 +190,20 @@ def build_scene_products(
             inputs["bg"], inputs["y"], misc.norm_factors
         )
         matrix, recipe = misc.M_s, make_recipe(settings, misc.cmf_table)
+        attrs = provenance_attrs({"M_s.mat": inputs["M_s"]})
     else:
         scene_src = FusedCube(inputs["cube"])
         matrix, recipe = load_matrix(inputs["matrix"]), make_recipe(settings)
+        cube_attrs = scene_src.attrs
+        attrs = provenance_attrs(
+            {"M.csv": inputs["matrix"]}, crop_origin=cube_attrs.get("crop_origin")
+        )
+        if "sha256_stereo.json" in cube_attrs:
+            attrs["sha256_stereo.json"] = cube_attrs["sha256_stereo.json"]
         if inputs.get("matrix_zarr"):
             from ..spectral import read_matrix
 
             m_attrs = read_matrix(inputs["matrix_zarr"]).attrs
             uncertainty = ReflectanceUncertainty.from_attrs(m_attrs, matrix)
-    attrs = {"scene": scene, "source": source}
+    attrs.update(scene=scene, source=source)
     return scene_products(scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty)

@@ -15,6 +15,7 @@ import numpy as np
 import xarray as xr
 
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
+from ..io.provenance import flag_attrs
 from ..io.zarrio import COMPLETE_ATTR
 from .compute import Tile
 from .fusion import CONFIDENCE_ATTRS, FUSION_ATTRS
@@ -149,12 +150,20 @@ def stokes_dataset(
     values = dict(zip(STOKES_VARS, (st.s0, st.s1, st.s2, st.dolp, st.aolp, st.u), strict=True))
     data = {k: xr.Variable(dims, v, var_attrs[k]) for k, v in values.items()}
     data["defined"] = xr.Variable(
-        dims, st.defined, {"long_name": f"DoLP/AoLP defined (S0 > min_s0 = {min_s0:g}, finite)"}
+        dims,
+        st.defined,
+        {
+            "long_name": f"DoLP/AoLP defined (S0 > min_s0 = {min_s0:g}, finite)",
+            **flag_attrs("defined", "undefined"),
+        },
     )
     data["valid"] = xr.Variable(
         ("y", "x"),
         tile.labels.valid,
-        {"long_name": "flat-field valid: both cameras' flat-field masks good at this pixel"},
+        {
+            "long_name": "flat-field valid: both cameras' flat-field masks good at this pixel",
+            **flag_attrs("valid", "invalid"),
+        },
     )
     data |= label_variables(tile, label_attrs)
     return xr.Dataset(data, coords=_coords(tile, width), attrs=attrs)

@@ -10,7 +10,6 @@ import datetime as dt
 import hashlib
 import json
 import shutil
-import subprocess
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ import xarray as xr
 from .. import __version__
 from ..core.constants import CAMERAS, CHANNELS, COLOURS
 from ..io.atomic import atomic_path, write_csv, write_text
+from ..io.provenance import config_hash, git_revision
 from ..io.zarrio import read_zarr
 from ..preprocess.flatfield import sha256 as sha256_file
 
@@ -80,23 +80,6 @@ def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
                     )
                 )
     return pd.DataFrame(rows, columns=["scene", "product", "path", "shape", "dtype", "sha256"])
-
-
-def git_revision(repo: str | Path) -> str | None:
-    """The checked-out git commit of ``repo``, or None outside a git checkout."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=10
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
-
-
-def config_hash(config: Mapping[str, Any]) -> str:
-    """sha256 of the config as canonical JSON (sorted keys)."""
-    text = json.dumps(config, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def dependency_versions() -> dict[str, str]:

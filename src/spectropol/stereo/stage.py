@@ -18,6 +18,7 @@ import xarray as xr
 
 from ..core.errors import InputError
 from ..io import read_zarr
+from ..io.provenance import flag_attrs, provenance_attrs
 from .board import board_from_rig
 from .calibrate import calibrate
 from .fuse import fuse
@@ -87,6 +88,11 @@ def fuse_files(
     ds = fuse(data, params, method=stereo_cfg.get("method"), depth_range_mm=tuple(depth))
     ds.attrs["sources"] = {cam: str(path) for cam, path in cubes.items()}
     ds.attrs["stereo_calibration"] = str(stereo_json)
+    ds.attrs.update(
+        provenance_attrs({"stereo.json": stereo_json}, crop_origin=ds.attrs.get("crop_origin"))
+    )
+    ds["valid"].attrs.update(flag_attrs("valid", "invalid"))
+    ds["angle"].attrs.setdefault("units", "deg")
     return ds
 
 
