@@ -246,11 +246,9 @@ def test_hand_computed_white_scene_and_colour_maps(tmp_path):
     assert dolp.shape[0] > h and dolp.shape[1] == w  # image plus colour bar below
     assert (dolp[:h, : w // 2] == (68, 1, 84)).all()  # viridis(0)
     assert (dolp[:h, w // 2 :] == (253, 231, 37)).all()  # viridis(1)
-    aolp = _png(out["aolp"])
-    import matplotlib
-
-    mid = np.round(np.array(matplotlib.colormaps["twilight"](128 / 255)[:3]) * 255)
-    assert (aolp[:h] == mid).all()  # AoLP 0 is the middle of [-90, 90)
+    aolp = _png(out["aolp"])  # hue = AoLP, brightness = DoLP
+    assert (aolp[:h, : w // 2] == 0).all()  # DoLP 0: black, whatever the angle
+    assert (aolp[:h, w // 2 :] == (0, 255, 255)).all()  # AoLP 0, half-way round the hue circle
     preview = _png(out["preview"])
     assert preview.ndim == 3 and preview.shape[2] == 3 and preview.std() > 0
 
