@@ -19,7 +19,7 @@ import pandas as pd
 
 from ..core.constants import WAVELENGTHS_NM
 from ..io import write_png
-from ..io.figure import subplots
+from ..io.figure import figure, subplots
 from .evaluate import Prediction
 from .positions import grid_shape
 
@@ -112,7 +112,7 @@ def channels_figure(metrics: pd.DataFrame, path: str | Path) -> None:
     methods = list(dict.fromkeys(agg["method"]))
     evaluations = [e for e in ("test", "loo") if e in set(agg["evaluation"])]
     table = agg.set_index(["evaluation", "channels", "method"])
-    fig = plt.figure(figsize=(9.0, 7.0), dpi=90)
+    fig = figure(figsize=(9.0, 7.0), dpi=90)
     grid = fig.add_gridspec(2, 2, height_ratios=(3, 2))
     x = np.arange(len(methods))
     for col, (metric, label) in enumerate(
