@@ -133,7 +133,7 @@ def _unavailable(reason: str) -> None:
 def slurm_cluster():
     """A running single-node SLURM on localhost; stopped afterwards if this fixture started it."""
     if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
-        _unavailable("snakemake-executor-plugin-slurm is not installed (pip install -e '.[test]')")
+        _unavailable("snakemake-executor-plugin-slurm is not installed (pip install -e '.[slurm]')")
     up = subprocess.run(
         ["bash", str(REPO / ".ci" / "slurm_up.sh")], capture_output=True, text=True, timeout=600
     )
@@ -200,6 +200,8 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env["PYTHONPATH"] = os.pathsep.join([str(code / "src"), env.get("PYTHONPATH", "")])
+    # the test cluster's site settings, through the profile's variables (.ci/slurm_up.sh)
+    env |= {"SPECTROPOL_SLURM_PARTITION": "debug", "SPECTROPOL_SLURM_ACCOUNT": ""}
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     # concurrently: the SLURM run mostly waits on the executor's status polls
     with ThreadPoolExecutor(2) as pool:
