@@ -124,7 +124,8 @@ def test_previews_mark_outside_grey_hatched_and_low_confidence_dimmed(labelled):
     for key in ("srgb", "srgb_unpolarized", "dolp", "aolp"):
         img = _png(out[key])[:H].astype(int)  # dolp / aolp: the image above the colour bar
         assert set(map(tuple, img[outside])) == GREYS, key  # grey and its hatch, both present
-        assert not (img.sum(-1) == 0).any(), key  # nowhere black
+        if key != "aolp":  # aolp.png: black is DoLP 0 by its convention (hue x brightness key)
+            assert not (img.sum(-1) == 0).any(), key  # nowhere black
         matched = img[~outside & ~low]
         colour = matched[0]
         assert (matched == colour).all(), key  # a uniform scene: one colour where matched
