@@ -227,13 +227,19 @@ def _empty_hits(h: int, w: int) -> dict[str, np.ndarray]:
 
 
 def render_stokes(
-    rig: Rig, capture: Capture, cam: Camera, views: tuple[Camera, ...] | None = None
+    rig: Rig,
+    capture: Capture,
+    cam: Camera,
+    views: tuple[Camera, ...] | None = None,
+    diffuse: bool = False,
 ) -> tuple[list[np.ndarray], np.ndarray, dict[str, np.ndarray]]:
     """Stokes planes of ``capture`` through ``cam``'s pixels, shaded toward each view camera.
 
     Returns one (3 colours, 3 Stokes, H, W) float32 array per view (default: ``cam`` itself),
     the depth map (H, W) float32 (camera z, NaN = no surface) and the pixel-centre hits
-    (``p`` (3, H, W) world mm, ``mat_a``, ``mat_b``, ``mix`` (H, W)) for the truth.
+    (``p`` (3, H, W) world mm, ``mat_a``, ``mat_b``, ``mix`` (H, W)) for the truth.  With
+    ``diffuse`` the hits also hold ``diffuse``: per view, the diffuse part of S0 (3 colours,
+    H, W) float32 (same units, lens PSF and pixel averaging as the Stokes planes).
     """
     views = views or (cam,)
     h, w = cam.shape
@@ -243,7 +249,8 @@ def render_stokes(
     origin = cam.centre.astype(np.float32)
     rot_t = cam.R_world.T
     fw_per_mm = np.float32(1.0 / (cam.K[0, 0] * ss))
-    planes = [np.zeros((9, h * ss, w * ss), np.float32) for _ in views]
+    n_planes = 12 if diffuse else 9  # 9 Stokes planes (+ 3 diffuse S0 planes)
+    planes = [np.zeros((n_planes, h * ss, w * ss), np.float32) for _ in views]
     responses = [_material_responses(capture, v) for v in views]
     whites = [v.response_fine.sum(axis=1) for v in views]
     depth = np.full((h, w), np.nan, np.float32)
@@ -264,9 +271,11 @@ def render_stokes(
             light = lighting(rig, capture, s)
             for out, view, resp, white in zip(planes, views, responses, whites, strict=True):
                 albedo = (1 - s.mix) * resp[:, s.mat_a] + s.mix * resp[:, s.mat_b]
-                block = out[:, r0 * ss : r1 * ss].reshape(9, -1)
+                block = out[:, r0 * ss : r1 * ss].reshape(n_planes, -1)
                 shaded = shade(s, light, view.centre, view.R_world, albedo, white)
-                block[:, hit] = shaded.reshape(9, -1)
+                block[:9, hit] = shaded.reshape(9, -1)
+                if diffuse:  # the diffuse term of ``shade``: irradiance x albedo
+                    block[9:, hit] = light.irradiance * albedo
         # pixel-centre geometry (depth, truth)
         dcam = centre_rays[:, r0:r1].reshape(3, -1)
         if ss > 1:
@@ -284,8 +293,10 @@ def render_stokes(
             for key in ("mat_a", "mat_b", "mix"):
                 hits[key][r0:r1].reshape(-1)[hit] = getattr(s, key)
     sigma = rig.psf_sigma_px * ss
-    maps = [_blur_downsample(pl, sigma, ss).reshape(3, 3, h, w) for pl in planes]
-    return maps, depth, hits
+    maps = [_blur_downsample(pl, sigma, ss) for pl in planes]
+    if diffuse:
+        hits["diffuse"] = [m[9:] for m in maps]
+    return [m[:9].reshape(3, 3, h, w) for m in maps], depth, hits
 
 
 @functools.lru_cache(maxsize=4)

@@ -204,7 +204,10 @@ def simulate_capture(
     raw_frame, _ = frame_from_planes(rig, capture, right, pl_right, True, 0)
     write_frame(raw.frame(kind, name, right.name), raw_frame)
     del pl_right  # bound the memory of full-size frames
-    (pl_left, pl_right_on_left), depth, hits = render_stokes(rig, capture, left, (left, right))
+    (pl_left, pl_right_on_left), depth, hits = render_stokes(
+        rig, capture, left, (left, right), diffuse=True
+    )
+    hits["diffuse"] = dict(zip((left.name, right.name), hits["diffuse"], strict=True))
     raw_frame, _ = frame_from_planes(rig, capture, left, pl_left, True, 0)
     write_frame(raw.frame(kind, name, left.name), raw_frame)
     planes = {left.name: pl_left, right.name: pl_right_on_left}

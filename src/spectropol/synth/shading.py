@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.fresnel import diffuse_dolp, fresnel
 from .geometry import dot
 
 LOBE_CUTOFF = 1e-5
@@ -45,25 +46,6 @@ class Surface:
     mat_a: np.ndarray  # (n,) int16
     mat_b: np.ndarray  # (n,) int16
     mix: np.ndarray  # (n,) float32, weight of mat_b
-
-
-def fresnel(cos_i: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fresnel power reflectances (Rs, Rp) from air onto index ``n`` at incidence cosine."""
-    cos_i = np.clip(cos_i, 0.0, 1.0)
-    sin2_t = (1.0 - cos_i * cos_i) / (n * n)
-    cos_t = np.sqrt(np.maximum(1.0 - sin2_t, 0.0))
-    rs = (cos_i - n * cos_t) / (cos_i + n * cos_t)
-    rp = (n * cos_i - cos_t) / (n * cos_i + cos_t)
-    return rs * rs, rp * rp
-
-
-def diffuse_dolp(cos_v: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """DoLP of diffuse light leaving a dielectric at emission cosine ``cos_v``."""
-    cos_v = np.clip(cos_v, 0.0, 1.0)
-    s2 = 1.0 - cos_v * cos_v
-    num = (n - 1.0 / n) ** 2 * s2
-    den = 2 + 2 * n * n - (n + 1.0 / n) ** 2 * s2 + 4 * cos_v * np.sqrt(np.maximum(n * n - s2, 0))
-    return num / den
 
 
 def unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

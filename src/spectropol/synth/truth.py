@@ -16,6 +16,11 @@ grid (y = row, x = column):
   polarizers): the left camera's from its own render, the right camera's as the light the
   right camera receives from the same surface point (its view direction, its polarizer
   frame), on the left grid;
+* ``diffuse`` (channel, y, x; 12 mantissa bits, when rendered with the diffuse planes) - the
+  diffuse (body) part of ``stokes`` S0 per channel, same units; the rest of S0 is specular
+  (illuminant-coloured).  The true diffuse reflectance of a pixel is ``truth_reflectance``
+  (the materials are diffuse reflectances), and its specular share is
+  ``1 - diffuse / S0`` (``specular_share``);
 * charts: ``patch_u``, ``patch_v`` (patch) true centres in left raw pixels, ``patch_reflectance``.
 
 ``rig.json`` / ``rig.zarr`` hold the rig (K, D, R, T, responses, vignetting, sensor constants).
@@ -103,6 +108,17 @@ def capture_truth(
         colour, cam = ch.split("_")
         stokes[:, ci] = planes[cam][COLOURS.index(colour)]
     round_mantissa(stokes)
+    extra = {}
+    if "diffuse" in hits:  # render_stokes(..., diffuse=True): one (3, H, W) per camera
+        diffuse = np.empty((len(CHANNELS), h, w), np.float32)
+        for ci, ch in enumerate(CHANNELS):
+            colour, cam = ch.split("_")
+            diffuse[ci] = hits["diffuse"][cam][COLOURS.index(colour)]
+        extra["diffuse"] = (
+            ("channel", "y", "x"),
+            round_mantissa(diffuse),
+            {"units": "full scale", "long_name": "diffuse part of S0 (incident, per channel)"},
+        )
     lib = library()
     refl = _coarse(np.stack([lib[m] for m in capture.materials]))
     yx = ("y", "x")
@@ -125,6 +141,7 @@ def capture_truth(
                     "precision": f"float32 rounded to {MANTISSA_BITS} mantissa bits",
                 },
             ),
+            **extra,
         },
         coords={
             "y": np.arange(h),
@@ -165,6 +182,17 @@ def truth_reflectance(ds: xr.Dataset, rows: np.ndarray, cols: np.ndarray) -> np.
     out = (1 - m) * table[np.maximum(a, 0)] + m * table[np.maximum(b, 0)]
     out[a < 0] = np.nan
     return out
+
+
+def specular_share(ds: xr.Dataset, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """True specular share of S0 (n,) summed over the six channels at left pixels (rows, cols).
+
+    Needs the ``diffuse`` variable; NaN where the summed S0 is not positive.
+    """
+    s0 = ds["stokes"].values[0][:, rows, cols].sum(axis=0)
+    dif = ds["diffuse"].values[:, rows, cols].sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(s0 > 0, 1.0 - dif / s0, np.nan)
 
 
 def rectified_disparity(

@@ -1,0 +1,349 @@
+"""Diffuse/specular separation benchmark on the synthetic rig (issue 14).
+
+    python benchmarks/bench_separation.py [--size small|full] [--scenes 4]
+
+Per scene: both cameras are rendered as the session does (noisy raw frames; the left render
+also gives the truth's diffuse part of S0 per channel), demosaicked and flat-fielded ideally
+(dark level and the true vignetting), so a camera's illuminant colour is its response to a
+white.  ``preprocess.separation.separate`` runs per camera on its 12-channel cube; the diffuse
+parts travel through the fusion as unpolarized cubes.  Fusion uses the true rig (``from_rig``)
+and the true disparity (``--chain`` adds the chain as built: disparity matched by the default
+method), so the tables isolate the separation.  M is the ridge fit of the rig's true responses
+over the material library (the same M for every source).
+
+Scored on the fused grid against the truth (``synth.truth``): reflectance RMSE of ``r = M S0``
+(I), ``r' = M U`` (U, the method's baseline) and ``r_d = M D`` (D) against the true diffuse
+reflectance: per pixel (``spectral.metrics.rmse`` over the 36 bands) with each estimate divided
+by the pixel's true shading (true diffuse light / true albedo: a separation cannot fix shading),
+mean and median over pixels, and also after the best per-pixel gain; per material kind by the
+truth's specular share of S0 (matte <= 2 %, glossy > 10 %; the renderer has no metals); the
+diffuse-intensity error of the non-saturated highlight pixels (share > 10 %): relative L1 over
+the six channels, share within 10 %.  ``D`` (separation per camera, before fusion) vs
+``D_fused`` (on each camera's half of the fused cube) decides where the separation runs;
+``oracle`` (the measurement less the true specular part) is the floor a perfect separation
+reaches with this M and noise.  Seconds: separation of both cameras per scene; memory: tracemalloc
+peak of one camera's separation.  The 4 s goal is judged on CPU seconds (the machine is shared;
+wall seconds and the load are reported beside).  Prints a table and writes
+``benchmarks/out/separation.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_stereo import true_disparity  # noqa: E402
+
+from spectropol.core.constants import CAMERAS, WAVELENGTHS_NM  # noqa: E402
+from spectropol.preprocess.demosaic import demosaic_array  # noqa: E402
+from spectropol.preprocess.separation import diffuse_cube, separate, unpolarized_baseline  # noqa: E402
+from spectropol.spectral.estimators import fit_ridge  # noqa: E402
+from spectropol.spectral.metrics import rmse  # noqa: E402
+from spectropol.stereo import fuse  # noqa: E402
+from spectropol.stereo.params import from_rig  # noqa: E402
+from spectropol.stereo.rectify import rectify_maps  # noqa: E402
+from spectropol.synth import make_capture, make_rig, scene_names  # noqa: E402
+from spectropol.synth.materials import library  # noqa: E402
+from spectropol.synth.render import camera_vignetting, frame_from_planes, render_stokes  # noqa: E402
+from spectropol.synth.truth import _coarse, capture_truth, specular_share, truth_reflectance  # noqa: E402
+
+OUT = Path(__file__).parent / "out" / "separation.json"
+MATTE_MAX, GLOSSY_MIN = 0.02, 0.10
+SOURCES = ("I", "U", "D")
+COLUMNS = (*SOURCES, "D_fused", "oracle")
+
+
+def flat_cube(raw: np.ndarray, cam, layout: str) -> np.ndarray:
+    """Demosaicked, ideally flat-fielded cube (H, W, 3, 4) of one raw frame."""
+    cube = demosaic_array(raw, None, layout, cam.sensor.bit_depth)
+    return (cube - np.float32(cam.sensor.dark_level)) / camera_vignetting(cam)[..., None, None]
+
+
+RIDGE_REL = 1e-3
+"""Ridge lambda of the benchmark's M, relative to trace(I I^T) / 6.  The LOO choice on these
+noise-free spectra is unregularised (2-norm ~160: a 1 % disagreement between the cameras
+becomes a 0.5 reflectance swing); 1e-3 gives norm ~10 at 0.036 library RMSE."""
+
+
+def ideal_matrix(rig) -> np.ndarray:
+    """(36, 6) ridge M from the rig's true responses over the whole material library."""
+    refl = _coarse(np.stack(list(library().values())))
+    resp = np.concatenate([rig.cameras[c].response for c in CAMERAS])  # (6, 36), CHANNELS order
+    i_arr = resp @ refl.T
+    lam = RIDGE_REL * np.trace(i_arr @ i_arr.T) / len(i_arr)
+    return fit_ridge(i_arr, refl.T, lam=lam).matrix
+
+
+def _s0(fused_intensity: np.ndarray) -> np.ndarray:
+    return 0.5 * fused_intensity.sum(axis=1)  # (6, h, w)
+
+
+def _fused_u(intensity: np.ndarray) -> np.ndarray:
+    """U per channel (6, h, w) of a fused intensity (6, 4, h, w)."""
+    cube = np.moveaxis(intensity, 1, -1)  # (6, h, w, 4)
+    return np.moveaxis(unpolarized_baseline(np.moveaxis(cube, 0, -2)), -1, 0)
+
+
+def _rmse(est: np.ndarray, ref: np.ndarray, gain: bool) -> np.ndarray:
+    """Per-pixel RMSE over bands (``spectral.metrics.rmse``) of (n, 36) estimates divided by the
+    true shading, optionally after the best per-pixel gain."""
+    if gain:
+        g = (est * ref).sum(1) / np.maximum((est * est).sum(1), 1e-12)
+        est = est * g[:, None]
+    return rmse(ref.T, est.T)
+
+
+def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dict:
+    cap = make_capture("scenes", name, rig, seed)
+    left, right = rig.cameras[rig.left], rig.cameras[rig.right]
+    (pl_r,), depth_r, _ = render_stokes(rig, cap, right)
+    raw_r, _ = frame_from_planes(rig, cap, right, pl_r, True, 0)
+    del pl_r
+    (pl_l, pl_rl), depth_l, hits = render_stokes(rig, cap, left, (left, right), diffuse=True)
+    raw_l, _ = frame_from_planes(rig, cap, left, pl_l, True, 0)
+    hits["diffuse"] = dict(zip((left.name, right.name), hits["diffuse"], strict=True))
+    truth = capture_truth(rig, cap, {left.name: pl_l, right.name: pl_rl}, depth_l, hits)
+    del pl_l, pl_rl
+    raws = {left.name: raw_l, right.name: raw_r}
+    cubes = {c: flat_cube(raws[c], rig.cameras[c], rig.layout) for c in raws}
+    full = 2**left.sensor.bit_depth - 1
+    kernel = np.ones((5, 5), np.uint8)
+    sat = {c: cv2.dilate((raws[c] >= 0.98 * full).astype(np.uint8), kernel) for c in raws}
+    white = {c: rig.cameras[c].response_fine.sum(axis=1) for c in raws}
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    seps = {c: separate(cubes[c], white[c]) for c in cubes}
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    tracemalloc.start()
+    separate(cubes[left.name], white[left.name])
+    peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+
+    params = from_rig(
+        left.K, left.D, right.K, right.D, rig.R, rig.T, rig.image_size, left=rig.left,
+        right=rig.right,
+    )  # fmt: skip
+    d_true, occ = true_disparity(rig, params, depth_l, depth_r)
+    d_given = np.where(occ, np.nan, d_true).astype(np.float32)
+    fused = fuse(cubes, params, disparity_map=d_given)
+    dif = fuse({c: diffuse_cube(s.diffuse) for c, s in seps.items()}, params, disparity_map=d_given)
+    satf = fuse(
+        {c: np.repeat(np.repeat(m[..., None, None], 3, 2), 4, 3) for c, m in sat.items()},
+        params,
+        disparity_map=d_given,
+    )
+    inten = fused["intensity"].values
+    s0 = _s0(inten)
+    est = {"I": s0, "U": _fused_u(inten), "D": _s0(dif["intensity"].values)}
+    # the separation on each camera's half of the fused cube instead
+    fused_d = np.empty_like(s0)
+    for k, c in enumerate(CAMERAS):
+        half = np.moveaxis(inten[3 * k : 3 * k + 3], (0, 1), (2, 3))  # (h, w, 3, 4)
+        fused_d[3 * k : 3 * k + 3] = np.moveaxis(separate(half, white[c]).diffuse, -1, 0)
+
+    # truth on the fused grid (nearest raw-left pixel of each rectified pixel)
+    r0, c0 = fused.attrs["crop_origin"]
+    h, w = fused.sizes["y"], fused.sizes["x"]
+    mx, my = rectify_maps(params, "left")
+    cols = np.rint(mx[r0 : r0 + h, c0 : c0 + w]).astype(int)
+    rows = np.rint(my[r0 : r0 + h, c0 : c0 + w]).astype(int)
+    inside = (rows >= 0) & (rows < rig.image_size[1]) & (cols >= 0) & (cols < rig.image_size[0])
+    ok = fused["valid"].values & inside & (satf["intensity"].values.max(axis=(0, 1)) == 0)
+    rr, cc = rows[ok], cols[ok]
+    ref = truth_reflectance(truth, rr, cc)
+    share = specular_share(truth, rr, cc)
+    d_true_px = truth["diffuse"].values[:, rr, cc].T  # (n, 6)
+    has = np.isfinite(ref).all(1) & np.isfinite(share) & (d_true_px.sum(1) > 0.01)
+    kinds = {"matte": has & (share <= MATTE_MAX), "glossy": has & (share > GLOSSY_MIN)}
+    kinds["metal"] = np.zeros_like(has)  # no conductors in the synthetic renderer
+    px = {k: v[:, ok].T for k, v in est.items()}  # (n, 6)
+    px["D_fused"] = fused_d[:, ok].T
+    # a perfect separation of the measured light: the measurement less the true specular part
+    px["oracle"] = px["I"] - (truth["stokes"].values[0][:, rr, cc].T - d_true_px)
+    out: dict = {
+        "seconds_both_cameras": seconds,
+        "cpu_seconds_both_cameras": cpu,
+        "load_1min": os.getloadavg()[0],
+        "peak_mb_one_camera": peak_mb,
+    }
+    # the true shading (irradiance) of each pixel: true diffuse light / true albedo
+    resp = np.concatenate([rig.cameras[c].response for c in CAMERAS])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        irr = d_true_px.sum(1) / (np.nan_to_num(ref) @ resp.T).sum(1)
+    refl = {k: v @ matrix.T / irr[:, None] for k, v in px.items()}
+    for kind, sel in kinds.items():
+        row: dict = {"n": int(sel.sum())}
+        for src, r in refl.items():
+            if sel.any():
+                err = _rmse(r[sel], ref[sel], False)
+                row[f"rmse_{src}"] = float(np.mean(err))
+                row[f"rmse_median_{src}"] = float(np.median(err))
+                row[f"rmse_gain_{src}"] = float(np.mean(_rmse(r[sel], ref[sel], True)))
+        out[kind] = row
+    hl = kinds["glossy"]
+    for src in COLUMNS:
+        e = np.abs(px[src][hl] - d_true_px[hl]).sum(1) / d_true_px[hl].sum(1)
+        out.setdefault("highlight", {})[f"within10_{src}"] = float(np.mean(e <= 0.10))
+        out["highlight"][f"median_relerr_{src}"] = float(np.median(e))
+    if chain:
+        built = fuse(cubes, params)
+        d_full = np.full(params.shape, np.nan, np.float32)
+        br0, bc0 = built.attrs["crop_origin"]
+        bh, bw = built.sizes["y"], built.sizes["x"]
+        d_full[br0 : br0 + bh, bc0 : bc0 + bw] = built["disparity"].values
+        bdif = fuse(
+            {c: diffuse_cube(s.diffuse) for c, s in seps.items()}, params, disparity_map=d_full
+        )
+        # score on the pixels valid in both fused grids (same crop when disparities agree)
+        if (bh, bw) == (h, w) and [br0, bc0] == [r0, c0]:
+            okb = ok & built["valid"].values
+            sel_all = {kind: okb[ok] & sel for kind, sel in kinds.items() if kind != "metal"}
+            b_est = {
+                "I": _s0(built["intensity"].values)[:, ok].T,
+                "U": _fused_u(built["intensity"].values)[:, ok].T,
+                "D": _s0(bdif["intensity"].values)[:, ok].T,
+            }
+            for kind, sel in sel_all.items():
+                row = {"n": int(sel.sum())}
+                for src, v in b_est.items():
+                    good = sel & np.isfinite(v).all(1)
+                    r = v[good] @ matrix.T / irr[good, None]
+                    row[f"rmse_{src}"] = float(np.mean(_rmse(r, ref[good], False)))
+                out.setdefault("chain_as_built", {})[kind] = row
+    return out
+
+
+def summarise(scenes: dict) -> dict:
+    """Pixel-weighted means over scenes of every per-kind figure."""
+    total: dict = {}
+    for kind in ("matte", "glossy", "metal", "highlight"):
+        rows = [s[kind] for s in scenes.values()]
+        if kind == "highlight":
+            wts = [s["glossy"]["n"] for s in scenes.values()]
+        else:
+            wts = [r["n"] for r in rows]
+        keys = sorted({k for r in rows for k in r if k != "n"})
+        agg = {"n": int(sum(r.get("n", 0) for r in rows))} if kind != "highlight" else {}
+        for key in keys:
+            vals = [(r[key], wt) for r, wt in zip(rows, wts, strict=True) if key in r and wt]
+            if not vals:
+                continue
+            agg[key] = float(sum(v * wt for v, wt in vals) / sum(wt for _, wt in vals))
+        total[kind] = agg
+    return total
+
+
+def goals(total: dict, seconds: float, peak_mb: float) -> dict:
+    g, m = total["glossy"], total["matte"]
+    return {
+        "glossy_D_40pct_below_U": g["rmse_D"] <= 0.6 * g["rmse_U"],
+        "glossy_D_60pct_below_I": g["rmse_D"] <= 0.4 * g["rmse_I"],
+        "matte_D_within_5pct_of_I": m["rmse_D"] <= 1.05 * m["rmse_I"],
+        "highlight_within10_on_80pct": total["highlight"]["within10_D"] >= 0.8,
+        "seconds_le_4": seconds <= 4.0,
+        "memory_le_2500mb": peak_mb <= 2500,
+    }
+
+
+def table(result: dict) -> str:
+    t = result["total"]
+    lines = [
+        f"separation benchmark, size {result['size']}, {len(result['scenes'])} scenes "
+        "(true disparity; mean per-pixel RMSE of r / true shading; median; gain-matched)",
+        f"{'kind':8s} {'n':>9s} " + " ".join(f"{'r_' + s:>22s}" for s in COLUMNS),
+    ]
+    for kind in ("matte", "glossy", "metal"):
+        row = t[kind]
+        cells = []
+        for s in COLUMNS:
+            if f"rmse_{s}" in row:
+                cells.append(
+                    f"{row[f'rmse_{s}']:.4f} {row[f'rmse_median_{s}']:.4f} "
+                    f"{row[f'rmse_gain_{s}']:.4f}"
+                )
+            else:
+                cells.append("-")
+        lines.append(f"{kind:8s} {row['n']:9d} " + " ".join(f"{c:>22s}" for c in cells))
+    hl = t["highlight"]
+    lines.append(
+        "highlight pixels, diffuse within 10 %: "
+        + ", ".join(f"{s} {100 * hl[f'within10_{s}']:.1f} %" for s in COLUMNS)
+    )
+    lines.append(
+        f"seconds per scene (both cameras): wall mean {result['seconds_mean']:.2f}, "
+        f"max {result['seconds_max']:.2f}; CPU mean {result['cpu_seconds_mean']:.2f}, max "
+        f"{result['cpu_seconds_max']:.2f} (1-min load {result['load_1min']:.1f}); peak memory "
+        f"of one camera {result['peak_mb']:.0f} MB"
+    )
+    if "chain_total" in result:
+        for kind, row in result["chain_total"].items():
+            lines.append(
+                f"chain as built, {kind}: n {row['n']}, "
+                + ", ".join(f"r_{s} {row[f'rmse_{s}']:.4f}" for s in SOURCES)
+            )
+    lines.append(
+        "goals: "
+        + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in result["goals"].items())
+    )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", choices=("small", "full"), default="full")
+    parser.add_argument("--scenes", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--chain", action="store_true", help="also score the chain as built")
+    args = parser.parse_args()
+    cfg = {"size": args.size, "seed": args.seed, "n_scenes": args.scenes}
+    rig = make_rig(cfg)
+    matrix = ideal_matrix(rig)
+    scenes = {}
+    for name in scene_names(cfg)[: args.scenes]:
+        scenes[name] = run_scene(rig, name, args.seed, matrix, args.chain)
+        print(f"  {name}: {scenes[name]['seconds_both_cameras']:.2f} s", flush=True)
+    total = summarise(scenes)
+    secs = [s["seconds_both_cameras"] for s in scenes.values()]
+    peak = max(s["peak_mb_one_camera"] for s in scenes.values())
+    result = {
+        "size": args.size,
+        "wavelengths_nm": [int(WAVELENGTHS_NM[0]), int(WAVELENGTHS_NM[-1])],
+        "load_1min": os.getloadavg()[0],
+        "scenes": scenes,
+        "total": total,
+        "seconds_mean": float(np.mean(secs)),
+        "seconds_max": float(np.max(secs)),
+        "cpu_seconds_mean": float(
+            np.mean([s["cpu_seconds_both_cameras"] for s in scenes.values()])
+        ),
+        "cpu_seconds_max": float(np.max([s["cpu_seconds_both_cameras"] for s in scenes.values()])),
+        "peak_mb": peak,
+    }
+    if args.chain:
+        chain_rows: dict = {}
+        for kind in ("matte", "glossy"):
+            rows = [s["chain_as_built"][kind] for s in scenes.values() if "chain_as_built" in s]
+            if rows:
+                n = sum(r["n"] for r in rows)
+                chain_rows[kind] = {"n": n} | {
+                    f"rmse_{s}": float(sum(r[f"rmse_{s}"] * r["n"] for r in rows) / max(n, 1))
+                    for s in SOURCES
+                }
+        result["chain_total"] = chain_rows
+    result["goals"] = goals(total, result["cpu_seconds_max"], peak)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(result, indent=2))
+    print(table(result))
+
+
+if __name__ == "__main__":
+    main()

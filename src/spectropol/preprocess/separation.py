@@ -1,0 +1,294 @@
+"""Diffuse / specular separation of one camera's 12-channel cube (3 colours x 4 angles).
+
+A per-camera preprocessing step (``add_separation``, rule ``preprocess_capture`` for scenes):
+the view-dependent highlight is removed before fusion, so it never mixes across cameras.  The
+scene products built from the parts are in ``spectropol.products.separation``.
+
+Model (dichromatic + Fresnel).  Per pixel, with the camera's illuminant colour ``w`` (3,) (its
+response to a white; after the white-frame flat-field the white master's channel levels),
+in *illuminant units* ``x_c = S0_c / w_c`` and ``q_c = (S1_c + i S2_c) / w_c``:
+
+* colour: ``x_c = d_c + s`` - the specular light ``s`` has the illuminant's colour, so it is
+  the same in every colour in these units, while the diffuse ``d_c`` has the body colour;
+* polarization: ``q_c = A + d_c B``, with the specular part ``A = -s rho_s e^{2i phi}`` polarized
+  perpendicular to the plane of incidence and the diffuse part ``B = rho_d e^{2i phi}`` weakly
+  polarized parallel to it (for a surface seen near the mirror direction the planes coincide,
+  hence the sign).  ``rho_d(theta)`` and ``rho_s(theta)`` are the Fresnel DoLPs of diffuse
+  emission and of specular reflection at the viewing angle ``theta`` (index ``ior``).
+
+Estimate (vectorised numpy/OpenCV, no per-pixel loop):
+
+1. ``B``: the slope of ``q_c`` against ``x_c`` across the colours - differences between colours
+   cancel ``s``, so this is specular-free; its least-squares numerator and denominator are
+   Gaussian-averaged over a neighbourhood (``slope_sigma``) so chromatic neighbours carry grey
+   pixels.  ``rho_d = |B|`` gives the viewing angle (inverse of ``diffuse_dolp``) and from it
+   ``rho_s`` (Fresnel), scaled by ``depolarization`` (rough surfaces depolarize their highlights).
+2. The residual ``R = mean(q) - mean(x) B = -s (rho_s + rho_d) e^{2i phi}`` (lightly smoothed,
+   ``residual_sigma``), less a noise floor ``noise_floor * mean(x)``, and weighted down where the
+   polarization is not achromatic (demosaicking's false polarization at edges is coloured):
+   ``s = |R| g / max(rho_s + rho_d, rho_min)``, ``g = |R|^2 / (|R|^2 + residual^2)``.
+3. ``s`` is clipped to ``[0, min_c x_c]`` (no negative diffuse light); diffuse intensities are
+   ``D_c = (x_c - s) w_c``, the specular intensity ``s`` (illuminant units, i.e. the S0 a white
+   would have reflected specularly, per colour times ``w_c``).
+
+The method's baseline, ``U = S0 - sqrt(S1^2 + S2^2)`` (``unpolarized_baseline``), removes only
+the polarized part of the light.  Sizes (``slope_sigma``, ``residual_sigma``) are in pixels of
+the 612-px-wide small frame and scale with the frame width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+import xarray as xr
+
+from ..core.constants import ANGLES_DEG, COLOURS
+from ..core.fresnel import diffuse_dolp, fresnel
+
+IOR = 1.5
+"""Refractive index assumed for the dielectric surfaces (plastics, paints, glass)."""
+DEPOLARIZATION = 0.6
+"""Fraction of the Fresnel-predicted specular DoLP kept by a real (rough) surface."""
+SLOPE_SIGMA_PX = 4.0
+RESIDUAL_SIGMA_PX = 1.5
+REFERENCE_WIDTH_PX = 612
+"""Frame width the pixel sizes above refer to (they scale with the width)."""
+NOISE_FLOOR = 0.01
+"""Polarized residual ignored, as a fraction of the mean intensity (noise bias of |R|)."""
+RHO_MIN = 0.15
+"""Smallest polarization sum divided by: near normal incidence a highlight is barely
+polarized, and its size cannot be read from the polarization (s is then underestimated)."""
+
+MIN_SHARE = (0.02, 0.06)
+"""Estimated specular shares (of the mean intensity) ramped from 0 (at the first) to kept (at
+the second): the model's error on matte surfaces is a few per cent."""
+
+
+@dataclass(frozen=True)
+class Separation:
+    """Diffuse and specular parts of one camera's cube.
+
+    ``diffuse`` (..., 3) float32: diffuse S0 per colour (the cube's units);
+    ``specular`` (...,) float32: specular S0 in illuminant units (times ``w_c`` per colour).
+    """
+
+    diffuse: np.ndarray
+    specular: np.ndarray
+
+
+@lru_cache(maxsize=4)
+def _fresnel_tables(ior: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rho_d, rho_s) on a grid of viewing angles 0..90 deg: diffuse DoLP increasing."""
+    cos_t = np.cos(np.linspace(0.0, 0.4995 * np.pi, 2048))
+    rho_d = diffuse_dolp(cos_t, ior)
+    rs, rp = fresnel(cos_t, np.float64(ior))
+    return rho_d, (rs - rp) / np.maximum(rs + rp, 1e-12)
+
+
+def _blur(a: np.ndarray, sigma: float) -> np.ndarray:
+    if sigma < 0.3:
+        return a
+    return cv2.GaussianBlur(a, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+
+
+def _stokes(cube: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    i0, i45, i90, i135 = (cube[..., k] for k in range(4))
+    return 0.5 * (i0 + i45 + i90 + i135), i0 - i90, i45 - i135
+
+
+def unpolarized_baseline(cube: np.ndarray) -> np.ndarray:
+    """The method's U = S0 - sqrt(S1^2 + S2^2) per colour, (..., 3) from (..., 3, 4)."""
+    s0, s1, s2 = _stokes(np.asarray(cube, np.float32))
+    return s0 - np.sqrt(s1 * s1 + s2 * s2)
+
+
+BLOCK_ROWS = 32
+"""Rows per block of the per-pixel passes (their planes stay in a core's cache)."""
+
+
+def _planes(block: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, ...]:
+    """x, qr, qi (3, rows, W) float32 in illuminant units and the finite mask of a cube block
+    (rows, W, 3, 4); non-finite pixels read 0."""
+    p = np.moveaxis(block, (2, 3), (0, 1))  # (3, 4, rows, W) view
+    inv = (1.0 / w).astype(np.float32)[:, None, None]
+    x = (p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]) * (np.float32(0.5) * inv)
+    qr = (p[:, 0] - p[:, 2]) * inv
+    qi = (p[:, 1] - p[:, 3]) * inv
+    ok = np.isfinite(x[0] + x[1] + x[2] + qr[0] + qr[1] + qr[2] + qi[0] + qi[1] + qi[2])
+    if not ok.all():
+        for a in (x, qr, qi):
+            a[:, ~ok] = 0
+    return x, qr, qi, ok
+
+
+@lru_cache(maxsize=4)
+def _rho_s_lookup(ior: float, depolarization: float, n: int = 4096) -> tuple[float, np.ndarray]:
+    """(largest diffuse DoLP, rho_s on n uniform steps of rho_d 0..max) float32 table."""
+    rho_d_table, rho_s_table = _fresnel_tables(ior)
+    grid = np.linspace(0.0, rho_d_table[-1], n)
+    table = np.interp(grid, rho_d_table, rho_s_table) * depolarization
+    return float(rho_d_table[-1]), table.astype(np.float32)
+
+
+def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur of a smooth field; wide kernels run on a reduced grid (factor ~sigma / 2)."""
+    f = int(sigma // 2)
+    if f < 2:
+        return _blur(a, sigma)
+    h, w = a.shape
+    small = cv2.resize(a, (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA)
+    small = _blur(small, sigma / f)
+    return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def separate(
+    cube: np.ndarray,
+    illuminant: np.ndarray,
+    *,
+    ior: float = IOR,
+    depolarization: float = DEPOLARIZATION,
+    slope_sigma: float = SLOPE_SIGMA_PX,
+    residual_sigma: float = RESIDUAL_SIGMA_PX,
+    noise_floor: float = NOISE_FLOOR,
+    rho_min: float = RHO_MIN,
+    min_share: tuple[float, float] = MIN_SHARE,
+) -> Separation:
+    """Diffuse and specular parts of one camera's cube (module doc).
+
+    Parameters
+    ----------
+    cube
+        (H, W, 3 colours, 4 angles 0/45/90/135 deg) float32 flat-fielded intensities; NaN
+        pixels stay NaN.
+    illuminant
+        (3,) the camera's response to a white (any common scale), e.g. the white master's
+        channel levels.
+    ior, depolarization, slope_sigma, residual_sigma, noise_floor, rho_min, min_share
+        Model constants (module doc); sigmas in pixels of a 612-px-wide frame.
+
+    Returns
+    -------
+    Separation
+        ``diffuse`` (H, W, 3) and ``specular`` (H, W), float32.
+    """
+    cube = np.asarray(cube, np.float32)
+    if cube.ndim != 4 or cube.shape[2:] != (3, 4):
+        raise ValueError(f"cube has shape {cube.shape}, expected (H, W, 3, 4)")
+    w = np.asarray(illuminant, np.float64).reshape(3)
+    if not np.all(w > 0):
+        raise ValueError(f"illuminant colour must be positive, got {w}")
+    h, wd = cube.shape[:2]
+    sig_b, sig_r = slope_sigma * wd / REFERENCE_WIDTH_PX, residual_sigma * wd / REFERENCE_WIDTH_PX
+    f32 = np.float32
+    blocks = [slice(r, min(h, r + BLOCK_ROWS)) for r in range(0, h, BLOCK_ROWS)]
+    maps = {k: np.empty((h, wd), f32) for k in ("xm", "qrm", "qim", "num_r", "num_i", "own")}
+    ok = np.empty((h, wd), bool)
+    planes = np.empty((3, 3, h, wd), f32)  # x, qr, qi per colour: later passes read these
+    # pass 1 (row blocks, in cache): means and the colour regression's sums
+    for rows in blocks:
+        x, qr, qi, ok[rows] = _planes(cube[rows], w)
+        planes[0, :, rows], planes[1, :, rows], planes[2, :, rows] = x, qr, qi
+        xm = (x[0] + x[1] + x[2]) * f32(1 / 3)
+        maps["xm"][rows] = xm
+        maps["qrm"][rows] = (qr[0] + qr[1] + qr[2]) * f32(1 / 3)
+        maps["qim"][rows] = (qi[0] + qi[1] + qi[2]) * f32(1 / 3)
+        dx = x - xm
+        maps["num_r"][rows] = np.einsum("chw,chw->hw", dx, qr)  # sum over colours (sum dx = 0)
+        maps["num_i"][rows] = np.einsum("chw,chw->hw", dx, qi)
+        maps["own"][rows] = np.einsum("chw,chw->hw", dx, dx)  # the pixel's own colour spread
+    # 1. specular-free slope B of q against x across colours, averaged over a neighbourhood
+    den = np.maximum(_smooth(maps["own"], sig_b), f32(1e-8))
+    br = _smooth(maps.pop("num_r"), sig_b) / den
+    bi = _smooth(maps.pop("num_i"), sig_b) / den
+    del den
+    # 2. polarized residual R: the achromatic (specular) polarization, and how achromatic it is
+    rr = maps["qrm"] - maps["xm"] * br
+    ri = maps["qim"] - maps["xm"] * bi
+    res2 = np.empty((h, wd), f32)
+    for rows in blocks:
+        x, qr, qi = planes[:, :, rows]
+        er = qr - rr[rows] - x * br[rows]
+        ei = qi - ri[rows] - x * bi[rows]
+        res2[rows] = np.einsum("chw,chw->hw", er, er) + np.einsum("chw,chw->hw", ei, ei)
+    rr, ri, res2 = _smooth(rr, sig_r), _smooth(ri, sig_r), _smooth(res2, sig_r)
+    rho_d_max, rho_s_of_rho_d = _rho_s_lookup(float(ior), float(depolarization))
+    lut_scale = f32((len(rho_s_of_rho_d) - 1) / rho_d_max)
+    spec = np.empty((h, wd), f32)
+    diffuse = np.empty((h, wd, 3), f32)
+    # pass 3 (row blocks): the specular amount and the diffuse light
+    for rows in blocks:
+        b_r, b_i, r_r, r_i, e2 = br[rows], bi[rows], rr[rows], ri[rows], res2[rows]
+        xm, own = maps["xm"][rows], maps["own"][rows]
+        bmag = np.hypot(b_r, b_i)
+        rho_d = np.minimum(bmag, f32(rho_d_max))
+        rho_s = rho_s_of_rho_d[(rho_d * lut_scale).astype(np.int32)]
+        # the specular polarization is perpendicular to the diffuse one (B): where B is known,
+        # only the part of R opposite to B is specular; where it is not (grey surfaces), only
+        # the polarized amount is removed (as U would), never divided by rho
+        b_err = np.sqrt(e2 / np.maximum(own, f32(1e-12)))
+        rel = np.clip((bmag / np.maximum(b_err, f32(1e-12)) - 1) * f32(0.5), 0, 1)
+        floor = f32(noise_floor) * xm
+        opp = np.maximum(-(r_r * b_r + r_i * b_i) / np.maximum(bmag, f32(1e-12)) - floor, 0)
+        mag2 = np.square(np.maximum(np.hypot(r_r, r_i) - floor, 0))
+        gate = mag2 / np.maximum(mag2 + e2, f32(1e-20))
+        s = rel * gate * opp / np.maximum(rho_s + rho_d, f32(rho_min))
+        # 3. small shares are not told apart from model error (diffuse polarization, faint
+        # sheen): ramped to zero below ``min_share``; then no negative diffuse light
+        lo, hi = min_share
+        s *= np.clip((s / np.maximum(xm, f32(1e-12)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+        own_pol = np.maximum(np.hypot(maps["qrm"][rows], maps["qim"][rows]) - floor, 0)
+        s += (1 - rel) * own_pol  # where B is unknown: the polarized amount, as U removes
+        x, okb = planes[0, :, rows], ok[rows]
+        s = np.clip(s, 0, np.maximum(np.minimum(np.minimum(x[0], x[1]), x[2]), 0))
+        d = np.moveaxis((x - s) * w.astype(f32)[:, None, None], 0, -1)
+        if not okb.all():
+            d[~okb] = np.nan
+            s[~okb] = np.nan
+        spec[rows] = s
+        diffuse[rows] = d
+    return Separation(diffuse, spec)
+
+
+def diffuse_cube(diffuse: np.ndarray) -> np.ndarray:
+    """The diffuse part as an unpolarized cube (H, W, 3, 4): ``I(theta) = D / 2`` at every angle,
+    so any cube consumer (fusion, Stokes) carries it like the measured light."""
+    half = np.float32(0.5) * np.asarray(diffuse, np.float32)
+    return np.repeat(half[..., None], 4, axis=-1)
+
+
+def illuminant_from_master(master: xr.Dataset) -> np.ndarray:
+    """A camera's illuminant colour (3,) in flat-fielded units: the corrected white's level per
+    colour, ``mean(w) - mean(d)`` (``flatfield.correct``) averaged over the angles."""
+    level = master["white_mean"].values - master["dark_mean"].values  # (colour, angle)
+    return np.asarray(level, np.float64).reshape(3, -1).mean(axis=1)
+
+
+def add_separation(cube: xr.Dataset, illuminant: np.ndarray) -> xr.Dataset:
+    """``cube`` (a per-camera cube Dataset, ``intensity`` (y, x, colour, angle)) with
+    ``diffuse`` (y, x, colour) and ``specular`` (y, x) added (``separate``)."""
+    da = cube["intensity"].transpose("y", "x", "colour", "angle")
+    if [str(c) for c in da["colour"].values] != list(COLOURS) or [
+        int(a) for a in da["angle"].values
+    ] != list(ANGLES_DEG):
+        da = da.sel(colour=list(COLOURS), angle=list(ANGLES_DEG))
+    parts = separate(da.values, illuminant)
+    units = cube["intensity"].attrs.get("units", "")
+    out = cube.copy()
+    out["diffuse"] = (
+        ("y", "x", "colour"),
+        parts.diffuse,
+        {"units": units, "long_name": "diffuse part of S0 (spectropol.preprocess.separation)"},
+    )
+    out["specular"] = (
+        ("y", "x"),
+        parts.specular,
+        {
+            "units": "illuminant units: specular S0 of a colour = specular x illuminant[colour]",
+            "long_name": "specular part of S0 (spectropol.preprocess.separation)",
+        },
+    )
+    out.attrs["illuminant"] = [float(v) for v in np.asarray(illuminant).ravel()]
+    return out
