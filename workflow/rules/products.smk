@@ -38,6 +38,8 @@ rule scene_products:
             category="Scenes",
             subcategory="{scene}",
         ),
+        srgb_diffuse=SCENE_FILES["srgb_diffuse"],
+        specular=SCENE_FILES["specular"],
     log:
         "results/logs/scene_products/{scene}.log",
     benchmark:

@@ -36,6 +36,8 @@ PRODUCT_FILES: dict[str, str] = {
     "dolp": "dolp.png",
     "aolp": "aolp.png",
     "preview": "preview.png",
+    "srgb_diffuse": "srgb_diffuse.png",
+    "specular": "specular.png",
 }
 """The files of ``results/products/<scene>/``, keyed by product."""
 

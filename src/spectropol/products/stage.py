@@ -32,6 +32,7 @@ from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import FusionMarks, aolp_image, dolp_image, preview_image
 from .polarimetry import dolp_aolp
+from .separation import SceneParts, add_to_stores, fused_parts, published_parts, separation_images
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
 from .stores import TiledZarr, reflectance_dataset, stokes_dataset, store_chunks
@@ -48,10 +49,13 @@ def scene_products(
     attrs: Mapping[str, Any] | None = None,
     threads: int | None = None,
     uncertainty: ReflectanceUncertainty | None = None,
+    separated: SceneParts | None = None,
 ) -> dict[str, Any]:
     """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
 
-    ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.
+    ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.  ``separated``
+    (``products.separation.SceneParts`` on the source's grid): also the diffuse/specular
+    products (``add_to_stores``, ``separation_images``).
 
     Tiles are written by one background thread while the next tile is computed (two tile
     buffers) on ``threads`` threads (default: the process's cores). ``attrs`` go to both stores
@@ -98,11 +102,16 @@ def scene_products(
             pending = pool.submit(write, tile)
         if pending is not None:
             pending.result()
+        if separated is not None:
+            add_to_stores(st_path, rf_path, separated, matrix)
         st_store.finish()
         rf_store.finish()
     spectra = keep.mean_spectra(matrix)
     title = str(attrs.get("scene", ""))
     defined = write_images(keep, spectra, recipe, outputs, title, settings.min_s0)
+    if separated is not None:
+        marks = FusionMarks.of(keep.fusion, keep.confidence)
+        separation_images(separated, matrix, recipe, outputs, marks)
     seconds = time.perf_counter() - t0
     share = complete[1] / complete[0] if complete[0] else float("nan")
     log.info(
@@ -189,6 +198,7 @@ def build_scene_products(
             inputs["bg"], inputs["y"], misc.norm_factors
         )
         matrix, recipe = misc.M_s, make_recipe(settings, misc.cmf_table)
+        parts = published_parts(scene_src)
     else:
         scene_src = FusedCube(inputs["cube"])
         matrix, recipe = load_matrix(inputs["matrix"]), make_recipe(settings)
@@ -197,5 +207,8 @@ def build_scene_products(
 
             m_attrs = read_matrix(inputs["matrix_zarr"]).attrs
             uncertainty = ReflectanceUncertainty.from_attrs(m_attrs, matrix)
+        parts = fused_parts(inputs["cube"])
     attrs = {"scene": scene, "source": source}
-    return scene_products(scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty)
+    return scene_products(
+        scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty, parts
+    )

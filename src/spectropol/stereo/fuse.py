@@ -77,6 +77,53 @@ def _shifted_maps(params: StereoParams, d: np.ndarray) -> tuple[np.ndarray, np.n
     return cmx, cmy
 
 
+def _separated_parts(
+    cubes: Mapping[str, Cube],
+    p: StereoParams,
+    crop: tuple[slice, slice],
+    maps: tuple[np.ndarray, np.ndarray],
+    outside: np.ndarray,
+) -> dict[str, Any]:
+    """``diffuse`` (channel, y, x) and ``specular`` (camera, y, x) of cubes that carry them
+    (``spectropol.preprocess.separation.add_separation``), warped like the intensities.
+
+    The left camera's parts are rectified, the right camera's resampled with the composed maps
+    ``maps`` (mx, my) of the intensities, both cropped to ``crop``; NaNs off ``outside`` (H, W)
+    are filled from their neighbours, as the intensities are.  Returns nothing unless both
+    cubes carry both parts.
+    """
+    cams = (p.left, p.right)
+    if not all(
+        isinstance(cubes[c], xr.Dataset) and {"diffuse", "specular"} <= set(cubes[c].data_vars)
+        for c in cams
+    ):
+        return {}
+    rows, cols = crop
+    h, w = rows.stop - rows.start, cols.stop - cols.start
+    diffuse = np.empty((len(CHANNELS), h, w), np.float32)
+    specular = np.empty((len(cams), h, w), np.float32)
+    for k, cam in enumerate(cams):
+        ds = cubes[cam]
+        parts = np.concatenate(
+            [
+                ds["diffuse"].transpose("y", "x", "colour").sel(colour=list(COLOURS)).values,
+                ds["specular"].transpose("y", "x").values[..., None],
+            ],
+            axis=-1,
+        ).astype(np.float32)
+        warped = rectify(parts, p, "left") if k == 0 else remap(parts, *maps)
+        sub = np.ascontiguousarray(warped[crop])
+        sub = _fill_channels(sub, ~np.isfinite(sub).all(-1) & ~outside[crop])
+        first = CHANNELS.index(channel_labels(cam)[0])
+        diffuse[first : first + len(COLOURS)] = np.moveaxis(sub[..., : len(COLOURS)], -1, 0)
+        specular[k] = sub[..., len(COLOURS)]
+    attrs = {k: dict(cubes[p.left][k].attrs) for k in ("diffuse", "specular")}
+    return {
+        "diffuse": (("channel", "y", "x"), diffuse, attrs["diffuse"]),
+        "specular": (("camera", "y", "x"), specular, attrs["specular"]),
+    }
+
+
 def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
     """(row0, row1, col0, col1) of a rectangle with only True pixels (greedy shrink)."""
     rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
@@ -135,7 +182,8 @@ def fuse(
     Returns variables ``intensity`` (channel, angle, y, x), ``disparity`` (y, x) px, ``fusion``
     (y, x) uint8 label (:data:`FUSION_FLAGS`), ``confidence`` (y, x) [0, 1] and ``valid`` (y, x)
     (both flat-fields good); attrs ``crop_origin`` [row, col] in rectified-left px, ``units``,
-    ``method``.
+    ``method``.  Cubes that carry ``diffuse``/``specular`` (``spectropol.preprocess.separation``)
+    add them, warped alike: ``diffuse`` (channel, y, x) and ``specular`` (camera, y, x).
     """
     p = load_params(params)
     missing = [c for c in (p.left, p.right) if c not in cubes]
@@ -199,6 +247,7 @@ def fuse(
         sub = _fill_channels(sub, holes).reshape(r1 - r0, c1 - c0, len(COLOURS), -1)
         first = CHANNELS.index(channel_labels(cam)[0])
         out[first : first + len(COLOURS)] = np.moveaxis(sub, (2, 3), (0, 1))
+    separated = _separated_parts(cubes, p, crop, (mx, my), outside)
     d_crop, v_crop = d[crop], valid[crop]
     units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")
     return xr.Dataset(
@@ -224,10 +273,12 @@ def fuse(
                 {"units": "1", "long_name": "disparity confidence"},
             ),
             "valid": (("y", "x"), v_crop, {"long_name": "both flat-fields good"}),
+            **separated,
         },
         coords={
             "channel": np.array(CHANNELS, dtype=object),
             "angle": np.array(ANGLES_DEG, dtype=np.int64),
+            **({"camera": np.array([p.left, p.right], dtype=object)} if separated else {}),
         },
         attrs={
             "crop_origin": [int(r0), int(c0)],

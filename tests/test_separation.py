@@ -1,0 +1,166 @@
+"""Diffuse/specular separation (spectropol.preprocess.separation) on pixel sets with known parts."""
+
+import numpy as np
+import pytest
+
+from spectropol.core.fresnel import diffuse_dolp, fresnel
+from spectropol.preprocess.separation import separate, unpolarized_baseline
+
+ANGLES = np.radians([0, 45, 90, 135])
+WHITE = np.array([0.7, 1.3, 0.6], np.float32)  # a camera's response to a white
+
+
+def _cube(s0, s1, s2, eta=1.0):
+    """(..., 3, 4) polarizer intensities 0.5 (S0 + S1 cos 2t + S2 sin 2t) of Stokes (..., 3)."""
+    c, s = np.cos(2 * ANGLES), np.sin(2 * ANGLES)
+    return (0.5 * (s0[..., None] + eta * (s1[..., None] * c + s2[..., None] * s))).astype(
+        np.float32
+    )
+
+
+def _scene(h=48, w=64, seed=0):
+    """Two body colours in vertical stripes, viewing angle rising to the right (deg 20..70)."""
+    rng = np.random.default_rng(seed)
+    body = np.where(
+        (np.arange(w) // 16 % 2 == 0)[None, :, None], [0.55, 0.30, 0.12], [0.10, 0.25, 0.50]
+    )
+    body = np.broadcast_to(body, (h, w, 3)) * WHITE * (0.8 + 0.2 * rng.random((h, 1, 1)))
+    theta = np.radians(np.linspace(20, 70, w))[None, :].repeat(h, 0)
+    phi = np.radians(30.0)  # plane of emission / incidence, the same everywhere
+    return body.astype(np.float64), theta, phi
+
+
+def test_pure_diffuse_patch_is_left_unchanged():
+    body, theta, phi = _scene()
+    rho_d = diffuse_dolp(np.cos(theta), 1.5)[..., None]
+    s1, s2 = body * rho_d * np.cos(2 * phi), body * rho_d * np.sin(2 * phi)
+    cube = _cube(body, s1, s2)
+    out = separate(cube, WHITE)
+    np.testing.assert_allclose(out.diffuse, body, rtol=1e-5, atol=1e-6)
+    assert np.all(out.specular == 0)
+    # the baseline U removes the diffuse polarization (up to ~10 % here): the separation keeps it
+    u = unpolarized_baseline(cube)
+    assert np.max(np.abs(u - body) / body) > 0.05
+
+
+def test_dichromatic_pixels_with_known_specular_share_are_recovered():
+    body, theta, phi = _scene(seed=1)
+    h, w = theta.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    # a smooth highlight: specular (illuminant units) up to 60 % of the diffuse mean
+    spec = (
+        0.6 * body.mean(-1) / WHITE.mean() * np.exp(-((yy - h / 2) ** 2 + (xx % 16 - 8) ** 2) / 40)
+    )
+    rho_d = diffuse_dolp(np.cos(theta), 1.5)
+    rs, rp = fresnel(np.cos(theta), 1.5)
+    rho_s = (rs - rp) / (rs + rp) * 0.6  # the model's depolarization of rough surfaces
+    s0 = body + spec[..., None] * WHITE
+    # diffuse parallel, specular perpendicular to the plane: opposite signs of (S1, S2)
+    pol = body * rho_d[..., None] - (spec * rho_s)[..., None] * WHITE
+    cube = _cube(s0, pol * np.cos(2 * phi), pol * np.sin(2 * phi))
+    out = separate(cube, WHITE)
+    share_true = spec * WHITE.sum() / s0.sum(-1)
+    lit = share_true > 0.10
+    assert lit.sum() > 300
+    err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err[lit] <= 0.10) >= 0.9  # diffuse within 10 % on >= 90 % of highlight pixels
+    # where the highlight is clearly polarized (viewing angle >= 35 deg) its size is recovered;
+    # nearer normal incidence the floors (noise, rho_min) make it an underestimate by design
+    steep = lit & (theta >= np.radians(35))
+    ratio = out.specular[steep] / spec[steep]
+    assert 0.85 <= np.median(ratio) <= 1.02
+    assert np.all(out.specular[lit] <= 1.05 * spec[lit])  # never more than the truth
+    # the baseline leaves most of this highlight in
+    u_err = np.abs(unpolarized_baseline(cube) - body).sum(-1) / body.sum(-1)
+    assert np.median(u_err[lit]) > 3 * np.median(err[lit])
+
+
+def test_nan_pixels_stay_nan_and_bad_illuminant_is_refused():
+    body, theta, phi = _scene(h=16, w=32)
+    cube = _cube(body, 0 * body, 0 * body)
+    cube[3, 4] = np.nan
+    out = separate(cube, WHITE)
+    assert np.isnan(out.diffuse[3, 4]).all() and np.isnan(out.specular[3, 4])
+    assert np.isfinite(out.diffuse[5, 5]).all()
+    with pytest.raises(ValueError, match="positive"):
+        separate(cube, np.array([1.0, 0.0, 1.0]))
+
+
+def _published_db(root, bg_cube, y_cube, norm):
+    """A one-scene database in the published layout: Data/{bg,y}_toy.tif (float32 per-angle RGB
+    pages = norm x intensity) and synthetic Misc files."""
+    import colour
+    import scipy.io
+    import tifffile
+
+    (root / "Data").mkdir(parents=True)
+    for cam, cube, k in (("bg", bg_cube, 0), ("y", y_cube, 3)):
+        pages = np.moveaxis(cube, -1, 0) * norm[k : k + 3]  # (4, H, W, 3)
+        tifffile.imwrite(
+            root / "Data" / f"{cam}_toy.tif", pages.astype(np.float32), photometric="rgb"
+        )
+    misc = root / "Misc"
+    misc.mkdir()
+    rng = np.random.default_rng(5)
+    m_s = rng.normal(0.1, 0.05, (36, 6))
+    scipy.io.savemat(misc / "M_s.mat", {"M_s": m_s})
+    scipy.io.savemat(misc / "norm_factors.mat", {"norm_factors": norm.reshape(1, 6)})
+    wl = np.arange(360, 831, 5)
+    cmf = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"][wl]
+    np.savetxt(misc / "ciexyz31.csv", np.column_stack([wl, cmf]), delimiter=",", fmt="%.12g")
+    return m_s
+
+
+def test_published_mode_writes_the_separation_products(tmp_path):
+    import cv2
+    import xarray as xr
+
+    from spectropol import products
+    from spectropol.io import published as pub
+
+    white = np.ones(3, np.float32)  # the norm factors white-balance the published pages
+    cubes, truth = [], []
+    for seed in (2, 3):
+        body, theta, phi = _scene(h=40, w=48, seed=seed)
+        body = body / WHITE  # white-balanced body colours
+        h, w = theta.shape
+        yy, xx = np.mgrid[0:h, 0:w]
+        spec = 0.5 * body.mean(-1) * np.exp(-((yy - 20) ** 2 + (xx % 16 - 8) ** 2) / 30)
+        spec[:, :16] = 0  # the first stripe is matte
+        rho_d = diffuse_dolp(np.cos(theta), 1.5)
+        rs, rp = fresnel(np.cos(theta), 1.5)
+        rho_s = (rs - rp) / (rs + rp) * 0.6
+        s0 = body + spec[..., None] * white
+        pol = body * rho_d[..., None] - (spec * rho_s)[..., None] * white
+        cubes.append(_cube(s0, pol * np.cos(2 * phi), pol * np.sin(2 * phi)))
+        truth.append((body, spec))
+    norm = np.array([0.3, 0.5, 0.4, 0.45, 0.35, 0.25])
+    db = tmp_path / "db"
+    m_s = _published_db(db, cubes[0], cubes[1], norm)
+    misc = {k: str(v) for k, v in pub.misc_paths(db).items()}
+    inputs = {cam: str(pub.data_path(db, cam, "toy")) for cam in ("bg", "y")} | misc
+    outputs = products.product_paths("toy", tmp_path / "products")
+    products.build_scene_products(inputs, outputs, {"tile_rows": 16}, "published", "toy")
+
+    st = xr.open_zarr(outputs["stokes"])
+    diffuse = st["diffuse"].transpose("y", "x", "channel").values
+    body = np.concatenate([truth[0][0], truth[1][0]], axis=-1)
+    spec = np.stack([truth[0][1], truth[1][1]], axis=-1)
+    s0 = st["S0"].transpose("y", "x", "channel").values
+    matte = (spec == 0).all(-1)
+    np.testing.assert_allclose(diffuse[matte], s0[matte], rtol=1e-5)  # matte left unchanged
+    lit = (spec.sum(-1) / body.mean(-1) / 2) > 0.2
+    err_d = np.abs(diffuse[lit] - body[lit]).sum(-1) / body[lit].sum(-1)
+    err_i = np.abs(s0[lit] - body[lit]).sum(-1) / body[lit].sum(-1)
+    assert np.median(err_d) < 0.3 * np.median(err_i)
+    assert st["specular"].dims == ("camera", "y", "x")
+    assert list(st["camera"].values) == ["bg", "y"]
+    refl = xr.open_zarr(outputs["reflectance"])["reflectance"]
+    assert list(refl["source"].values) == ["I", "U", "D"]
+    r_d = refl.sel(source="D").transpose("y", "x", "wavelength").values
+    np.testing.assert_allclose(r_d, diffuse @ m_s.T, rtol=1e-4, atol=1e-6)
+    for key in ("srgb_diffuse", "specular"):
+        img = cv2.imread(outputs[key])
+        assert img.shape == (40, 48, 3)
+    spec_img = cv2.imread(outputs["specular"])[..., 0]
+    assert spec_img[lit].mean() > spec_img[matte].mean() + 20  # highlights are bright there
