@@ -86,13 +86,19 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
     assert st["AoLP"].attrs["units"] == "deg" and st["DoLP"].attrs["units"] == "1"
 
     refl = read_zarr(out["reflectance"])["reflectance"]
-    assert list(refl["source"].values) == ["I", "U"]
+    assert list(refl["source"].values) == ["I", "U", "D"]  # D: r_d = M D (products.separation)
     np.testing.assert_array_equal(refl["wavelength"].values, WAVELENGTHS_NM)
     assert refl["wavelength"].attrs["units"] == "nm"
     r = np.einsum("lc,cyx->lyx", m, s0)
     rp = np.einsum("lc,cyx->lyx", m, s0 - pol)
     np.testing.assert_allclose(refl.sel(source="I").values[:, valid], r[:, valid], rtol=1e-5)
     np.testing.assert_allclose(refl.sel(source="U").values[:, valid], rp[:, valid], rtol=1e-5)
+    diffuse = st["diffuse"].values  # separated here from the cube's halves (no diffuse in it)
+    assert (diffuse[:, valid] <= s0[:, valid] * (1 + 1e-6) + 1e-7).all()  # no negative specular
+    r_d = np.einsum("lc,cyx->lyx", m, diffuse)
+    np.testing.assert_allclose(
+        refl.sel(source="D").values[:, valid], r_d[:, valid], rtol=1e-4, atol=1e-6
+    )
 
     # standard recipe, independently: colour-science weights under D65, XYZ_to_sRGB (Bradford)
     cmfs = colour.MSDS_CMFS[OBSERVER].copy().align(colour.SpectralShape(380, 730, 10))

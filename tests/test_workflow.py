@@ -20,6 +20,8 @@ import tifffile
 import yaml
 
 from spectropol.io import read_zarr
+from spectropol.io.paths import PRODUCT_FILES
+from spectropol.products.settings import load_matrix
 
 from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tree_digest
 
@@ -57,14 +59,16 @@ def test_build_has_every_product_and_nothing_left_to_do(built):
     scenes = sorted(p.name for p in (built / "results" / "products").iterdir())
     assert len(scenes) == 4
     for scene in scenes:
-        for name in ("srgb.png", "srgb_unpolarized.png", "dolp.png", "aolp.png", "preview.png"):
+        for name in PRODUCT_FILES.values():  # every product file, srgb_diffuse/specular too
             assert (built / "results" / "products" / scene / name).stat().st_size > 0
         stokes = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
-        assert {"S0", "S1", "S2", "DoLP", "AoLP", "U"} <= set(stokes.data_vars)
+        assert {"S0", "S1", "S2", "DoLP", "AoLP", "U", "diffuse", "specular"} <= set(
+            stokes.data_vars
+        )
         for name in ("viewer.html", "points.ply"):  # also in the release
             assert (release / "products" / scene / name).stat().st_size > 0
         assert "Z" in read_zarr(release / "products" / scene / "depth.zarr")
-        for label in ("r", "r_prime"):
+        for label in ("r", "r_prime", "r_d"):
             assert (release / "envi" / f"{scene}_{label}.img").stat().st_size > 0
 
 
@@ -153,7 +157,14 @@ def test_adding_a_synthetic_scene_simulates_and_builds_only_it(built, tmp_path):
 
 
 def test_published_round_trip(built, tmp_path):
-    """Export in the published layout, run source=published on it: same Stokes/reflectance."""
+    """Export in the published layout, run source=published on it: same Stokes/reflectance.
+
+    The published layout holds the fused intensities only, so r and r' (sources I, U: computed
+    from them) must come back unchanged.  r_d (source D) cannot: the chain separates each
+    camera's cube before fusion (its own grid, its white master's illuminant), published mode
+    the exported fused cube (white-balanced illuminant).  Both runs must still carry a physical
+    separation: diffuse within [0, S0] and r_d = M D on every defined pixel.
+    """
     export = built / "results" / "release" / "published_layout"
     workdir = tmp_path / "pub"
     snakemake(
@@ -167,6 +178,7 @@ def test_published_round_trip(built, tmp_path):
         "--cores",
         "2",
     )
+    m = load_matrix(built / "results" / "calibration" / "spectral" / "M.csv")  # = Misc/M_s.mat
     for scene in sorted(p.name for p in (built / "results" / "products").iterdir()):
         direct = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
         again = read_zarr(workdir / "results" / "products" / scene / "stokes.zarr")
@@ -181,9 +193,20 @@ def test_published_round_trip(built, tmp_path):
             )
         r_direct = read_zarr(built / "results" / "products" / scene / "reflectance.zarr")
         r_again = read_zarr(workdir / "results" / "products" / scene / "reflectance.zarr")
-        a, b = r_direct["reflectance"].values, r_again["reflectance"].values
+        for refl in (r_direct, r_again):
+            assert [str(v) for v in refl["source"].values] == ["I", "U", "D"]
+        a = r_direct["reflectance"].sel(source=["I", "U"]).values
+        b = r_again["reflectance"].sel(source=["I", "U"]).values
         both = np.isfinite(a)
-        np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=1e-5, err_msg=scene)
+        px = valid.all(axis=0)
+        for st, refl in ((direct, r_direct), (again, r_again)):
+            s0, dif = st["S0"].values[:, px], st["diffuse"].values[:, px]
+            assert np.isfinite(dif).all(), scene
+            tol = 1e-6 + 1e-5 * np.abs(s0)  # specular >= 0, at most the smallest colour's light
+            assert ((dif <= s0 + tol) & (dif >= np.minimum(s0, 0) - tol)).all(), scene
+            r_d = refl["reflectance"].sel(source="D").values[:, px]
+            np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=1e-5, err_msg=scene)
 
 
 def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
