@@ -211,3 +211,49 @@ def test_fused_cube_carries_the_fusion_contract(scene):
     v = ds["valid"].values
     assert not v[100 - r0 : 104 - r0, 200 - c0 : 204 - c0].any()
     assert v.mean() > 0.99
+
+
+def with_parts(cube: xr.Dataset, specular: float) -> xr.Dataset:
+    """``cube`` carrying separated parts: diffuse = S0 per colour, a constant specular."""
+    s0 = 0.5 * cube["intensity"].sum("angle").transpose("y", "x", "colour")
+    spec = np.full(cube["valid"].shape, specular, np.float32)
+    return cube.assign(diffuse=s0.astype(np.float32), specular=(("y", "x"), spec))
+
+
+@pytest.mark.parametrize("left", ["bg", "y"])
+def test_separated_parts_are_warped_like_the_intensities(scene, left):
+    """diffuse (channel, y, x) and specular (camera, y, x) take the intensities' warp: fused
+    diffuse = fused S0 in every channel, specular rows = each camera's constant."""
+    right = "y" if left == "bg" else "bg"
+    view_l, view_r = scene[:, : SHAPE[1]], scene[:, D_TRUE : D_TRUE + SHAPE[1]]
+    gains = {left: np.linspace(0.5, 1.6, 12).reshape(3, 4), right: np.full((3, 4), 0.7)}
+    spec = {left: 0.25, right: 0.125}
+    cubes = {
+        left: with_parts(cube_of(view_l, gains[left]), spec[left]),
+        right: with_parts(cube_of(view_r, gains[right]), spec[right]),
+    }
+    ds = fuse(
+        cubes,
+        identity_params(left=left, right=right),
+        disparity_map=np.full(SHAPE, D_TRUE, np.float32),
+    )
+    inside = ds["fusion"].values != FUSION_FLAGS.index("outside")
+    s0 = 0.5 * ds["intensity"].sum("angle").transpose("channel", "y", "x").values
+    diffuse = ds["diffuse"].transpose("channel", "y", "x").values
+    assert list(ds["diffuse"]["channel"].values) == list(CHANNELS)
+    np.testing.assert_allclose(diffuse[:, inside], s0[:, inside], rtol=1e-5, atol=1e-6)
+    assert list(ds["camera"].values) == [left, right]
+    for k, cam in enumerate((left, right)):
+        np.testing.assert_allclose(ds["specular"].values[k][inside], spec[cam], rtol=1e-5)
+
+
+def test_cubes_without_parts_fuse_without_them(scene):
+    ds = fuse(
+        {
+            "bg": cube_of(scene[:, : SHAPE[1]], np.ones((3, 4))),
+            "y": cube_of(scene[:, : SHAPE[1]], np.ones((3, 4))),
+        },
+        identity_params(),
+        disparity_map=np.zeros(SHAPE, np.float32),
+    )
+    assert not {"diffuse", "specular", "camera"} & set(ds.variables)
