@@ -257,3 +257,23 @@ def test_cubes_without_parts_fuse_without_them(scene):
         disparity_map=np.zeros(SHAPE, np.float32),
     )
     assert not {"diffuse", "specular", "camera"} & set(ds.variables)
+
+
+def test_remap_weights_do_not_depend_on_the_channel_count():
+    """A 12-channel image is warped exactly like each of its channels (exact bilinear)."""
+    from spectropol.stereo.rectify import remap
+
+    rng = np.random.default_rng(4)
+    img = rng.random((40, 48, 12), dtype=np.float32)
+    mx, my = np.meshgrid(np.arange(48, dtype=np.float32) + 0.37, np.arange(40, dtype=np.float32))
+    my = my + np.float32(0.21)
+    many = remap(img, mx, my)
+    for c in (0, 5, 11):
+        np.testing.assert_array_equal(
+            many[..., c], remap(np.ascontiguousarray(img[..., c]), mx, my)
+        )
+    x0, fx = 10, np.float32(0.37)  # known answer inside the image: bilinear of the corners
+    want = (1 - fx) * (0.79 * img[5, x0] + 0.21 * img[6, x0]) + fx * (
+        0.79 * img[5, x0 + 1] + 0.21 * img[6, x0 + 1]
+    )
+    np.testing.assert_allclose(many[5, x0], want, atol=1e-6)

@@ -163,7 +163,7 @@ def test_published_round_trip(built, tmp_path):
     from them) must come back unchanged.  r_d (source D) cannot: the chain separates each
     camera's cube before fusion (its own grid, its white master's illuminant), published mode
     the exported fused cube (white-balanced illuminant).  Both runs must still carry a physical
-    separation: diffuse within [0, S0] and r_d = M D on every defined pixel.
+    separation: diffuse <= S0 (no negative specular) and r_d = M D on every defined pixel.
     """
     export = built / "results" / "release" / "published_layout"
     workdir = tmp_path / "pub"
@@ -203,8 +203,8 @@ def test_published_round_trip(built, tmp_path):
         for st, refl in ((direct, r_direct), (again, r_again)):
             s0, dif = st["S0"].values[:, px], st["diffuse"].values[:, px]
             assert np.isfinite(dif).all(), scene
-            tol = 1e-6 + 1e-5 * np.abs(s0)  # specular >= 0, at most the smallest colour's light
-            assert ((dif <= s0 + tol) & (dif >= np.minimum(s0, 0) - tol)).all(), scene
+            tol = 1e-6 + 1e-5 * np.abs(s0)  # specular >= 0 (survives the fusion's linear warp)
+            assert (dif <= s0 + tol).all(), scene
             r_d = refl["reflectance"].sel(source="D").values[:, px]
             np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=1e-5, err_msg=scene)
 

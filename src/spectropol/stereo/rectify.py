@@ -43,14 +43,29 @@ def rectify_maps(params: StereoParams, side: str) -> tuple[np.ndarray, np.ndarra
     return _MAPS[key]
 
 
+REMAP_CHANNELS = 4
+"""Most channels per ``cv2.remap`` call (see ``remap``)."""
+
+
 def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
     """Bilinear ``cv2.remap`` of (H, W[, C]) float32; NaN where the map leaves the source.
 
     Border pixels are replicated for the interpolation (no NaN bleeding from outside), then
-    targets whose source lies more than half a pixel outside are set to NaN.
+    targets whose source lies more than half a pixel outside are set to NaN.  Images of more
+    than ``REMAP_CHANNELS`` channels are remapped in groups of at most that many: OpenCV
+    (5.1) interpolates up to 4 channels with exact float weights but more with 1/32-px
+    fixed-point weights, so one image would otherwise be warped differently by its channel
+    count (e.g. a 12-channel cube and its 4-channel separated parts).
     """
-    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     h, w = img.shape[:2]
+    if img.ndim == 3 and img.shape[2] > REMAP_CHANNELS:
+        out = np.empty((*mx.shape, img.shape[2]), np.float32)
+        for c0 in range(0, img.shape[2], REMAP_CHANNELS):
+            group = np.ascontiguousarray(img[..., c0 : c0 + REMAP_CHANNELS])
+            part = cv2.remap(group, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            out[..., c0 : c0 + group.shape[2]] = part.reshape(*mx.shape, group.shape[2])
+    else:
+        out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     outside = (mx < -0.5) | (mx > w - 0.5) | (my < -0.5) | (my > h - 0.5)
     out[outside] = np.nan
     return out
@@ -59,7 +74,7 @@ def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
 def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
     """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
 
-    Trailing dims are flattened into channels (one ``cv2.remap`` call) and restored.
+    Trailing dims are flattened into channels (``remap``) and restored.
     """
     h, w = params.shape
     if image.shape[:2] != (h, w):
