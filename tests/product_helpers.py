@@ -49,8 +49,10 @@ def add_optional_variables(folder: Path, seed: int = 5, per_band: bool = True) -
     fusion = rng.integers(0, 4, (h, w)).astype(np.uint8)
     confidence = rng.random((h, w)).astype(np.float32)
     r = refl["reflectance"]
-    d = (0.5 * r.sel(source="I")).expand_dims(source=["D"])
-    r3 = xr.concat([r, d], dim="source")
+    if "D" in r["source"].values:  # products carry D (products.separation) already
+        r3 = r
+    else:
+        r3 = xr.concat([r, (0.5 * r.sel(source="I")).expand_dims(source=["D"])], dim="source")
     std = (0.02 + 0.01 * rng.random(r3.shape if per_band else (h, w))).astype(np.float32)
     attrs = dict(refl.attrs)
     labels = {

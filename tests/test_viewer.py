@@ -70,8 +70,8 @@ def test_viewer_click_shows_the_pixel(tmp_path, browser):
     shot = Path(SCREENSHOTS or tmp_path) / "viewer_plain.png"
     page = _open(folder / "viewer.html", "?click=21,31&click2=30,12&layer=dolp", shot)
     sel = page["selection"]
-    check_pixel(sel["A"], folder, 21, 31, ["I", "U"])
-    check_pixel(sel["B"], folder, 30, 12, ["I", "U"])
+    check_pixel(sel["A"], folder, 21, 31, ["I", "U", "D"])
+    check_pixel(sel["B"], folder, 30, 12, ["I", "U", "D"])
     assert sel["A"]["bands"] == {}  # no uncertainty variable: no band
     # products always carry the fused cube's label (here the fallback of a cube without one)
     fusion = read_zarr(folder / "reflectance.zarr")["fusion"].values
@@ -116,12 +116,13 @@ def test_one_uncertainty_per_pixel_is_a_flat_band(tmp_path, browser):
 def test_sampled_grid_picks_the_nearest_sample(tmp_path, browser):
     """A budget below the full data gives a coarser grid: the pixel shown is its sample."""
     folder = make_products(tmp_path, "coarse", shape=(60, 80))
-    info = build_viewer(folder, folder / "viewer.html", max_data_bytes=60 * 80 * 200 // 9)
+    budget = 60 * 80 * 280 // 9  # about 1/9 of the page data (r, r', r_d, Stokes, labels)
+    info = build_viewer(folder, folder / "viewer.html", max_data_bytes=budget)
     step = info["step"]
     assert step == 3
     page = _open(folder / "viewer.html", "?click=30,41", tmp_path / "coarse.png")
     # samples at step // 2 + k * step = 1, 4, ..., 31, ...; 41 -> 40
-    check_pixel(page["selection"]["A"], folder, 31, 40, ["I", "U"])
+    check_pixel(page["selection"]["A"], folder, 31, 40, ["I", "U", "D"])
 
 
 def test_data_step_bounds_full_size_pages():
