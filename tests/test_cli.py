@@ -277,7 +277,7 @@ def test_info_lists_scenes_and_coverage(tmp_path, capsys):
 def test_export_writes_envi_that_spy_reads(tmp_path, capsys):
     folder = make_products(tmp_path, "tiny", shape=(20, 24))
     code, out = _run(["export", tmp_path / "products", "-o", tmp_path / "envi"], capsys)
-    assert code == 0 and out.count("wrote ") == 2, out
+    assert code == 0 and out.count("wrote ") == 3, out
     img = spectral.open_image(str(tmp_path / "envi" / "tiny_r_prime.hdr"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

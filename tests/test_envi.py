@@ -30,9 +30,10 @@ def _spy(hdr):
 
 def test_spy_reads_values_and_wavelengths(scene, tmp_path):
     hdrs = export_reflectance(scene / "reflectance.zarr", tmp_path, "tiny", tile_rows=8)
-    assert [h.name for h in hdrs] == ["tiny_r.hdr", "tiny_r_prime.hdr"]
+    # products carry the three sources (r, r' and the separation's r_d): one file pair each
+    assert [h.name for h in hdrs] == ["tiny_r.hdr", "tiny_r_prime.hdr", "tiny_r_d.hdr"]
     store = read_zarr(scene / "reflectance.zarr")
-    for hdr, src in zip(hdrs, ("I", "U"), strict=True):
+    for hdr, src in zip(hdrs, ("I", "U", "D"), strict=True):
         img, cube = _spy(hdr)
         assert img.shape == (37, 29, 36)
         assert img.bands.centers == [float(w) for w in WAVELENGTHS_NM]
