@@ -256,4 +256,4 @@ def test_each_scene_viewer_shows_a_clicked_pixel(built):
         row, col = int(rows[i]), int(cols[j])
         run = run_page(page.as_uri() + f"?click={row},{col}")
         assert run.console == [], (folder.name, run.console)
-        check_pixel(selection(run.stdout)["A"], folder, row, col, ["I", "U"])
+        check_pixel(selection(run.stdout)["A"], folder, row, col, ["I", "U", "D"])  # r, r', r_d
