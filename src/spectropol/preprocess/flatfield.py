@@ -19,7 +19,6 @@ above ``white_saturation`` (fraction of full scale).
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from collections.abc import Mapping
 from pathlib import Path
@@ -31,6 +30,7 @@ import xarray as xr
 from ..core.errors import InputError
 from ..core.layouts import Layout, check_layout
 from ..io import read_raw_frame
+from ..io.provenance import file_sha256
 from .demosaic import demosaic, layout_of
 
 log = logging.getLogger(__name__)
@@ -225,15 +225,6 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
     )
 
 
-def sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def preprocess_frame(
     path: str | Path,
     master: xr.Dataset,
@@ -248,5 +239,5 @@ def preprocess_frame(
     raw = read_raw_frame(path, int(master.attrs["bit_depth"]), master["valid"].shape)
     out = correct(demosaic_frame(raw, master, method, layout), master)
     out.attrs["source"] = str(path)
-    out.attrs["source_sha256"] = sha256(path)
+    out.attrs["source_sha256"] = file_sha256(path)
     return out

@@ -24,8 +24,8 @@ from .. import __version__
 from ..core.constants import CAMERAS, CHANNELS, COLOURS
 from ..io.atomic import atomic_path, write_csv, write_text
 from ..io.provenance import config_hash, git_revision
+from ..io.provenance import file_sha256 as sha256_file
 from ..io.zarrio import read_zarr
-from ..preprocess.flatfield import sha256 as sha256_file
 
 CITATION = (
     "Snapshot spectropolarimetric imaging with two colour-polarization filter array cameras "
