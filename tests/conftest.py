@@ -9,6 +9,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("SPECTROPOL_SHARED", REPO.parent / "shared"))
+# the published database folder (its Misc/ holds the real published files)
+PUBLISHED = SHARED / "published-database"
 
 
 @pytest.fixture(scope="session")
@@ -29,7 +31,7 @@ def sample_session() -> Path:
 @pytest.fixture(scope="session")
 def published_misc() -> Path:
     """The real published Misc folder in ../shared (skips when absent)."""
-    path = SHARED / "published-database" / "Misc"
+    path = PUBLISHED / "Misc"
     if not path.is_dir():
         pytest.skip(f"{path} is absent")
     return path

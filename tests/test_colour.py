@@ -1,8 +1,5 @@
 """Colour recipes against colour-science and hand-computed values."""
 
-import os
-from pathlib import Path
-
 import colour
 import numpy as np
 import pytest
@@ -10,11 +7,9 @@ import pytest
 from spectropol import colour as sc
 from spectropol.core.constants import WAVELENGTHS_NM
 
-SHARED = Path(
-    os.environ.get("SPECTROPOL_SHARED")
-    or Path(__file__).resolve().parents[2] / "shared" / "published-database"
-)
-CMF_CSV = SHARED / "Misc" / "ciexyz31.csv"
+from .conftest import PUBLISHED
+
+CMF_CSV = PUBLISHED / "Misc" / "ciexyz31.csv"
 needs_shared = pytest.mark.skipif(not CMF_CSV.is_file(), reason=f"{CMF_CSV} is absent")
 
 

@@ -1,7 +1,6 @@
 """Published database: discovery, readers, and conformance of published mode with the REAL Misc
 files against an independent float64 translation of the published recipe."""
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -14,12 +13,10 @@ from spectropol import products
 from spectropol.core.errors import InputError
 from spectropol.io import published as pub
 
-SHARED = Path(
-    os.environ.get("SPECTROPOL_SHARED")
-    or Path(__file__).resolve().parents[2] / "shared" / "published-database"
-)
+from .conftest import PUBLISHED
+
 needs_shared = pytest.mark.skipif(
-    not (SHARED / "Misc" / "M_s.mat").is_file(), reason=f"{SHARED}/Misc is absent"
+    not (PUBLISHED / "Misc" / "M_s.mat").is_file(), reason=f"{PUBLISHED}/Misc is absent"
 )
 
 
@@ -136,7 +133,7 @@ def test_read_misc_rejects_wrong_variable(tmp_path):
 
 @needs_shared
 def test_read_real_misc():
-    misc = pub.read_misc(*pub.misc_paths(SHARED).values())
+    misc = pub.read_misc(*pub.misc_paths(PUBLISHED).values())
     assert misc.M_s.shape == (36, 6) and misc.norm_factors.shape == (6,)
     assert misc.cmf_table.shape == (95, 4) and misc.cmf_table[0, 0] == 360
 
@@ -203,7 +200,7 @@ def test_published_mode_conforms_to_float64_recipe(tmp_path, dtype):
     tifffile.imwrite(data / "bg_toy_1.tif", bg, photometric="rgb")
     tifffile.imwrite(data / "y_toy_1.tif", y, photometric="rgb")
     assert pub.discover_scenes(tmp_path / "db") == ["toy_1"]
-    misc_files = pub.misc_paths(SHARED)
+    misc_files = pub.misc_paths(PUBLISHED)
     inputs = {"bg": data / "bg_toy_1.tif", "y": data / "y_toy_1.tif", **misc_files}
     outputs = products.product_paths("toy_1", tmp_path / "products")
     cfg = {"tile_rows": 16}  # 37 rows -> three tiles; auto = published recipe + i0_i90
@@ -237,10 +234,10 @@ def test_published_mode_intensity_variant_is_selectable(tmp_path):
     pages = {cam: _pages(rng, np.uint16, 20, 24) for cam in ("bg", "y")}
     for cam, p in pages.items():
         tifffile.imwrite(data / f"{cam}_s.tif", p, photometric="rgb")
-    inputs = {"bg": data / "bg_s.tif", "y": data / "y_s.tif", **pub.misc_paths(SHARED)}
+    inputs = {"bg": data / "bg_s.tif", "y": data / "y_s.tif", **pub.misc_paths(PUBLISHED)}
     out = products.product_paths("s", tmp_path / "half")
     products.build_scene_products(inputs, out, {"intensity": "half_sum"}, "published", "s")
     s0 = xr.open_zarr(out["stokes"])["S0"].sel(channel="R_bg").values
     unit = pages["bg"][..., 0] / 65535.0
-    norm = pub.read_misc(*pub.misc_paths(SHARED).values()).norm_factors[0]
+    norm = pub.read_misc(*pub.misc_paths(PUBLISHED).values()).norm_factors[0]
     np.testing.assert_allclose(s0, unit.sum(axis=0) / 2 / norm, rtol=2e-6)
