@@ -20,6 +20,21 @@ def repo() -> Path:
 
 
 @pytest.fixture(scope="session")
+def small_build(tmp_path_factory) -> Path:
+    """One complete small synthetic build (targets ``all`` and ``publish``) for the session.
+
+    Shared by the workflow tests and the SLURM test (its local reference). Developers may point
+    SPECTROPOL_TEST_BUILD at an existing build directory to reuse it.
+    """
+    from .workflow_helpers import SMALL, snakemake
+
+    reuse = os.environ.get("SPECTROPOL_TEST_BUILD")
+    workdir = Path(reuse) if reuse else tmp_path_factory.mktemp("build")
+    snakemake(workdir, f"--configfile={SMALL}", "--cores", "2", "--", "all", "publish")
+    return workdir
+
+
+@pytest.fixture(scope="session")
 def sample_session() -> Path:
     """The independent simulator's raw session in ../shared (skips when absent)."""
     path = SHARED / "sample-session"

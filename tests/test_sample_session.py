@@ -15,7 +15,7 @@ from spectropol.io import read_zarr
 
 from .workflow_helpers import snakemake
 
-pytestmark = pytest.mark.workflow
+pytestmark = [pytest.mark.workflow, pytest.mark.xdist_group("builds")]
 
 COMPLETE_SHARE = 0.995
 """Issue 12: products defined on >= 99.5 % of the non-``outside`` pixels of every scene."""

@@ -3,11 +3,14 @@
 A session fixture starts SLURM on localhost through `.ci/slurm_up.sh` (installing slurm-wlm
 and munge when missing) and stops what it started through `.ci/slurm_down.sh`. The workflow
 and package are copied to a temporary snapshot (both runs see the same code even while the
-checkout is edited), then the workflow runs twice, concurrently, into fresh working
-directories (`--directory`; the checkout's results/ is untouched): with `--profile
-profiles/slurm` (every job submitted with sbatch) and with `--profile profiles/local`.
-Products are compared by content: arrays of zarr stores, pixels of PNG/TIFF pages, parsed
-CSV/JSON, bytes of anything else; logs and benchmarks are excluded. Without SLURM the test
+checkout is edited), then the workflow runs with `--profile profiles/slurm` (every job
+submitted with sbatch) into a fresh working directory (`--directory`; the checkout's results/
+is untouched), on the first two scenes of the small session. Its products must equal those of
+the session's local small build (conftest `small_build`, four scenes; a synthetic piece depends
+only on the rig config and its name, so the first two scenes are the same scenes): every file
+the SLURM run made exists in the local build with the same content. Products are compared by
+content: arrays of zarr stores, pixels of PNG/TIFF pages, parsed CSV/JSON, bytes of anything
+else; logs and benchmarks are excluded. Without SLURM the test
 skips, unless CI_REQUIRE_SLURM=1, where it fails.
 """
 
@@ -20,7 +23,6 @@ import shutil
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -31,7 +33,7 @@ import tifffile
 import xarray as xr
 
 REPO = Path(__file__).resolve().parents[1]
-# What both runs build: the whole small database, with two scenes to fit the CI budget.
+# What the SLURM run builds: the whole small database, with two of its four scenes (CI budget).
 TARGETS: tuple[str, ...] = ("all",)
 EXTRA_CONFIG = Path("config", "slurm_test.yaml")  # written into the snapshot
 EXTRA_YAML = "synthetic:\n  size: small\n  n_scenes: 2\n"
@@ -87,11 +89,16 @@ def assert_same_product(a: Path, b: Path) -> None:
         assert a.read_bytes() == b.read_bytes(), str(a)
 
 
-def assert_same_products(root_a: Path, root_b: Path) -> int:
-    """Assert both trees hold the same products with the same content; return their count."""
+def assert_same_products(root_a: Path, root_b: Path, *, subset: bool = False) -> int:
+    """Assert both trees hold the same products with the same content; return their count.
+
+    With ``subset``, ``root_b`` may hold more products (a larger build of the same session):
+    every product of ``root_a`` must exist in ``root_b`` with the same content.
+    """
     files_a, files_b = product_files(root_a), product_files(root_b)
-    assert files_a == files_b, (
-        f"only in {root_a}: {files_a - files_b}; only in {root_b}: {files_b - files_a}"
+    missing, extra = files_a - files_b, files_b - files_a
+    assert not missing and (subset or not extra), (
+        f"only in {root_a}: {missing}; only in {root_b}: {extra}"
     )
     assert files_a, f"no products under {root_a}"
     for rel in sorted(files_a):
@@ -118,6 +125,14 @@ def test_comparison_detects_a_changed_pixel_and_array(tmp_path):
         assert_same_product(tmp_path / "a" / rel, tmp_path / "a" / rel)
         with pytest.raises(AssertionError):
             assert_same_product(tmp_path / "a" / rel, tmp_path / "b" / rel)
+    # a larger build may hold more products, never fewer
+    shutil.copytree(tmp_path / "a", tmp_path / "c")
+    (tmp_path / "c" / "more.csv").write_text("x\n1\n")
+    assert assert_same_products(tmp_path / "a", tmp_path / "c", subset=True) == 2
+    with pytest.raises(AssertionError, match="only in"):
+        assert_same_products(tmp_path / "a", tmp_path / "c")
+    with pytest.raises(AssertionError, match="only in"):
+        assert_same_products(tmp_path / "c", tmp_path / "a", subset=True)
 
 
 # --- the cluster ---------------------------------------------------------------------------
@@ -193,24 +208,20 @@ def _failure(log: str) -> str:
 
 @pytest.mark.slurm
 @pytest.mark.workflow
+@pytest.mark.xdist_group("builds")
 @pytest.mark.filterwarnings("ignore:Object at .snakemake_timestamp:UserWarning")
-def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
-    """Every job goes through sbatch, and the products equal those of a local run."""
+def test_slurm_run_equals_local_run(slurm_cluster, small_build, tmp_path):
+    """Every job goes through sbatch, and the products equal those of the local build."""
     code = _snapshot(tmp_path / "code")
     env = dict(os.environ, SLURM_CONF=slurm_cluster["SLURM_CONF"])
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env["PYTHONPATH"] = os.pathsep.join([str(code / "src"), env.get("PYTHONPATH", "")])
     # the test cluster's site settings, through the profile's variables (.ci/slurm_up.sh)
     env |= {"SPECTROPOL_SLURM_PARTITION": "debug", "SPECTROPOL_SLURM_ACCOUNT": ""}
-    local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
-    # concurrently: the SLURM run mostly waits on the executor's status polls
-    with ThreadPoolExecutor(2) as pool:
-        cluster_run = pool.submit(
-            _timed_run, _snakemake(code, slurm_dir, "slurm", "--slurm-keep-successful-logs"), env
-        )
-        local_run = pool.submit(_timed_run, _snakemake(code, local_dir, "local"), env)
-        (cluster, t_cluster), (local, t_local) = cluster_run.result(), local_run.result()
-    assert local.returncode == 0, (local.stdout + local.stderr)[-5000:]
+    slurm_dir = tmp_path / "slurm"
+    cluster, t_cluster = _timed_run(
+        _snakemake(code, slurm_dir, "slurm", "--slurm-keep-successful-logs"), env
+    )
     assert cluster.returncode == 0, _failure(cluster.stdout + cluster.stderr)
 
     # each non-local job ran as its own SLURM job, with a SLURM log of a successful snakemake
@@ -221,6 +232,5 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     for path in slurm_logs:
         assert "1 of 1 steps (100%) done" in path.read_text(), path
 
-    n = assert_same_products(slurm_dir / "results", local_dir / "results")
-    print(f"{n} products equal; {n_remote} SLURM jobs", file=sys.stderr)
-    print(f"run time: SLURM {t_cluster:.1f} s, local {t_local:.1f} s (concurrent)", file=sys.stderr)
+    n = assert_same_products(slurm_dir / "results", small_build / "results", subset=True)
+    print(f"{n} products equal; {n_remote} SLURM jobs; {t_cluster:.1f} s", file=sys.stderr)

@@ -1,7 +1,8 @@
 """End-to-end workflow on the small synthetic session: build, incremental rebuilds, publish
 round trip, and an interrupted build that resumes to identical outputs.
 
-One full small build is shared by the tests of this module (a session-scoped fixture).
+One full small build is shared by the tests of this module and the SLURM test (the
+session-scoped fixture ``small_build`` of conftest).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from spectropol.products.settings import load_matrix
 
 from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tree_digest
 
-pytestmark = pytest.mark.workflow
+pytestmark = [pytest.mark.workflow, pytest.mark.xdist_group("builds")]
 CONFIG = f"--configfile={SMALL}"
 SCENE_CHAIN = {
     "preprocess_capture",
@@ -40,15 +41,9 @@ SIMULATE_RULES = {"simulate_rig", "simulate_dark", "simulate_white", "simulate_c
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    """A complete small build (targets all and publish).
-
-    Developers may point SPECTROPOL_TEST_BUILD at an existing build directory to reuse it.
-    """
-    reuse = os.environ.get("SPECTROPOL_TEST_BUILD")
-    workdir = Path(reuse) if reuse else tmp_path_factory.mktemp("build")
-    snakemake(workdir, CONFIG, "--cores", "2", "--", "all", "publish")
-    return workdir
+def built(small_build) -> Path:
+    """The session's complete small build (targets all and publish; conftest ``small_build``)."""
+    return small_build
 
 
 def test_build_has_every_product_and_nothing_left_to_do(built):
