@@ -99,7 +99,8 @@ def session_noise(rig, masters, n: int = 4, crop: int = 256) -> NoiseModel:
                 raw = render_capture(rig, cap, camera, True, 100 + i).raw
                 raw = raw[r0 : r0 + crop, c0 : c0 + crop]
                 cube = correct(demosaic(raw, None, rig.layout, rig.bit_depth), master)
-                frames.append(_half_sum(np.moveaxis(cube["intensity"].values, (2, 3), (0, 1))))
+                planes = cube["intensity"].transpose("colour", "angle", "y", "x").values
+                frames.append(_half_sum(planes))
             stacks[kind] = np.stack(frames)[..., 8:-8, 8:-8]
         model = noise_model(stacks["dark"], stacks["white"])
         read.append(model.read)

@@ -56,7 +56,7 @@ def measure(rig, chart: str, seed: int, masters, window: int, noise: bool = True
     for camera in CAMERAS:
         raw = render_capture(rig, capture, camera, noise, seed).raw
         cube = correct(demosaic(raw, "eari", rig.layout, rig.bit_depth), masters[camera])
-        per_angle = np.moveaxis(cube["intensity"].values, (2, 3), (0, 1))  # (3, 4, H, W)
+        per_angle = cube["intensity"].transpose("colour", "angle", "y", "x").values  # (3, 4, H, W)
         uv = project(rig.camera(camera), centres_world)
         means, counts = measure_patches(per_angle, uv[:, ::-1], window,
                                         valid=cube["valid"].values)  # fmt: skip

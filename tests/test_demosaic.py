@@ -55,14 +55,16 @@ def test_constant_image_is_exact(method, layout):
     values = np.round(rng.uniform(0.05, 0.95, (3, 4)) * FULL) / FULL
     cube = np.broadcast_to(values, (64, 80, 3, 4)).astype(np.float32)
     out = demosaic(_quantise(cube, layout), method, layout)
-    np.testing.assert_array_equal(np.round(out.values * FULL), np.round(cube * FULL))
+    np.testing.assert_array_equal(
+        np.round(out.transpose("y", "x", "colour", "angle").values * FULL), np.round(cube * FULL)
+    )
 
 
 def test_labels_and_attrs():
     raw = _quantise(_textured_scene((64, 64)))
     out = demosaic(raw, bit_depth=12)
-    assert out.dims == ("y", "x", "colour", "angle")
-    assert out.dtype == np.float32 and out.shape == (64, 64, 3, 4)
+    assert out.dims == ("colour", "angle", "y", "x")
+    assert out.dtype == np.float32 and out.shape == (3, 4, 64, 64)
     assert list(out.colour.values) == list(COLOURS)
     assert list(out.angle.values) == list(ANGLES_DEG)
     assert out.attrs["method"] == "eari" and out.attrs["layout"] == "IMX250MYR"
@@ -72,7 +74,7 @@ def test_labels_and_attrs():
 def test_samples_kept_by_bilinear():
     """Bilinear reproduces every raw sample in its own channel."""
     raw = _quantise(_textured_scene((64, 64)))
-    out = demosaic(raw, "bilinear").values
+    out = demosaic(raw, "bilinear").transpose("y", "x", "colour", "angle").values
     masks = LAYOUTS["IMX250MYR"].masks(raw.shape)
     np.testing.assert_allclose(out[masks], (raw / FULL)[masks.any(axis=(2, 3))], atol=1e-6)
 
@@ -102,8 +104,8 @@ def test_eari_beats_bilinear_on_noisy_texture():
     rng = np.random.default_rng(1)
     electrons = rng.poisson(mosaic(truth) * 1000.0)  # shot noise, 1000 e- full well
     raw = np.clip(np.round(electrons / 1000.0 * FULL), 0, FULL).astype(np.uint16)
-    bil = _errors(demosaic(raw, "bilinear").values, truth)
-    ear = _errors(demosaic(raw, "eari").values, truth)
+    bil = _errors(demosaic(raw, "bilinear").transpose("y", "x", "colour", "angle").values, truth)
+    ear = _errors(demosaic(raw, "eari").transpose("y", "x", "colour", "angle").values, truth)
     assert ear["cpsnr"] > bil["cpsnr"] + 1.5, (bil, ear)
     assert ear["dolp_rmse"] < 0.85 * bil["dolp_rmse"], (bil, ear)
     assert ear["aolp_deg"] < bil["aolp_deg"] - 1.0, (bil, ear)

@@ -53,13 +53,14 @@ def test_flat_field_removes_vignetting(method):
     assert master.attrs["n_masked"] == 0 and bool(master["valid"].all())
     scene = demosaic_frame(_frames(0.4, 1, 2, noise=0.0)[0], master)
     out = correct(scene, master)
-    values = out["intensity"].values
+    values = out["intensity"].transpose("y", "x", "colour", "angle").values
     # expected: the same scene seen without vignetting and at the mean channel level
     expected = (master["white_mean"] - master["dark_mean"]).values * (0.4 / 0.9)
     rel = values / expected[None, None] - 1
     assert np.abs(rel).max() < 0.03  # vignetting of up to 45 % removed to < 3 % ...
     assert np.abs(rel[8:-8, 8:-8]).max() < 0.01  # ... and to < 1 % away from the border
-    raw_rel = (scene.values - DARK_DN / FULL) / scene.values.mean(axis=(0, 1)) - 1
+    scene = scene.transpose("y", "x", "colour", "angle").values
+    raw_rel = (scene - DARK_DN / FULL) / scene.mean(axis=(0, 1)) - 1
     assert np.abs(raw_rel).max() > 0.2  # ... and it was there before the correction
 
 
@@ -72,7 +73,11 @@ def test_hot_pixels_removed_before_interpolation(method):
         stack[:, 40, 70] += 300
     master = master_white(whites, master_dark(darks, method), 0.98)
     assert master.attrs["dark_pedestal_dn"] == pytest.approx(DARK_DN, abs=1)
-    out = correct(demosaic_frame(scene[0], master), master)["intensity"].values
+    out = (
+        correct(demosaic_frame(scene[0], master), master)["intensity"]
+        .transpose("y", "x", "colour", "angle")
+        .values
+    )
     expected = (master["white_mean"] - master["dark_mean"]).values * (0.4 / 0.9)
     assert np.abs(out / expected - 1).max() < 0.03
 
@@ -80,7 +85,7 @@ def test_hot_pixels_removed_before_interpolation(method):
 def test_corrected_white_equals_channel_mean():
     master = _master()
     white = demosaic_frame(_frames(0.9, 1, 3)[0], master)
-    out = correct(white, master)["intensity"].values
+    out = correct(white, master)["intensity"].transpose("y", "x", "colour", "angle").values
     np.testing.assert_allclose(
         out.mean(axis=(0, 1)), (master["white_mean"] - master["dark_mean"]).values, rtol=5e-3
     )
@@ -98,7 +103,7 @@ def test_nonpositive_white_is_masked_without_inf_or_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out = correct(scene, master)
-    values = out["intensity"].values
+    values = out["intensity"].transpose("y", "x", "colour", "angle").values
     assert not np.isinf(values).any()
     assert np.isnan(values[~out["valid"].values]).all()
     assert np.isfinite(values[out["valid"].values]).all()
@@ -140,7 +145,7 @@ def test_preprocess_frame_records_source(tmp_path):
     master = _master()
     out = preprocess_frame(path, master)
     assert out.attrs["source"] == str(path) and len(out.attrs["source_sha256"]) == 64
-    assert out["intensity"].dims == ("y", "x", "colour", "angle")
+    assert out["intensity"].dims == ("colour", "angle", "y", "x")
     assert out["valid"].dtype == bool
 
 
@@ -154,7 +159,7 @@ def test_sample_session_white_flattens(sample_session):
         read_raw_stack(frames[1:]), master_dark(read_raw_stack(darks), "bilinear"), 0.98
     )
     out = correct(demosaic_frame(read_raw_stack(frames[:1])[0], master), master)
-    values = out["intensity"].values[16:-16, 16:-16]
+    values = out["intensity"].transpose("y", "x", "colour", "angle").values[16:-16, 16:-16]
     spread = np.nanstd(values, axis=(0, 1)) / np.nanmean(values, axis=(0, 1))
     assert spread.max() < 0.05  # residual: noise of one frame, not vignetting
 

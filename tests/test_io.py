@@ -123,8 +123,8 @@ def test_atomic_path_keeps_old_output_on_failure(tmp_path):
 
 def test_zarr_round_trip_and_validation(tmp_path):
     da = xr.DataArray(
-        np.random.default_rng(0).random((4, 6, 3, 4), dtype=np.float32),
-        dims=("y", "x", "colour", "angle"),
+        np.random.default_rng(0).random((3, 4, 4, 6), dtype=np.float32),
+        dims=("colour", "angle", "y", "x"),
         coords={"colour": ["R", "G", "B"], "angle": [0, 45, 90, 135]},
         attrs={"units": "1"},
         name="intensity",

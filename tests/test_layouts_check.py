@@ -31,9 +31,18 @@ def test_round_trip_per_layout(name):
     values = np.round(np.linspace(0.1, 0.9, 12).reshape(3, 4) * FULL) / FULL
     cube = np.broadcast_to(values, (32, 32, 3, 4)).astype(np.float32)
     raw = np.round(mosaic(cube, name) * FULL).astype(np.uint16)
-    np.testing.assert_allclose(demosaic(raw, "bilinear", name).values, cube, atol=1e-6)
+    np.testing.assert_allclose(
+        demosaic(raw, "bilinear", name).transpose("y", "x", "colour", "angle").values,
+        cube,
+        atol=1e-6,
+    )
     other = next(n for n in LAYOUTS if n != name)
-    assert np.abs(demosaic(raw, "bilinear", other).values - cube).max() > 0.05
+    assert (
+        np.abs(
+            demosaic(raw, "bilinear", other).transpose("y", "x", "colour", "angle").values - cube
+        ).max()
+        > 0.05
+    )
 
 
 @pytest.mark.parametrize("aolp", [0.0, 15.0, 100.0, 170.0])

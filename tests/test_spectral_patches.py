@@ -82,9 +82,9 @@ def test_open_fused_and_per_camera_cubes(tmp_path):
     assert cap.channels == list(channels) and cap.crop_origin == (4, 6)
     means, _ = measure_capture(cap, [[30.0, 40.0]], 10)
     np.testing.assert_allclose(means[:, 0], 0.3 * np.arange(1, 7) * 1.6, rtol=1e-6)
-    # a per-camera cube (y, x, colour, angle) of camera "y"
+    # a per-camera cube (colour, angle, y, x) of camera "y"
     per = xr.DataArray(
-        np.moveaxis(cube[3:], (0, 1), (2, 3)), dims=("y", "x", "colour", "angle"),
+        cube[3:], dims=("colour", "angle", "y", "x"),
         coords={"colour": np.array(["R", "G", "B"], dtype=object), "angle": [0, 45, 90, 135]},
         name="intensity",
     )  # fmt: skip

@@ -45,7 +45,7 @@ def _fused(path, img):
 
 def _per_camera(path, img):
     per_angle = np.repeat(img[:, None] / 2, 4, axis=1).astype(np.float32)
-    da = xr.DataArray(np.moveaxis(per_angle, (0, 1), (2, 3)), dims=("y", "x", "colour", "angle"),
+    da = xr.DataArray(per_angle, dims=("colour", "angle", "y", "x"),
                       coords={"colour": np.array(["R", "G", "B"], dtype=object),
                               "angle": [0, 45, 90, 135]}, name="intensity")  # fmt: skip
     write_zarr(da.to_dataset(), path)

@@ -35,13 +35,13 @@ def identity_params(left: str = "bg", right: str = "y", f: float = 400.0):
 
 
 def cube_of(scene: np.ndarray, gains: np.ndarray) -> xr.Dataset:
-    """Per-camera cube (y, x, colour, angle) = gain[colour, angle] * scene."""
+    """Per-camera cube (colour, angle, y, x) = gain[colour, angle] * scene."""
     data = (scene[:, :, None, None] * gains[None, None]).astype(np.float32)
     da = xr.DataArray(
         data,
         dims=("y", "x", "colour", "angle"),
         coords={"colour": list(COLOURS), "angle": list(ANGLES_DEG)},
-    )
+    ).transpose("colour", "angle", "y", "x")
     return xr.Dataset({"intensity": da, "valid": (("y", "x"), np.ones(SHAPE, bool))})
 
 
@@ -215,7 +215,7 @@ def test_fused_cube_carries_the_fusion_contract(scene):
 
 def with_parts(cube: xr.Dataset, specular: float) -> xr.Dataset:
     """``cube`` carrying separated parts: diffuse = S0 per colour, a constant specular."""
-    s0 = 0.5 * cube["intensity"].sum("angle").transpose("y", "x", "colour")
+    s0 = 0.5 * cube["intensity"].sum("angle").transpose("colour", "y", "x")
     spec = np.full(cube["valid"].shape, specular, np.float32)
     return cube.assign(diffuse=s0.astype(np.float32), specular=(("y", "x"), spec))
 

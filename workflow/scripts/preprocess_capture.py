@@ -2,6 +2,7 @@
 
 import logging
 
+from spectropol.core.constants import CUBE_CHUNKS
 from spectropol.io import read_zarr, write_zarr
 from spectropol.pipeline.runtime import job_setup
 from spectropol.preprocess.flatfield import preprocess_frame
@@ -15,5 +16,5 @@ master = read_zarr(
 cube = preprocess_frame(sm.input.raw, master, sm.params.method, sm.params.layout)
 if sm.wildcards.kind == "scenes":  # diffuse/specular per camera, before fusion
     cube = add_separation(cube, illuminant_from_master(master))
-write_zarr(cube, sm.output[0], chunks={"y": 512})
+write_zarr(cube, sm.output[0], chunks=CUBE_CHUNKS)
 logging.info("%s -> %s (%d masked pixels)", sm.input.raw, sm.output[0], cube.attrs["n_masked"])

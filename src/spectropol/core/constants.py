@@ -13,6 +13,14 @@ COLOURS: tuple[str, ...] = ("R", "G", "B")
 ANGLES_DEG: tuple[int, ...] = (0, 45, 90, 135)
 """Polarizer angles (deg), the ``angle`` coordinate of every cube."""
 
+CUBE_DIMS: tuple[str, ...] = ("colour", "angle", "y", "x")
+"""Dimension order of every per-camera cube and flat-field master: band-major, like the fused
+cube's ``(channel, angle, y, x)``, so one band's image is one contiguous block (one chunk)."""
+
+CUBE_CHUNKS: dict[str, int] = {"colour": 1, "angle": 1}
+"""zarr chunks of the per-camera stores (``write_zarr(..., chunks=CUBE_CHUNKS)``): one band's
+whole image per chunk; 2-D variables (``valid``, ``dark_raw``, ``specular``) are one chunk."""
+
 CHANNELS: tuple[str, ...] = tuple(f"{c}_{cam}" for cam in CAMERAS for c in COLOURS)
 """The six spectral channels, always in this order: R_bg G_bg B_bg R_y G_y B_y."""
 

@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 import xarray as xr
 
+from ..core.constants import CUBE_DIMS
 from ..core.errors import InputError
 from ..core.layouts import Layout, check_layout
 from ..io import read_raw_frame
@@ -50,6 +51,14 @@ def average_frames(frames: np.ndarray, path: str | None = None) -> np.ndarray:
     return (acc / frames.shape[0]).astype(np.float32)
 
 
+def _pixel_major(da: xr.DataArray) -> np.ndarray:
+    """(H, W, 3, 4) numpy view of a (colour, angle, y, x) cube, the per-pixel kernels' order.
+
+    A view, not a copy: the cube's memory stays band-major.
+    """
+    return da.transpose("y", "x", "colour", "angle").values
+
+
 def _pattern(master: xr.Dataset) -> np.ndarray:
     """The dark's fixed pattern (H, W) in DN: averaged raw dark minus its pedestal."""
     return master["dark_raw"].values - np.float32(master.attrs["dark_pedestal_dn"])
@@ -64,7 +73,7 @@ def master_dark(
     """Master dark from dark frames (N, H, W) in DN.
 
     Returns a Dataset with ``dark_raw`` (y, x), the averaged raw dark in DN, and ``dark``
-    (y, x, colour, angle), the demosaicked pattern-free dark (full scale); attrs record the
+    (colour, angle, y, x), the demosaicked pattern-free dark (full scale); attrs record the
     demosaic method, layout, bit depth, ``n_frames`` and ``dark_pedestal_dn``.
     """
     raw_mean = average_frames(frames)
@@ -112,7 +121,7 @@ def master_white(
 
     Demosaicked like the dark (method, layout, bit depth, dark pattern removed); the layout's
     colour cells are checked on the white (``check_layout``).  Returns a Dataset with ``dark``
-    and ``white`` (y, x, colour, angle), ``dark_raw`` and ``valid`` (y, x) and the per-channel
+    and ``white`` (colour, angle, y, x), ``dark_raw`` and ``valid`` (y, x) and the per-channel
     means ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked
     pixels.
     InputError (naming ``path``) when no pixel is usable.
@@ -133,7 +142,7 @@ def master_white(
     layout = layout_of(attrs)
     check_layout(raw_mean, layout, path=path)  # colour cells on the white target
     white = demosaic_frame(raw_mean, dark)
-    w, d = white.values, dark["dark"].values
+    w, d = _pixel_major(white), _pixel_major(dark["dark"])
     full = float((1 << int(attrs["bit_depth"])) - 1)
     nonpositive = ((w - d) <= 0).any(axis=(2, 3))
     saturated = _saturated(raw_mean, w, white_saturation, full)
@@ -155,7 +164,7 @@ def master_white(
     labels = {"colour": white.colour, "angle": white.angle}
     ds = xr.Dataset(
         {
-            "dark": dark["dark"],
+            "dark": dark["dark"].transpose(*CUBE_DIMS),
             "dark_raw": dark["dark_raw"],
             "white": white.rename("white"),
             "valid": (("y", "x"), valid),
@@ -185,10 +194,11 @@ def master_white(
 
 
 def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
-    """Flat-field a demosaicked cube (y, x, colour, angle) with a master from ``master_white``.
+    """Flat-field a demosaicked cube (colour, angle, y, x) with a master from ``master_white``.
 
     The cube should come from ``demosaic_frame`` (dark pattern removed like the master's).
-    Returns a Dataset with ``intensity`` (float32, NaN where invalid) and ``valid`` (y, x);
+    Returns a Dataset with ``intensity`` (colour, angle, y, x; float32, NaN where invalid) and
+    ``valid`` (y, x);
     attrs are the cube's plus ``n_masked``.  The cube must be demosaicked like the master.
     """
     for key in ("method", "layout", "bit_depth"):
@@ -198,15 +208,17 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
                 f"{master.attrs.get(key)!r}",
                 fix="demosaic captures and dark/white frames the same way (config demosaic)",
             )
-    if cube.shape != master["white"].shape:
+    if dict(cube.sizes) != dict(master["white"].sizes):
         raise InputError(
-            f"cube shape {cube.shape} differs from the flat-field master's {master['white'].shape}",
+            f"cube shape {dict(cube.sizes)} differs from the flat-field master's "
+            f"{dict(master['white'].sizes)}",
             fix="use the master of the same camera",
         )
     scale = (master["white_mean"].values - master["dark_mean"].values).astype(np.float32)
-    rho, d, w = cube.values, master["dark"].values, master["white"].values
+    rho, d, w = (_pixel_major(a) for a in (cube, master["dark"], master["white"]))
     valid = master["valid"].values & np.isfinite(rho).all(axis=(2, 3))
-    out = np.empty(rho.shape, dtype=np.float32)
+    out_cayx = np.empty((*rho.shape[2:], *rho.shape[:2]), dtype=np.float32)
+    out = np.moveaxis(out_cayx, (0, 1), (2, 3))  # (H, W, 3, 4) view of the band-major buffer
     for r0 in range(0, rho.shape[0], ROW_BLOCK):
         rows = slice(r0, r0 + ROW_BLOCK)
         ok = valid[rows][..., None, None]
@@ -217,7 +229,7 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
     attrs["n_masked"] = int(valid.size - valid.sum())
     return xr.Dataset(
         {
-            "intensity": (cube.dims, out, {"units": cube.attrs.get("units", "")}),
+            "intensity": (CUBE_DIMS, out_cayx, {"units": cube.attrs.get("units", "")}),
             "valid": (("y", "x"), valid),
         },
         coords={"colour": cube.colour, "angle": cube.angle},

@@ -267,8 +267,8 @@ def illuminant_from_master(master: xr.Dataset) -> np.ndarray:
 
 
 def add_separation(cube: xr.Dataset, illuminant: np.ndarray) -> xr.Dataset:
-    """``cube`` (a per-camera cube Dataset, ``intensity`` (y, x, colour, angle)) with
-    ``diffuse`` (y, x, colour) and ``specular`` (y, x) added (``separate``)."""
+    """``cube`` (a per-camera cube Dataset, ``intensity`` (colour, angle, y, x)) with
+    ``diffuse`` (colour, y, x) and ``specular`` (y, x) added (``separate``)."""
     da = cube["intensity"].transpose("y", "x", "colour", "angle")
     if [str(c) for c in da["colour"].values] != list(COLOURS) or [
         int(a) for a in da["angle"].values
@@ -278,8 +278,8 @@ def add_separation(cube: xr.Dataset, illuminant: np.ndarray) -> xr.Dataset:
     units = cube["intensity"].attrs.get("units", "")
     out = cube.copy()
     out["diffuse"] = (
-        ("y", "x", "colour"),
-        parts.diffuse,
+        ("colour", "y", "x"),
+        np.moveaxis(parts.diffuse, -1, 0),  # (3, H, W) view of separate's (H, W, 3)
         {"units": units, "long_name": "diffuse part of S0 (spectropol.preprocess.separation)"},
     )
     out["specular"] = (

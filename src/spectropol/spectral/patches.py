@@ -14,7 +14,7 @@ Captures are read lazily (only the windows are loaded), from either
 * a fused cube ``results/cubes/charts/<chart>.zarr``: ``intensity`` (channel, angle, y, x) with
   channels R_bg..B_y, and ``valid`` (y, x); or
 * a per-camera cube ``results/cubes/charts/<chart>/<camera>.zarr``: ``intensity``
-  (y, x, colour, angle), giving that camera's three channels.
+  (colour, angle, y, x), giving that camera's three channels.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def open_capture(path: str | Path, camera: str | None = None) -> Capture:
     da = ds["intensity"]
     if set(da.dims) == {"channel", "angle", "y", "x"}:
         da = da.transpose("channel", "angle", "y", "x")
-    elif set(da.dims) == {"y", "x", "colour", "angle"}:
+    elif set(da.dims) == {"colour", "angle", "y", "x"}:
         if camera is None:
             camera = path.stem
         labels = np.array([f"{c}_{camera}" for c in da["colour"].values], dtype=object)
@@ -90,7 +90,7 @@ def open_capture(path: str | Path, camera: str | None = None) -> Capture:
         raise InputError(
             f"intensity has dims {da.dims}",
             path=path,
-            fix="expected (channel, angle, y, x) or (y, x, colour, angle)",
+            fix="expected (channel, angle, y, x) or (colour, angle, y, x)",
         )
     angles = [int(a) for a in da["angle"].values]
     if angles != list(ANGLES_DEG):

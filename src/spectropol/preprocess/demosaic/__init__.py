@@ -1,7 +1,8 @@
 """Demosaicking of the colour-polarization (CPFA) mosaic into labelled 12-channel cubes.
 
 ``demosaic(raw)`` turns one raw 2-D mosaic into a float32 DataArray with dims
-``(y, x, colour, angle)`` in units of full scale (1.0 = 2^bit_depth - 1).  Methods:
+``(colour, angle, y, x)`` (band-major, like the fused cube) in units of full scale
+(1.0 = 2^bit_depth - 1).  Methods:
 
 * ``eari`` (default) - edge-aware residual interpolation with an intensity guide and a
   polarization-aware Stokes step; see :mod:`spectropol.demosaic.eari` for the algorithm.
@@ -15,7 +16,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import xarray as xr
 
-from ...core.constants import ANGLES_DEG, COLOURS
+from ...core.constants import ANGLES_DEG, COLOURS, CUBE_DIMS
 from ...core.errors import InputError
 from ...core.layouts import Layout, get_layout
 from .bilinear import bilinear as _bilinear
@@ -34,7 +35,10 @@ def demosaic_array(
     layout: str | Mapping | Layout = "IMX250MYR",
     bit_depth: int = 12,
 ) -> np.ndarray:
-    """Demosaic ``raw`` (H, W) in DN into a plain float32 array (H, W, 3, 4), full-scale units."""
+    """Demosaic ``raw`` (H, W) in DN into a plain float32 array (H, W, 3, 4), full-scale units.
+
+    The numpy kernels' order; ``demosaic`` labels the same memory ``(colour, angle, y, x)``.
+    """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
         raise InputError(
@@ -62,16 +66,18 @@ def demosaic(
 ) -> xr.DataArray:
     """Demosaic a raw mosaic (H, W) in DN into a labelled cube.
 
-    Returns float32 dims ``(y, x, colour, angle)``, colour coords R G B, angle coords
+    Returns float32 dims ``(colour, angle, y, x)`` (C-contiguous), colour coords R G B, angle coords
     0 45 90 135 (deg); 1.0 = 2^bit_depth - 1; attrs ``units``, ``method``, ``layout`` (name;
     its cells in ``layout_angles``, ``layout_colours``), ``bit_depth``.  ``method`` None
     means the default (``eari``).
     """
     lay = get_layout(layout)
-    cube = demosaic_array(raw, method, lay, bit_depth)
+    # the kernels fill a (3, 4, H, W) buffer and return its (H, W, 3, 4) view: moving the axes
+    # back is a view of that contiguous buffer, no copy
+    cube = np.moveaxis(demosaic_array(raw, method, lay, bit_depth), (2, 3), (0, 1))
     return xr.DataArray(
         cube,
-        dims=("y", "x", "colour", "angle"),
+        dims=CUBE_DIMS,
         coords={
             "colour": np.array(COLOURS, dtype=object),
             "angle": np.array(ANGLES_DEG, dtype=np.int64),
@@ -101,4 +107,4 @@ def layout_of(attrs: Mapping) -> Layout:
     return get_layout(attrs["layout"])
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "demosaic", "demosaic_array", "layout_of"]
+__all__ = ["CUBE_DIMS", "DEFAULT_METHOD", "METHODS", "demosaic", "demosaic_array", "layout_of"]
