@@ -9,6 +9,7 @@ import pytest
 
 MODULES = (
     "spectropol._compat",
+    "spectropol.core.illuminants",
     "spectropol.core.layouts",
     "spectropol.io.paths",
     "spectropol.pipeline.config",

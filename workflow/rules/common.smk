@@ -3,6 +3,7 @@
 from snakemake.utils import validate
 
 from spectropol.core.constants import CAMERAS
+from spectropol.core.layouts import DEFAULT_LAYOUT
 from spectropol.io.paths import CUBE_KINDS, RESULTS
 from spectropol.pipeline.config import validate_config
 from spectropol.pipeline.plan import resolve_plan
@@ -47,7 +48,7 @@ def demosaic_params():
     """Demosaicking settings shared by the flat-field masters and the cubes."""
     return {
         "method": config.get("demosaic", {}).get("method", "eari"),
-        "layout": PLAN.rig.get("layout", "IMX250MYR"),
+        "layout": PLAN.rig.get("layout", DEFAULT_LAYOUT),
         "bit_depth": int(PLAN.rig.get("bit_depth", 12)),
     }
 

@@ -7,6 +7,9 @@ import numpy as np
 CAMERAS: tuple[str, ...] = ("bg", "y")
 """Camera names: ``bg`` behind the Schott BG39, ``y`` behind the Schott GG475."""
 
+CAMERA_FILTERS: dict[str, str] = {"bg": "BG39", "y": "GG475"}
+"""The filter in front of each camera (the rig's one statement of it)."""
+
 COLOURS: tuple[str, ...] = ("R", "G", "B")
 """Colour filter labels of one CPFA camera."""
 

@@ -99,6 +99,9 @@ class Layout:
         return out
 
 
+DEFAULT_LAYOUT: str = "IMX250MYR"
+"""The Sony IMX250MYR's layout: the default of every function and of ``rig.yaml``'s ``layout``."""
+
 LAYOUTS: dict[str, Layout] = {
     "IMX250MYR": Layout("IMX250MYR", ((90, 45), (135, 0)), (("R", "G"), ("G", "B"))),
     "IMX250MYR_SWAP090": Layout(
@@ -134,7 +137,7 @@ def get_layout(spec: str | Mapping | Layout) -> Layout:
     raise InputError(f"layout must be a name or a mapping, got {type(spec).__name__}")
 
 
-def mosaic(cube: np.ndarray, layout: str | Mapping | Layout = "IMX250MYR") -> np.ndarray:
+def mosaic(cube: np.ndarray, layout: str | Mapping | Layout = DEFAULT_LAYOUT) -> np.ndarray:
     """Sample a full cube (H, W, 3 colours, 4 angles) into a 2-D mosaic (H, W).
 
     Parameters
@@ -194,7 +197,7 @@ def _angle_diff(a: float, b: float) -> float:
 
 def check_layout(
     raw: np.ndarray,
-    layout: str | Mapping | Layout = "IMX250MYR",
+    layout: str | Mapping | Layout = DEFAULT_LAYOUT,
     *,
     aolp_deg: float | None = None,
     expect_brighter: str | None = None,

@@ -29,7 +29,7 @@ import xarray as xr
 
 from ..core.constants import CUBE_DIMS
 from ..core.errors import InputError
-from ..core.layouts import Layout, check_layout
+from ..core.layouts import DEFAULT_LAYOUT, Layout, check_layout
 from ..io import read_raw_frame
 from ..io.provenance import file_sha256
 from .demosaic import demosaic, layout_of
@@ -67,7 +67,7 @@ def _pattern(master: xr.Dataset) -> np.ndarray:
 def master_dark(
     frames: np.ndarray,
     method: str | None = None,
-    layout: str | Mapping | Layout = "IMX250MYR",
+    layout: str | Mapping | Layout = DEFAULT_LAYOUT,
     bit_depth: int = 12,
 ) -> xr.Dataset:
     """Master dark from dark frames (N, H, W) in DN.

@@ -37,6 +37,7 @@ import colour
 import numpy as np
 
 from ..core.constants import WAVELENGTHS_NM
+from ..core.illuminants import illuminant_spd
 
 OBSERVER = "CIE 1931 2 Degree Standard Observer"
 RECIPES: tuple[str, ...] = ("standard", "published")
@@ -93,13 +94,6 @@ class ColourRecipe:
 def cmfs(wavelengths: np.ndarray = WAVELENGTHS_NM) -> np.ndarray:
     """CIE 1931 2-degree colour matching functions (n, 3) at ``wavelengths`` (nm)."""
     return np.asarray(colour.MSDS_CMFS[OBSERVER][np.asarray(wavelengths, dtype=np.float64)])
-
-
-def illuminant_spd(name: str, wavelengths: np.ndarray = WAVELENGTHS_NM) -> np.ndarray:
-    """Relative spectral power of a colour-science illuminant (``SDS_ILLUMINANTS``) at nm."""
-    if name not in colour.SDS_ILLUMINANTS:
-        raise ValueError(f"unknown illuminant {name!r}; use a key of colour.SDS_ILLUMINANTS")
-    return np.asarray(colour.SDS_ILLUMINANTS[name][np.asarray(wavelengths, dtype=np.float64)])
 
 
 def xyz_to_srgb_matrix(white_xyz: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ from .estimators import (
 from .evaluate import CHANNEL_SETS, evaluate, improvement, summary
 from .metrics import METRICS, aggregate, de2000, gfc_cosine, gfc_method, patch_metrics, rmse
 from .noise import NoiseModel, noise_model
-from .patches import Capture, combine_angles, measure_capture, measure_patches, open_capture
+from .patches import ChartCapture, combine_angles, measure_capture, measure_patches, open_capture
 from .positions import locate_patches, raw_to_fused
 from .reference import read_patch_centres, read_reference, resample_reflectance
 from .stage import calibrate_chart, evaluate_charts, read_matrix, write_matrix
@@ -32,7 +32,7 @@ __all__ = [
     "METRICS",
     "NoiseModel",
     "PATCH_COLUMNS",
-    "Capture",
+    "ChartCapture",
     "DetectionError",
     "GridDetection",
     "aggregate",

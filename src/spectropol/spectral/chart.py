@@ -19,7 +19,7 @@ import xarray as xr
 
 from ..core.constants import CHANNELS
 from ..core.errors import InputError
-from .patches import Capture, measure_capture, open_capture
+from .patches import ChartCapture, measure_capture, open_capture
 from .positions import is_fused, locate_patches
 from .reference import read_patch_centres
 
@@ -28,7 +28,7 @@ PATCH_COLUMNS: tuple[str, ...] = ("name", "row", "col", "u", "v", "source", "n_p
 
 
 def _measure_one(
-    capture: Capture,
+    capture: ChartCapture,
     names: list[str],
     reference: np.ndarray,
     settings: Mapping,

@@ -53,7 +53,7 @@ def combine_angles(per_angle: np.ndarray, mode: str = "half_sum", axis: int = 1)
 
 
 @dataclass
-class Capture:
+class ChartCapture:
     """A chart capture opened lazily: per-angle intensity (channel, angle, y, x) and masks."""
 
     intensity: xr.DataArray
@@ -73,7 +73,7 @@ class Capture:
         return int(self.intensity.sizes["y"]), int(self.intensity.sizes["x"])
 
 
-def open_capture(path: str | Path, camera: str | None = None) -> Capture:
+def open_capture(path: str | Path, camera: str | None = None) -> ChartCapture:
     """Open a fused cube, or a per-camera cube (``camera`` labels its channels)."""
     path = Path(path)
     ds = read_zarr(path, ("intensity",), load=False)
@@ -98,7 +98,7 @@ def open_capture(path: str | Path, camera: str | None = None) -> Capture:
     valid = ds["valid"] if "valid" in ds else None
     sat = next((ds[v] for v in SATURATION_VARS if v in ds), None)
     origin = tuple(int(v) for v in ds.attrs.get("crop_origin", (0, 0)))
-    return Capture(da, valid, sat, path, origin)  # type: ignore[arg-type]
+    return ChartCapture(da, valid, sat, path, origin)  # type: ignore[arg-type]
 
 
 def window_bounds(centre: float, window: int) -> tuple[int, int]:
@@ -174,7 +174,7 @@ def measure_patches(
 
 
 def measure_capture(
-    capture: Capture,
+    capture: ChartCapture,
     centres_rc: np.ndarray,
     window: int = 10,
     mode: str = "half_sum",
@@ -195,7 +195,7 @@ def measure_capture(
     )
 
 
-def grey_image(capture: Capture, step: int = 1, block_rows: int = 256) -> np.ndarray:
+def grey_image(capture: ChartCapture, step: int = 1, block_rows: int = 256) -> np.ndarray:
     """Mean over channels and angles (ceil(H / step), ceil(W / step)), float32, in row blocks.
 
     Pixels that are non-finite in every channel come out NaN.

@@ -30,7 +30,7 @@ import pandas as pd
 from ..core.errors import InputError
 from ..io import read_zarr
 from .detect import DetectionError, detect_grid
-from .patches import Capture, grey_image, measure_capture
+from .patches import ChartCapture, grey_image, measure_capture
 from .reference import read_patch_centres
 
 LOG = logging.getLogger(__name__)
@@ -48,13 +48,17 @@ def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[
 ROLES: tuple[str, ...] = ("fused", "left", "right")
 
 
-def is_fused(capture: Capture) -> bool:
+def is_fused(capture: ChartCapture) -> bool:
     """True for a fused (six-channel) cube, False for a per-camera cube."""
     return len(capture.channels) == 6
 
 
 def _left_raw_to_capture(
-    uv: np.ndarray, capture: Capture, role: str, stereo_json: str | Path | None, path: str | Path
+    uv: np.ndarray,
+    capture: ChartCapture,
+    role: str,
+    stereo_json: str | Path | None,
+    path: str | Path,
 ) -> np.ndarray:
     if role == "left":
         return uv[:, ::-1].copy()
@@ -87,7 +91,7 @@ def _left_raw_to_capture(
 
 
 def csv_centres(
-    capture: Capture,
+    capture: ChartCapture,
     patches_csv: str | Path,
     names: list[str],
     stereo_json: str | Path | None = None,
@@ -99,7 +103,7 @@ def csv_centres(
 
 
 def truth_centres(
-    capture: Capture,
+    capture: ChartCapture,
     truth_zarr: str | Path,
     names: list[str],
     stereo_json: str | Path | None = None,
@@ -137,7 +141,7 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def detect_centres(
-    capture: Capture, names: list[str], reference: np.ndarray | None = None, window: int = 10
+    capture: ChartCapture, names: list[str], reference: np.ndarray | None = None, window: int = 10
 ) -> np.ndarray:
     """Centres (N, 2) located by grid detection; DetectionError (with path) if it fails."""
     rows, cols = grid_shape(len(names))
@@ -174,7 +178,7 @@ def detect_centres(
 
 
 def locate_patches(
-    capture: Capture,
+    capture: ChartCapture,
     names: list[str],
     mode: str = "auto",
     patches_csv: str | Path | None = None,

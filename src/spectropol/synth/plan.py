@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..core.errors import InputError
+from ..core.layouts import DEFAULT_LAYOUT
 
 BOARD: dict[str, float] = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_mm": 22.0}
 """The synthetic checkerboard: inner corners, square size (mm), white border (mm)."""
@@ -18,7 +19,7 @@ BOARD: dict[str, float] = {"columns": 9, "rows": 6, "square_mm": 25.0, "border_m
 BIT_DEPTH: int = 12
 """ADC bit depth of the synthetic cameras."""
 
-LAYOUT: str = "IMX250MYR"
+LAYOUT: str = DEFAULT_LAYOUT
 """Mosaic layout of the synthetic cameras (``spectropol.core.layouts``)."""
 
 RIG_FACTS: dict[str, Any] = {

@@ -20,16 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from ..core.constants import CAMERAS, COLOURS, WAVELENGTHS_NM
+from ..core.constants import CAMERA_FILTERS, CAMERAS, COLOURS, WAVELENGTHS_NM
 from ..core.errors import InputError
+from ..core.illuminants import illuminant_spd
 from .geometry import rotation
 from .plan import BIT_DEPTH, LAYOUT, SIZES
 from .spectra import (
-    CAMERA_FILTERS,
     FINE_NM,
+    ILLUMINANT_UNIT_NM,
     camera_response,
     fine_to_coarse_matrix,
-    illuminant_spd,
     sensor_qe,
 )
 
@@ -288,7 +288,7 @@ def make_rig(cfg: Mapping[str, Any] | None = None) -> Rig:
         R=r_stereo,
         T=t_stereo,
         illuminant=illuminant,
-        illuminant_spd=illuminant_spd(illuminant),
+        illuminant_spd=illuminant_spd(illuminant, FINE_NM, normalise_nm=ILLUMINANT_UNIT_NM),
         qe=sensor_qe(),
         extinction_ratio=float(c["extinction_ratio"]),
         lights=lights,

@@ -24,8 +24,11 @@ from scipy.interpolate import PchipInterpolator
 
 from ..core.constants import WAVELENGTHS_NM
 from ..core.errors import InputError
+from ..core.illuminants import illuminant_spd
 
 FINE_NM: np.ndarray = np.arange(380, 731, 5, dtype=np.float64)
+ILLUMINANT_UNIT_NM = 560.0
+"""The rig's illuminant spectra are 1 at this wavelength (``core.illuminants.illuminant_spd``)."""
 """Internal wavelength grid (nm): 380..730 step 5."""
 
 REFLECTION_FACTOR = 0.91
@@ -43,7 +46,6 @@ GG475_3MM: dict[float, float] = {
 }  # fmt: skip
 """Schott GG475, 3 mm, internal transmittance (datasheet samples; ~0 below 460 nm)."""
 
-CAMERA_FILTERS: dict[str, str] = {"bg": "BG39", "y": "GG475"}
 
 # (centre nm, sigma nm, weight) per colour: main lobe first.
 _QE_LOBES: dict[str, list[tuple[float, float, float]]] = {
@@ -98,18 +100,6 @@ def filter_transmittance(name: str, wl: np.ndarray = FINE_NM) -> np.ndarray:
     return REFLECTION_FACTOR * internal
 
 
-def illuminant_spd(name: str, wl: np.ndarray = FINE_NM) -> np.ndarray:
-    """Relative spectral power of CIE illuminant ``A`` or ``D65``, 1 at 560 nm."""
-    import colour
-
-    key = str(name).upper()
-    if key not in ("A", "D65"):
-        raise InputError(f"unknown illuminant {name!r}", fix="set synthetic.illuminant to A or D65")
-    sd = colour.SDS_ILLUMINANTS[key]
-    spd = np.interp(wl, sd.wavelengths, sd.values)
-    return spd / np.interp(560.0, sd.wavelengths, sd.values)
-
-
 def fine_to_coarse_matrix(fine: np.ndarray = FINE_NM) -> np.ndarray:
     """Linear-interpolation matrix (len(fine), 36): reflectance on WAVELENGTHS_NM -> fine grid.
 
@@ -127,6 +117,6 @@ def camera_response(filter_name: str, illuminant: str, wl: np.ndarray = FINE_NM)
     return (
         sensor_qe(wl)
         * filter_transmittance(filter_name, wl)
-        * illuminant_spd(illuminant, wl)
+        * illuminant_spd(illuminant, wl, normalise_nm=ILLUMINANT_UNIT_NM)
         * step
     )

@@ -33,14 +33,14 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..core.constants import CHANNELS, COLOURS, WAVELENGTHS_NM
+from ..core.constants import CAMERA_FILTERS, CHANNELS, COLOURS, WAVELENGTHS_NM
 from .captures import Capture
 from .materials import library
 from .optics import project, project_fast
 from .render import camera_vignetting, cast
 from .rig import Rig
 from .sensor import fixed_pattern
-from .spectra import CAMERA_FILTERS, FINE_NM, filter_transmittance
+from .spectra import FINE_NM, filter_transmittance
 
 STOKES = ("S0", "S1", "S2")
 ANGLE_CONVENTION = (

@@ -74,11 +74,12 @@ def _collect(problems: list[InputError], step: Callable[[], Any]) -> Any:
 
 
 def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> None:
+    from ..core.layouts import DEFAULT_LAYOUT
     from ..io import read_raw_frame, read_raw_stack
     from ..preprocess.flatfield import master_dark, master_white
 
     bit_depth = int(plan.rig["bit_depth"])
-    layout = plan.rig.get("layout", "IMX250MYR")
+    layout = plan.rig.get("layout", DEFAULT_LAYOUT)
     method = config.get("demosaic", {}).get("method", "eari")
     saturation = config.get("flatfield", {}).get("white_saturation", 0.98)
     problems = report.problems

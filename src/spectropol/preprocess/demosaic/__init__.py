@@ -18,7 +18,7 @@ import xarray as xr
 
 from ...core.constants import ANGLES_DEG, COLOURS, CUBE_DIMS
 from ...core.errors import InputError
-from ...core.layouts import Layout, get_layout
+from ...core.layouts import DEFAULT_LAYOUT, Layout, get_layout
 from .bilinear import bilinear as _bilinear
 from .eari import eari as _eari
 
@@ -32,7 +32,7 @@ METHODS: dict[str, Callable[[np.ndarray, Layout], np.ndarray]] = {
 def demosaic_array(
     raw: np.ndarray,
     method: str | None = None,
-    layout: str | Mapping | Layout = "IMX250MYR",
+    layout: str | Mapping | Layout = DEFAULT_LAYOUT,
     bit_depth: int = 12,
 ) -> np.ndarray:
     """Demosaic ``raw`` (H, W) in DN into a plain float32 array (H, W, 3, 4), full-scale units.
@@ -61,7 +61,7 @@ def demosaic_array(
 def demosaic(
     raw: np.ndarray,
     method: str | None = None,
-    layout: str | Mapping | Layout = "IMX250MYR",
+    layout: str | Mapping | Layout = DEFAULT_LAYOUT,
     bit_depth: int = 12,
 ) -> xr.DataArray:
     """Demosaic a raw mosaic (H, W) in DN into a labelled cube.
