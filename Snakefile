@@ -1,37 +1,10 @@
-# spectropol: from raw CPFA frames (or the published database) to Stokes, reflectance and sRGB.
-# Default: a full-size synthetic session.  See README.md and config/README.md.
+# spectropol: the workflow lives in workflow/Snakefile (the Snakemake catalog layout); this file
+# includes it so that `snakemake` and `-s Snakefile` keep working from the repository root.
 
 
-configfile: f"{workflow.basedir}/config/config.yaml"
+include: "workflow/Snakefile"
 
 
-report: "workflow/report/workflow.rst"
-
-
-include: "workflow/rules/common.smk"
-include: "workflow/rules/simulate.smk"
-include: "workflow/rules/preprocess.smk"
-include: "workflow/rules/stereo.smk"
-include: "workflow/rules/spectral.smk"
-include: "workflow/rules/products.smk"
-include: "workflow/rules/viewer.smk"
-include: "workflow/rules/depth.smk"
-include: "workflow/rules/publish.smk"
-include: "workflow/rules/report.smk"
-
-
-rule all:
-    default_target: True
-    input:
-        all_targets(),
-        REPORT_TARGETS,
-
-
-rule calibrate:
-    input:
-        CALIBRATE_TARGETS,
-
-
-rule products:
-    input:
-        PRODUCT_TARGETS,
+# an included file's `default_target:` is reset when its include returns (Snakemake 9), so the
+# root names it again: without this, a bare `snakemake` and `--report`'s rule graph see no target
+workflow.default_target = "all"
