@@ -12,6 +12,7 @@ MODULES = (
     "spectropol.core.illuminants",
     "spectropol.core.layouts",
     "spectropol.io.paths",
+    "spectropol.preprocess.demosaic",
     "spectropol.pipeline.config",
     "spectropol.products.colour",
     "spectropol.products.polarimetry",

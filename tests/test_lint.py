@@ -31,7 +31,8 @@ def test_ruff(repo, args):
 def test_snakefmt(repo):
     if shutil.which("snakefmt") is None:
         pytest.skip("snakefmt not installed")
-    result = _run(["snakefmt", "--check", "Snakefile", "workflow/Snakefile", "workflow/rules"], repo)
+    files = ["Snakefile", "workflow/Snakefile", "workflow/rules"]
+    result = _run(["snakefmt", "--check", *files], repo)
     assert result.returncode == 0, result.stdout + result.stderr
 
 

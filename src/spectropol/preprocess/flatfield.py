@@ -194,12 +194,27 @@ def master_white(
 
 
 def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
-    """Flat-field a demosaicked cube (colour, angle, y, x) with a master from ``master_white``.
+    """Flat-field a demosaicked cube with a master from ``master_white`` (Eq. 1).
 
-    The cube should come from ``demosaic_frame`` (dark pattern removed like the master's).
-    Returns a Dataset with ``intensity`` (colour, angle, y, x; float32, NaN where invalid) and
-    ``valid`` (y, x);
-    attrs are the cube's plus ``n_masked``.  The cube must be demosaicked like the master.
+    Parameters
+    ----------
+    cube : xarray.DataArray
+        Demosaicked cube (colour, angle, y, x) in full scale, from ``demosaic_frame`` (dark
+        pattern removed like the master's), demosaicked like the master (method, layout, bit
+        depth).
+    master : xarray.Dataset
+        The camera's flat-field master (``master_white``).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``intensity`` (colour, angle, y, x; float32, full scale, NaN where invalid) and
+        ``valid`` (y, x, bool); attrs are the cube's plus ``flatfield`` and ``n_masked``.
+
+    Raises
+    ------
+    InputError
+        The cube was demosaicked differently from the master, or has another size.
     """
     for key in ("method", "layout", "bit_depth"):
         if str(cube.attrs.get(key)) != str(master.attrs.get(key)):
@@ -243,10 +258,22 @@ def preprocess_frame(
     method: str | None = None,
     layout: str | Mapping | Layout | None = None,
 ) -> xr.Dataset:
-    """Read, demosaic and flat-field one raw frame into a cube Dataset (``intensity``, ``valid``).
+    """Read, demosaic and flat-field one raw frame into a per-camera cube.
 
-    ``method`` and ``layout`` default to the master's and must agree with it; attrs record the
-    source file and its SHA-256.
+    Parameters
+    ----------
+    path : str or Path
+        The raw frame (TIFF) in DN.
+    master : xarray.Dataset
+        The camera's flat-field master (``master_white``).
+    method, layout : optional
+        Demosaic method and layout; default the master's, and must agree with it.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``intensity`` (colour, angle, y, x; float32, full scale, NaN where invalid) and
+        ``valid`` (y, x); attrs as ``correct`` plus ``source`` and ``source_sha256``.
     """
     raw = read_raw_frame(path, int(master.attrs["bit_depth"]), master["valid"].shape)
     out = correct(demosaic_frame(raw, master, method, layout), master)

@@ -66,10 +66,38 @@ def demosaic(
 ) -> xr.DataArray:
     """Demosaic a raw mosaic (H, W) in DN into a labelled cube.
 
-    Returns float32 dims ``(colour, angle, y, x)`` (C-contiguous), colour coords R G B, angle coords
-    0 45 90 135 (deg); 1.0 = 2^bit_depth - 1; attrs ``units``, ``method``, ``layout`` (name;
-    its cells in ``layout_angles``, ``layout_colours``), ``bit_depth``.  ``method`` None
-    means the default (``eari``).
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        The 2-D mosaic (H, W) in DN (integers, or float averages of frames); H and W multiples
+        of 4 and at least 8.
+    method : str, optional
+        ``eari`` (the default when None) or ``bilinear``.
+    layout : str, mapping or Layout
+        The mosaic's layout (``spectropol.core.layouts``), default the IMX250MYR's.
+    bit_depth : int
+        ADC bit depth: 1.0 in the output is 2^bit_depth - 1 DN.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``intensity``, float32, dims ``(colour, angle, y, x)`` (C-contiguous), colour coords
+        R G B, angle coords 0 45 90 135 (deg), in units of full scale; attrs ``units``,
+        ``method``, ``layout`` (name; its cells in ``layout_angles``, ``layout_colours``),
+        ``bit_depth``.
+
+    Raises
+    ------
+    InputError
+        Unknown method, a raw frame that is not 2-D or not a multiple of the 4x4 super-pixel.
+
+    Examples
+    --------
+    >>> cube = demosaic(np.full((8, 8), 4095, np.uint16), "bilinear")
+    >>> cube.dims, cube.shape
+    (('colour', 'angle', 'y', 'x'), (3, 4, 8, 8))
+    >>> float(cube.sel(colour="G", angle=45).mean())
+    1.0
     """
     lay = get_layout(layout)
     # the kernels fill a (3, 4, H, W) buffer and return its (H, W, 3, 4) view: moving the axes
