@@ -70,11 +70,25 @@ def master_dark(
     layout: str | Mapping | Layout = DEFAULT_LAYOUT,
     bit_depth: int = 12,
 ) -> xr.Dataset:
-    """Master dark from dark frames (N, H, W) in DN.
+    """Master dark from one camera's dark frames.
 
-    Returns a Dataset with ``dark_raw`` (y, x), the averaged raw dark in DN, and ``dark``
-    (colour, angle, y, x), the demosaicked pattern-free dark (full scale); attrs record the
-    demosaic method, layout, bit depth, ``n_frames`` and ``dark_pedestal_dn``.
+    Parameters
+    ----------
+    frames : numpy.ndarray
+        Dark frames (N, H, W) in DN.
+    method : str, optional
+        Demosaic method (default ``eari``), the one the captures use.
+    layout : str, mapping or Layout
+        Mosaic layout, default the IMX250MYR's.
+    bit_depth : int
+        ADC bit depth.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``dark_raw`` (y, x), the averaged raw dark in DN, and ``dark`` (colour, angle, y, x),
+        the demosaicked pattern-free dark (full scale); attrs record the demosaic method,
+        layout, bit depth, ``n_frames`` and ``dark_pedestal_dn``.
     """
     raw_mean = average_frames(frames)
     pedestal = float(np.median(raw_mean))
@@ -117,14 +131,34 @@ def master_white(
     white_saturation: float = 0.98,
     path: str | None = None,
 ) -> xr.Dataset:
-    """Flat-field master from white frames (N, H, W) in DN and a master dark (``master_dark``).
+    """Flat-field master from one camera's white frames and its master dark.
 
     Demosaicked like the dark (method, layout, bit depth, dark pattern removed); the layout's
-    colour cells are checked on the white (``check_layout``).  Returns a Dataset with ``dark``
-    and ``white`` (colour, angle, y, x), ``dark_raw`` and ``valid`` (y, x) and the per-channel
-    means ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels; attrs count masked
-    pixels.
-    InputError (naming ``path``) when no pixel is usable.
+    colour cells are checked on the white (``check_layout``).
+
+    Parameters
+    ----------
+    frames : numpy.ndarray
+        White frames (N, H, W) in DN.
+    dark : xarray.Dataset
+        The camera's master dark (``master_dark``).
+    white_saturation : float
+        Fraction of full scale in (0, 1] at or above which a white pixel is saturated.
+    path : str, optional
+        Named in error messages.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``dark`` and ``white`` (colour, angle, y, x), ``dark_raw`` and ``valid`` (y, x) and the
+        per-channel means ``dark_mean``, ``white_mean`` (colour, angle) over valid pixels;
+        attrs count masked pixels.
+
+    Raises
+    ------
+    InputError
+        A bad ``white_saturation``, frames of another size than the dark's, or no usable pixel
+        (naming ``path``).
     """
     if not 0 < white_saturation <= 1:
         raise InputError(
