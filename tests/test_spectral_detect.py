@@ -10,7 +10,7 @@ import xarray as xr
 
 from spectropol.spectral import DetectionError, detect_grid
 from spectropol.spectral import simulate as sm
-from spectropol.spectral.patches import Capture
+from spectropol.spectral.patches import ChartCapture
 from spectropol.spectral.positions import detect_centres, locate_patches
 
 
@@ -22,12 +22,12 @@ def _chart_values(n: int, seed: int = 0) -> np.ndarray:
     return values
 
 
-def _capture(img: np.ndarray) -> Capture:
+def _capture(img: np.ndarray) -> ChartCapture:
     per_angle = np.repeat(img[:, None] / 2, 4, axis=1)  # half_sum gives img back
     da = xr.DataArray(per_angle, dims=("channel", "angle", "y", "x"),
                       coords={"channel": ["R_bg", "G_bg", "B_bg", "R_y", "G_y", "B_y"],
                               "angle": [0, 45, 90, 135]})  # fmt: skip
-    return Capture(da, None, None, Path("memory.zarr"))
+    return ChartCapture(da, None, None, Path("memory.zarr"))
 
 
 @pytest.mark.parametrize(
