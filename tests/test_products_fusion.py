@@ -1,6 +1,7 @@
 """Products of fused cubes with a fusion label: defined exactly on the non-``outside`` pixels,
 carrying the label, confidence and crop origin; previews mark outside / low-confidence pixels
-(grey with a hatch, dimmed) and are never black for want of data."""
+(grey with a hatch; the preview montage also dims low-confidence pixels) and are never black
+for want of data."""
 
 from pathlib import Path
 
@@ -117,22 +118,20 @@ def test_products_carry_fusion_label_confidence_and_crop_origin(labelled):
     assert np.isfinite(st["S0"].values[:, 20, 15]).all()  # flat-field-invalid, yet defined
 
 
-def test_previews_mark_outside_grey_hatched_and_low_confidence_dimmed(labelled):
+def test_images_mark_outside_grey_hatched_and_keep_low_confidence_colours(labelled):
+    """The stand-alone images (what users publish) mark only ``outside``; low-confidence
+    pixels keep their colour (the preview montage and the viewer show the confidence)."""
     out, _, fusion, confidence, _ = labelled
     outside = fusion == OUTSIDE
     low = ~outside & (confidence < 0.5)
+    assert low.any()
     for key in ("srgb", "srgb_unpolarized", "dolp", "aolp"):
         img = _png(out[key])[:H].astype(int)  # dolp / aolp: the image above the colour bar
         assert set(map(tuple, img[outside])) == GREYS, key  # grey and its hatch, both present
         if key != "aolp":  # aolp.png: black is DoLP 0 by its convention (hue x brightness key)
             assert not (img.sum(-1) == 0).any(), key  # nowhere black
-        matched = img[~outside & ~low]
-        colour = matched[0]
-        assert (matched == colour).all(), key  # a uniform scene: one colour where matched
-        dimmed = (colour * 0.6).astype(int)
-        light = (colour + 255) // 2
-        got = {tuple(v) for v in img[low]}
-        assert got == {tuple(dimmed), tuple(light)}, key  # dimmed under a light hatch
+        inside = img[~outside]
+        assert (inside == inside[0]).all(), key  # a uniform scene: one colour, low or not
 
 
 def test_cube_without_fusion_label_falls_back_to_valid_and_disparity(tmp_path):
@@ -168,6 +167,12 @@ def test_marks_never_leave_outside_black_and_keep_other_pixels():
     np.testing.assert_array_equal(got[:10, 4:], 0)  # matched, confident: unchanged
     assert (got[10:, 8:] == 127).any() and (got[10:, 8:] == 0).any()  # light hatch, dimmed 0
     assert black.max() == 0  # the input is not modified
+    grey = np.full((16, 16, 3), 100, np.uint8)
+    dimmed = marks.apply(grey)[10:, 8:].reshape(-1, 3)
+    assert {tuple(v) for v in dimmed} == {(60, 60, 60), (177, 177, 177)}  # x 0.6; (100+255)//2
+    plain = marks.outside_only().apply(grey)
+    np.testing.assert_array_equal(plain[:, 4:], 100)  # low confidence kept as it is
+    assert set(map(tuple, plain[:, :4].reshape(-1, 3))) == GREYS
 
 
 def test_disparity_figure_shows_every_label_in_its_colour(tmp_path):

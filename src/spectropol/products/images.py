@@ -60,6 +60,11 @@ class FusionMarks:
             low = ~outside & ~(np.asarray(confidence) >= LOW_CONFIDENCE)
         return cls(outside, low)
 
+    def outside_only(self) -> FusionMarks:
+        """The same marks without the low-confidence ones: for the stand-alone product images,
+        which users publish; the preview montage and the viewer show the confidence."""
+        return FusionMarks(self.outside, np.zeros_like(self.low))
+
     @cached_property
     def _parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(low & not hatched, low & hatched, outside & hatched): computed once per image."""

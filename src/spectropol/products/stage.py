@@ -9,8 +9,10 @@ Image files (8-bit PNG): ``srgb.png`` / ``srgb_unpolarized.png`` (colour of r / 
 published recipe each is divided by its own XYZ maximum, as the recipe is applied to r');
 ``dolp.png`` / ``aolp.png``: broadband DoLP/AoLP (the AoLP hue faded by DoLP) from the
 channel-summed Stokes, NaN where the summed S0 is at or under ``sqrt(6) * min_s0`` (the floor
-scaled with the noise of a sum of six channels); ``preview.png``. Every image marks ``outside``
-and low-confidence pixels (``images.FusionMarks``); none is black for want of data.
+scaled with the noise of a sum of six channels); ``preview.png``. Every image paints ``outside``
+pixels grey under a hatch (``images.FusionMarks``), none is black for want of data; only the
+``preview.png`` montage also dims and hatches the low-confidence pixels (the stand-alone images
+are the ones users publish; the viewer has the confidence as a layer).
 """
 
 from __future__ import annotations
@@ -111,7 +113,7 @@ def scene_products(
     title = str(attrs.get("scene", ""))
     defined = write_images(keep, spectra, recipe, outputs, title, settings.min_s0)
     if separated is not None:
-        marks = FusionMarks.of(keep.fusion, keep.confidence)
+        marks = FusionMarks.of(keep.fusion, keep.confidence).outside_only()
         separation_images(separated, matrix, recipe, outputs, marks)
     seconds = time.perf_counter() - t0
     share = complete[1] / complete[0] if complete[0] else float("nan")
@@ -154,22 +156,27 @@ def write_images(
 ) -> float:
     """Write the PNG products; returns the fraction of pixels with a broadband DoLP."""
     marks = FusionMarks.of(keep.fusion, keep.confidence)
-    srgb = [
-        marks.apply(recipe.to_srgb8(keep.xyz[k]), ~np.isfinite(keep.xyz[k]).all(axis=0))
-        for k in range(2)
-    ]
+    srgb8 = [recipe.to_srgb8(keep.xyz[k]) for k in range(2)]
+    no_value = [~np.isfinite(keep.xyz[k]).all(axis=0) for k in range(2)]
     dolp, aolp, defined = dolp_aolp(*keep.s012, min_s0=math.sqrt(len(CHANNELS)) * min_s0)
-    images = {
-        "sRGB": srgb[0],
-        "sRGB, unpolarized part": srgb[1],
-        "DoLP (0..1)": dolp_image(dolp, marks),
-        "AoLP (-90..90 deg)": aolp_image(aolp, dolp, marks),
-    }
-    write_png(outputs["srgb"], srgb[0])
-    write_png(outputs["srgb_unpolarized"], srgb[1])
-    write_png(outputs["dolp"], images["DoLP (0..1)"])
-    write_png(outputs["aolp"], images["AoLP (-90..90 deg)"])
-    write_png(outputs["preview"], preview_image(images, keep.s012[0], spectra, title, marks))
+
+    def marked(m: FusionMarks) -> dict[str, np.ndarray]:
+        return {
+            "sRGB": m.apply(srgb8[0], no_value[0]),
+            "sRGB, unpolarized part": m.apply(srgb8[1], no_value[1]),
+            "DoLP (0..1)": dolp_image(dolp, m),
+            "AoLP (-90..90 deg)": aolp_image(aolp, dolp, m),
+        }
+
+    # the stand-alone images mark only `outside`; the montage also the low-confidence pixels
+    product = marked(marks.outside_only())
+    write_png(outputs["srgb"], product["sRGB"])
+    write_png(outputs["srgb_unpolarized"], product["sRGB, unpolarized part"])
+    write_png(outputs["dolp"], product["DoLP (0..1)"])
+    write_png(outputs["aolp"], product["AoLP (-90..90 deg)"])
+    del product
+    preview = preview_image(marked(marks), keep.s012[0], spectra, title, marks)
+    write_png(outputs["preview"], preview)
     return float(defined.mean())
 
 
