@@ -9,8 +9,11 @@ import pytest
 
 MODULES = (
     "spectropol._compat",
+    "spectropol.core.errors",
+    "spectropol.core.fresnel",
     "spectropol.core.illuminants",
     "spectropol.core.layouts",
+    "spectropol.core.rig",
     "spectropol.io.paths",
     "spectropol.preprocess.demosaic",
     "spectropol.pipeline.config",

@@ -10,6 +10,33 @@ class InputError(ValueError):
     """Bad input: names the file (or config key), what is wrong and what to do.
 
     Every reader and validator of spectropol raises this (and only this) for bad input.
+    The message is ``"<path>: <what> -> <fix>"`` (the path and fix parts only when given).
+
+    Parameters
+    ----------
+    what : str
+        What is wrong.
+    path : str or pathlib.Path, optional
+        The file, folder or config key at fault; kept as ``str`` in ``.path``.
+    fix : str, optional
+        What the user should do.
+
+    Attributes
+    ----------
+    path : str or None
+        As given (as ``str``).
+    what : str
+        As given.
+    fix : str or None
+        As given.
+
+    Examples
+    --------
+    >>> err = InputError("not a TIFF", path="raw/bg/dark_00.tif", fix="re-export the frame")
+    >>> str(err)
+    'raw/bg/dark_00.tif: not a TIFF -> re-export the frame'
+    >>> isinstance(err, ValueError)
+    True
     """
 
     def __init__(self, what: str, *, path: str | Path | None = None, fix: str | None = None):
@@ -34,6 +61,39 @@ def raise_problems(
 
     The combined error lists each problem on its own line (``path: what -> fix``) and keeps
     the list as its ``problems`` attribute.
+
+    Parameters
+    ----------
+    problems : sequence of InputError
+        The problems found; empty for none.
+    path : str or pathlib.Path, optional
+        Path named by the combined error (e.g. the session folder).
+    title : str
+        What the problems are, in the combined message (``"<n> <title>:"``).
+
+    Returns
+    -------
+    None
+        Only when ``problems`` is empty.
+
+    Raises
+    ------
+    InputError
+        ``problems[0]`` if there is one problem, else one combined error.
+
+    Examples
+    --------
+    >>> raise_problems([])
+    >>> try:
+    ...     raise_problems([InputError("x", path="a"), InputError("y", path="b")], path="raw")
+    ... except InputError as err:
+    ...     print(err)
+    ...     print(len(err.problems))
+    raw: 2 problems in the raw session:
+      - a: x
+      - b: y
+     -> fix each listed file or folder, then rerun
+    2
     """
     if not problems:
         return

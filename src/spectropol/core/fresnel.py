@@ -15,15 +15,27 @@ def fresnel(cos_i: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    cos_i
+    cos_i : array_like
         Cosine of the incidence angle (clipped to [0, 1]).
-    n
-        Refractive index of the surface (air = 1).
+    n : array_like
+        Refractive index of the surface (air = 1); broadcasts with ``cos_i``.
 
     Returns
     -------
     tuple of ndarray
         (Rs, Rp), power reflectances perpendicular and parallel to the plane of incidence (1).
+
+    Examples
+    --------
+    Normal incidence on glass reflects 4 %; at Brewster's angle Rp vanishes:
+
+    >>> import numpy as np
+    >>> rs, rp = fresnel(1.0, 1.5)
+    >>> print(f"{rs:.4f} {rp:.4f}")
+    0.0400 0.0400
+    >>> rs, rp = fresnel(np.cos(np.arctan(1.5)), 1.5)
+    >>> print(f"{rs:.4f} {rp:.4f}")
+    0.1479 0.0000
     """
     cos_i = np.clip(cos_i, 0.0, 1.0)
     sin2_t = (1.0 - cos_i * cos_i) / (n * n)
@@ -38,15 +50,23 @@ def diffuse_dolp(cos_v: np.ndarray, n: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    cos_v
+    cos_v : array_like
         Cosine of the emission (viewing) angle from the surface normal (clipped to [0, 1]).
-    n
-        Refractive index of the surface.
+    n : array_like
+        Refractive index of the surface; broadcasts with ``cos_v``.
 
     Returns
     -------
     ndarray
         Degree of linear polarization (1), parallel to the plane of emission.
+
+    Examples
+    --------
+    Unpolarized along the normal, rising towards grazing emission:
+
+    >>> import numpy as np
+    >>> np.round(diffuse_dolp(np.array([1.0, 0.5, 0.0]), 1.5), 4)
+    array([0.    , 0.0959, 0.3846])
     """
     cos_v = np.clip(cos_v, 0.0, 1.0)
     s2 = 1.0 - cos_v * cos_v
