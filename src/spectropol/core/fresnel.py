@@ -65,8 +65,8 @@ def diffuse_dolp(cos_v: np.ndarray, n: np.ndarray) -> np.ndarray:
     Unpolarized along the normal, rising towards grazing emission:
 
     >>> import numpy as np
-    >>> np.round(diffuse_dolp(np.array([1.0, 0.5, 0.0]), 1.5), 4)
-    array([0.    , 0.0959, 0.3846])
+    >>> np.round(diffuse_dolp(np.array([1.0, 0.5, 0.0]), 1.5), 4).tolist()
+    [0.0, 0.0959, 0.3846]
     """
     cos_v = np.clip(cos_v, 0.0, 1.0)
     s2 = 1.0 - cos_v * cos_v

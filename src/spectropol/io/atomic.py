@@ -29,7 +29,34 @@ def _remove(path: Path) -> None:
 def atomic_path(target: str | Path) -> Iterator[Path]:
     """Yield a temporary sibling path; on success rename it onto ``target`` (file or directory).
 
-    Stale temporaries of earlier killed writes to the same target are removed first.
+    Stale temporaries of earlier killed writes to the same target are removed first.  The
+    temporary is ``.tmp-<name>-<random><suffix>`` next to ``target`` (parents are created);
+    the caller writes a file or a directory there.  On normal exit it replaces ``target`` (an
+    existing directory is moved aside, then removed); on an exception it is removed and
+    ``target`` is left as it was.
+
+    Parameters
+    ----------
+    target : str or pathlib.Path
+        Final path of the file or directory.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary path to write.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     target = Path(folder) / "out.txt"
+    ...     with atomic_path(target) as tmp:
+    ...         _ = tmp.write_text("done")
+    ...         print(target.exists())
+    ...     print(target.read_text(), sorted(p.name for p in Path(folder).iterdir()))
+    False
+    done ['out.txt']
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -53,7 +80,15 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
 
 
 def write_text(path: str | Path, text: str) -> None:
-    """Write a text file atomically."""
+    """Write a text file atomically (UTF-8), through ``atomic_path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file; parent folders are created.
+    text : str
+        The content.
+    """
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
 
@@ -69,18 +104,65 @@ def _jsonable(obj: Any) -> Any:
 
 
 def write_json(path: str | Path, data: Any) -> None:
-    """Write JSON atomically (numpy arrays become nested lists)."""
+    """Write JSON atomically (numpy arrays become nested lists).
+
+    Indented by 2, newline-terminated.  numpy scalars become Python numbers and paths strings;
+    any other object that ``json`` cannot encode raises TypeError.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file.
+    data : object
+        JSON-serialisable data, possibly holding numpy arrays, numpy scalars and paths.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_json(Path(folder) / "a.json", {"K": np.eye(2), "n": np.int64(3)})
+    ...     json.loads((Path(folder) / "a.json").read_text())
+    {'K': [[1.0, 0.0], [0.0, 1.0]], 'n': 3}
+    """
     write_text(path, json.dumps(data, indent=2, default=_jsonable) + "\n")
 
 
 def write_csv(path: str | Path, frame: Any, **kwargs: Any) -> None:
-    """Write a pandas DataFrame as CSV atomically."""
+    """Write a pandas DataFrame as CSV atomically.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file.
+    frame : pandas.DataFrame
+        The table (anything with a ``to_csv(path, **kwargs)`` method).
+    **kwargs
+        Passed to ``frame.to_csv`` (e.g. ``index=False``, ``float_format``).
+    """
     with atomic_path(path) as tmp:
         frame.to_csv(tmp, **kwargs)
 
 
 def write_png(path: str | Path, image: np.ndarray) -> None:
-    """Write an 8- or 16-bit image atomically; ``image`` is RGB (H, W, 3) or grey (H, W)."""
+    """Write an 8- or 16-bit image atomically; ``image`` is RGB (H, W, 3) or grey (H, W).
+
+    Encoded by OpenCV (RGB is swapped to its BGR order first), so the PNG's bit depth is the
+    array's dtype (uint8 or uint16).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target ``.png`` file.
+    image : numpy.ndarray
+        (H, W, 3) RGB or (H, W) grey, uint8 or uint16.
+
+    Raises
+    ------
+    RuntimeError
+        If OpenCV cannot encode the array.
+    """
     import cv2
 
     arr = np.ascontiguousarray(image)

@@ -60,6 +60,18 @@ def root_of(path: str | Path, relative: str | Path) -> str:
 def product_paths(scene: str, root: str | Path = "results/products") -> dict[str, str]:
     """Output paths of one scene's products under ``root``, keyed as in ``PRODUCT_FILES``.
 
+    Parameters
+    ----------
+    scene : str
+        Scene name (or a wildcard such as ``"{scene}"``).
+    root : str or pathlib.Path
+        The products folder.
+
+    Returns
+    -------
+    dict of str to str
+        ``<root>/<scene>/<file>`` for every key of ``PRODUCT_FILES``.
+
     Examples
     --------
     >>> product_paths("s1", "out")["srgb"]
@@ -71,6 +83,11 @@ def product_paths(scene: str, root: str | Path = "results/products") -> dict[str
 @dataclass(frozen=True)
 class RawLayout:
     """Paths inside a raw session root.
+
+    Parameters
+    ----------
+    root : str or pathlib.Path
+        The session root (kept as ``pathlib.Path`` in ``.root``).
 
     Examples
     --------
@@ -132,6 +149,11 @@ class RawLayout:
 class TruthLayout:
     """Paths of the synthetic ground truth (``synth.truth``) under its root.
 
+    Parameters
+    ----------
+    root : str or pathlib.Path
+        The truth root (``results/synthetic/truth`` in the workflow).
+
     Examples
     --------
     >>> TruthLayout("t").capture("charts", "train").as_posix()
@@ -170,6 +192,11 @@ class TruthLayout:
 @dataclass(frozen=True)
 class ResultsLayout:
     """Paths of everything the workflow writes, under ``root`` (``results``).
+
+    Parameters
+    ----------
+    root : str or pathlib.Path
+        The results root, default ``results`` (relative to the working directory).
 
     Examples
     --------

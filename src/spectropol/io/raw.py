@@ -20,6 +20,42 @@ def read_raw_frame(
     Raises InputError naming the file when it is missing, unreadable or truncated, multi-page,
     not 2-D, not uint16, has values >= 2**bit_depth, a size not a multiple of 4, or differs
     from ``shape``.  The header checks are ``spectropol.io.validate.frame_header``'s.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A single-page TIFF.
+    bit_depth : int
+        ADC bit depth; values must be below ``2**bit_depth``.
+    shape : tuple of int, optional
+        Expected (H, W) in pixels (the session's frame size).
+
+    Returns
+    -------
+    numpy.ndarray
+        The mosaic (H, W) uint16 in DN, as stored.
+
+    Raises
+    ------
+    InputError
+        For any of the problems above.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np, tifffile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "bg.tif"
+    ...     tifffile.imwrite(path, np.full((4, 8), 4000, np.uint16))
+    ...     frame = read_raw_frame(path, bit_depth=12)
+    ...     print(frame.shape, frame.dtype)
+    ...     try:
+    ...         read_raw_frame(path, bit_depth=10)
+    ...     except InputError as err:
+    ...         print(err.what)
+    (4, 8) uint16
+    raw frame has value 4000 above 2^10-1 = 1023
     """
     path = Path(path)
     if not path.is_file():
@@ -58,7 +94,30 @@ def read_raw_frame(
 def read_raw_stack(
     paths: Sequence[str | Path], bit_depth: int = 12, shape: tuple[int, int] | None = None
 ) -> np.ndarray:
-    """Read several frames of one set into (N, H, W) uint16; sizes must agree."""
+    """Read several frames of one set into (N, H, W) uint16; sizes must agree.
+
+    Each frame is read by ``read_raw_frame``; without ``shape`` the first frame's size is
+    the one the others must have.
+
+    Parameters
+    ----------
+    paths : sequence of str or pathlib.Path
+        The frames, in stacking order; at least one.
+    bit_depth : int
+        ADC bit depth.
+    shape : tuple of int, optional
+        Expected (H, W) in pixels.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, H, W) uint16 in DN.
+
+    Raises
+    ------
+    InputError
+        If ``paths`` is empty or any frame fails ``read_raw_frame``'s checks.
+    """
     if not paths:
         raise InputError("no frames given", fix="the frame folder is empty")
     frames = []

@@ -22,7 +22,37 @@ RIG_KEYS = ("left", "bit_depth", "layout", "checkerboard")
 
 
 def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Rig facts from ``<raw_dir>/rig.yaml``; non-null ``overrides`` (config ``rig:``) win."""
+    """Rig facts from ``<raw_dir>/rig.yaml``; non-null ``overrides`` (config ``rig:``) win.
+
+    A missing ``rig.yaml`` is allowed when ``overrides`` give every fact.
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The raw session root.
+    overrides : mapping, optional
+        Config ``rig:``; keys whose value is None are ignored.
+
+    Returns
+    -------
+    dict
+        ``left`` (camera name), ``bit_depth`` (int), ``layout``, ``checkerboard``
+        (``columns``, ``rows`` inner corners, ``square_mm`` mm), any further keys given, and
+        ``right``, the other camera.
+
+    Raises
+    ------
+    InputError
+        If ``rig.yaml`` is not a YAML mapping, a fact of ``RIG_KEYS`` is missing, ``left`` is
+        not a camera, ``bit_depth`` is not an integer 8..16 or ``checkerboard`` lacks a key.
+
+    Examples
+    --------
+    >>> rig = load_rig("no-such-session", {"left": "bg", "bit_depth": 12, "layout": "IMX250MYR",
+    ...     "checkerboard": {"columns": 9, "rows": 6, "square_mm": 20.0}})
+    >>> rig["left"], rig["right"], rig["bit_depth"]
+    ('bg', 'y', 12)
+    """
     path = RawLayout(raw_dir).rig
     rig: dict[str, Any] = {}
     if path.is_file():
@@ -62,7 +92,21 @@ def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) ->
 
 @dataclass
 class Session:
-    """What a raw session folder holds: frame paths per set and camera."""
+    """What a raw session folder holds: frame paths per set and camera.
+
+    Made by ``scan_session`` (or ``collect_session``); names, not frames, for the captures.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The session root.
+    dark, white : dict of str to list of pathlib.Path
+        Dark and white frame paths keyed by camera.
+    checkerboard : list of str
+        Checkerboard view names present for both cameras.
+    charts, scenes : list of str
+        Chart and scene names (sub-folder names).
+    """
 
     root: Path
     dark: dict[str, list[Path]] = field(default_factory=dict)
@@ -187,7 +231,30 @@ def collect_session(
 
 
 def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> Session:
-    """Discover a raw session; one InputError lists every missing or inconsistent part."""
+    """Discover a raw session; one InputError lists every missing or inconsistent part.
+
+    Folders only (``collect_session``): the dark, white and checkerboard folders of both
+    cameras hold ``.tif`` frames, the checkerboard view names agree between cameras, every
+    chart and scene folder has a frame per camera, and each required chart exists with its
+    ``reference.csv``.  No frame is opened (``spectropol.io.validate`` checks headers).
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The session root (layout ``RawLayout``).
+    required_charts : tuple of str
+        Charts that must exist (the training and test charts).
+
+    Returns
+    -------
+    Session
+        What the folder holds.
+
+    Raises
+    ------
+    InputError
+        One error naming every problem found (``raise_problems``).
+    """
     session, problems = collect_session(raw_dir, required_charts)
     raise_problems(problems, raw_dir)
     return session

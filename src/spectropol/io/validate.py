@@ -35,6 +35,35 @@ def frame_header(path: str | Path) -> tuple[tuple[int, ...] | None, list[InputEr
 
     Checked: readable header, exactly one page, 2-D, uint16, size non-zero and a multiple of 4,
     image data inside the file.  The shape is None when the header is unreadable or not 2-D.
+    Only the header is read, never the pixel data.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A raw frame (TIFF).
+
+    Returns
+    -------
+    shape : tuple of int or None
+        (H, W) in pixels from the header.
+    problems : list of InputError
+        Every problem found, each naming ``path``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np, tifffile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "bg.tif"
+    ...     tifffile.imwrite(path, np.zeros((4, 6), np.uint8))
+    ...     shape, problems = frame_header(path)
+    ...     print(shape)
+    ...     for problem in problems:
+    ...         print(problem.what)
+    (4, 6)
+    raw frame has dtype uint8, expected uint16
+    raw frame size (4, 6) is not a multiple of the 4x4 super-pixel
     """
     path = Path(path)
     try:
@@ -107,7 +136,21 @@ def frame_problems(
 ) -> list[InputError]:
     """Header problems of every frame, and size mismatches; ``frames`` keyed by camera.
 
-    ``root`` (the session folder) is named by the between-camera size mismatch.
+    ``root`` (the session folder) is named by the between-camera size mismatch.  Each
+    camera's most common frame size is its size; frames of another size are listed, and the
+    two cameras' sizes must agree.
+
+    Parameters
+    ----------
+    frames : dict of str to iterable of path
+        Frame paths keyed by camera.
+    root : str or pathlib.Path, optional
+        The session folder.
+
+    Returns
+    -------
+    list of InputError
+        Every header problem (``frame_header``) and size mismatch; empty when all is fine.
     """
     problems: list[InputError] = []
     shapes: dict[str, dict[Path, tuple[int, ...]]] = {}

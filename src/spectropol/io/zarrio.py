@@ -22,7 +22,32 @@ def write_zarr(
     """Write a Dataset (or named DataArray) to a zarr store atomically, zstd-compressed.
 
     ``chunks`` maps dim names to chunk sizes (default: whole array). The store is marked
-    complete in its attrs only after every variable is written.
+    complete in its attrs only after every variable is written.  Zarr format 3, consolidated
+    metadata, Blosc zstd level 3 with byte shuffle; string coordinates are stored as object
+    (variable-length) strings.  The store is written through ``atomic_path``, replacing any
+    earlier one.
+
+    Parameters
+    ----------
+    obj : xarray.Dataset or xarray.DataArray
+        What to write; a DataArray becomes the one variable named ``obj.name`` (else ``name``).
+    path : str or pathlib.Path
+        Target store (a directory).
+    chunks : dict of str to int, optional
+        Chunk size per dimension name (clipped to the dimension's size); dimensions not
+        named are one chunk.
+    name : str
+        Variable name of an unnamed DataArray.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np, xarray as xr
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     da = xr.DataArray(np.arange(6.0).reshape(2, 3), dims=("y", "x"), name="s0")
+    ...     write_zarr(da, f"{folder}/a.zarr", chunks={"y": 1})
+    ...     read_zarr(f"{folder}/a.zarr", ("s0",))["s0"].values.tolist()
+    [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]]
     """
     ds = obj.to_dataset(name=obj.name or name) if isinstance(obj, xr.DataArray) else obj
     ds = ds.copy()
@@ -46,7 +71,22 @@ def write_zarr(
 
 
 def validate_zarr(path: str | Path, variables: tuple[str, ...] = ()) -> None:
-    """Raise InputError unless ``path`` is a complete store holding ``variables``."""
+    """Raise InputError unless ``path`` is a complete store holding ``variables``.
+
+    Complete means marked so by ``write_zarr`` (a store cut short by a killed job is not).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The store.
+    variables : tuple of str
+        Data variables it must hold.
+
+    Raises
+    ------
+    InputError
+        If the store is missing, cannot be opened, is incomplete or lacks a variable.
+    """
     path = Path(path)
     if not path.is_dir():
         raise InputError("zarr store is missing", path=path, fix="rerun the rule that makes it")
@@ -66,7 +106,27 @@ def validate_zarr(path: str | Path, variables: tuple[str, ...] = ()) -> None:
 
 
 def read_zarr(path: str | Path, variables: tuple[str, ...] = (), load: bool = True) -> xr.Dataset:
-    """Open a complete store written by ``write_zarr`` (validated); loaded by default."""
+    """Open a complete store written by ``write_zarr`` (validated); loaded by default.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The store.
+    variables : tuple of str
+        Data variables it must hold (``validate_zarr``).
+    load : bool
+        Load every variable into memory (default); False keeps them lazy (dask).
+
+    Returns
+    -------
+    xarray.Dataset
+        The stored dataset with its attrs.
+
+    Raises
+    ------
+    InputError
+        As ``validate_zarr``.
+    """
     validate_zarr(path, variables)
     ds = xr.open_zarr(Path(path), consolidated=None)
     return ds.load() if load else ds
