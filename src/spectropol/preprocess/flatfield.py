@@ -109,6 +109,24 @@ def demosaic_frame(
     """Demosaic a raw frame (H, W) in DN as the master was made: dark pattern removed first.
 
     ``method`` and ``layout`` default to the master's.
+
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        The mosaic (H, W) in DN, the master's size.
+    master : xarray.Dataset
+        A master from ``master_dark`` or ``master_white`` (``dark_raw``, ``dark_pedestal_dn``
+        and the demosaic attrs).
+    method : str, optional
+        Demosaic method; default the master's ``method``.
+    layout : str, mapping or Layout, optional
+        Mosaic layout; default the master's.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``demosaic`` of ``raw`` minus the dark's fixed pattern (averaged raw dark minus its
+        pedestal): (colour, angle, y, x) float32, full scale, at the master's bit depth.
     """
     clean = raw.astype(np.float32) - _pattern(master)
     return demosaic(

@@ -38,6 +38,35 @@ def demosaic_array(
     """Demosaic ``raw`` (H, W) in DN into a plain float32 array (H, W, 3, 4), full-scale units.
 
     The numpy kernels' order; ``demosaic`` labels the same memory ``(colour, angle, y, x)``.
+    The returned array is a view of a band-major buffer, so it is not C-contiguous.
+
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        The 2-D mosaic (H, W) in DN; H and W multiples of 4 and at least 8.
+    method : str, optional
+        A key of ``METHODS`` (``eari`` when None).
+    layout : str, mapping or Layout
+        The mosaic's layout, default the IMX250MYR's.
+    bit_depth : int
+        ADC bit depth: 1.0 in the output is 2^bit_depth - 1 DN.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3, 4) float32, colour R G B and angle 0 45 90 135 deg, full-scale units.
+
+    Raises
+    ------
+    InputError
+        Unknown method, or a raw frame that is not 2-D or not a multiple of 4 (>= 8).
+
+    Examples
+    --------
+    >>> raw = np.full((8, 8), 4095, np.uint16)
+    >>> cube = demosaic_array(raw, "bilinear")
+    >>> cube.shape, cube.dtype, float(cube.min()), float(cube.max())
+    ((8, 8, 3, 4), dtype('float32'), 1.0, 1.0)
     """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
@@ -123,7 +152,34 @@ def demosaic(
 
 
 def layout_of(attrs: Mapping) -> Layout:
-    """The layout recorded in a cube's (or master's) attrs."""
+    """The layout recorded in a cube's (or master's) attrs.
+
+    The explicit cells (``layout_angles``, ``layout_colours``, as ``demosaic`` writes them) win;
+    older attrs with only the ``layout`` name are looked up in ``LAYOUTS``.
+
+    Parameters
+    ----------
+    attrs : mapping
+        The attrs of a cube or master (``layout`` and, usually, its cells).
+
+    Returns
+    -------
+    Layout
+        The mosaic layout.
+
+    Raises
+    ------
+    InputError
+        If the name is unknown or the cells are not a valid layout (``get_layout``).
+
+    Examples
+    --------
+    >>> cube = demosaic(np.zeros((8, 8), np.uint16), "bilinear")
+    >>> layout_of(cube.attrs).name
+    'IMX250MYR'
+    >>> layout_of({"layout": "IMX250MYR"}).angles
+    ((90, 45), (135, 0))
+    """
     if "layout_angles" in attrs:
         return get_layout(
             {
