@@ -25,6 +25,9 @@ MODULES = (
     "spectropol.products.colour",
     "spectropol.products.polarimetry",
     "spectropol.spectral.metrics",
+    "spectropol.stereo.board",
+    "spectropol.stereo.params",
+    "spectropol.stereo.rectify",
 )
 
 

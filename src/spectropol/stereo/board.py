@@ -38,7 +38,35 @@ OUTLIER_PX = 4.0
 
 
 def board_from_rig(rig: Mapping[str, Any]) -> Board:
-    """The rig's board (``rig['checkerboard']``); InputError if its order would be ambiguous."""
+    """The rig's board (``rig['checkerboard']``); InputError if its order would be ambiguous.
+
+    Parameters
+    ----------
+    rig : mapping
+        Rig facts (``spectropol.io.load_rig``) with ``checkerboard``: ``columns``, ``rows``
+        (inner corners) and ``square_mm`` (mm).
+
+    Returns
+    -------
+    Board
+        The board.
+
+    Raises
+    ------
+    InputError
+        If a key is missing or not a number, the corner counts are both odd or both even
+        (the canonical order would be ambiguous), either is below 3, or ``square_mm <= 0``.
+
+    Examples
+    --------
+    >>> board_from_rig({"checkerboard": {"columns": 9, "rows": 6, "square_mm": 20}})
+    Board(columns=9, rows=6, square_mm=20.0)
+    >>> try:
+    ...     board_from_rig({"checkerboard": {"columns": 8, "rows": 6, "square_mm": 20}})
+    ... except InputError as err:
+    ...     print(err.what)
+    checkerboard 8x6 inner corners cannot be oriented
+    """
     spec = rig.get("checkerboard") or {}
     try:
         board = Board(int(spec["columns"]), int(spec["rows"]), float(spec["square_mm"]))
@@ -111,7 +139,25 @@ def refine_corners(image: np.ndarray, corners: np.ndarray, board: Board) -> np.n
 
 
 def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
-    """Sub-pixel inner corners (N, 2) float32 (x, y) in canonical order, or None if not found."""
+    """Sub-pixel inner corners (N, 2) float32 (x, y) in canonical order, or None if not found.
+
+    Detection, refinement, the homography check and the canonical order are the module
+    docstring's.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        Grey image (H, W), any real dtype and scale (stretched robustly; NaN read as 0).
+    board : Board
+        The board to find (``board.size`` inner corners).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (columns * rows, 2) float32 (x, y) px, index ``k`` being object point ``k`` of
+        ``board.object_points()``; None if no detector finds the board or its corners stay
+        inconsistent with a homography.
+    """
     stretched = _stretch(image)
     img8 = stretched.astype(np.uint8)
     found, corners = cv2.findChessboardCornersSB(

@@ -58,6 +58,38 @@ def calibrate_corners(
     """Calibrate from per-view corner arrays (N, 2) keyed by view name (present in both).
 
     ``image_size`` is (width, height) px.  Raises InputError with fewer than ``min_views`` views.
+
+    Each camera's intrinsics are calibrated first; views whose single-camera RMS exceeds
+    ``OUTLIER_FACTOR`` times the median (and 0.3 px) are dropped (if ``min_views`` remain) and
+    the intrinsics refitted; then ``cv2.stereoCalibrateExtended`` refines both with R and T.
+
+    Parameters
+    ----------
+    corners_left, corners_right : mapping of str to numpy.ndarray
+        Canonical corners (N, 2) (x, y) px per view (``find_corners``); views present in both
+        are used.
+    board : Board
+        The board the corners belong to.
+    image_size : tuple of int
+        (width, height) px.
+    left, right : str
+        Camera names of the two corner sets.
+    min_views : int
+        Fewest views usable in both cameras (config ``stereo.min_views``).
+    flags : int
+        OpenCV calibration flags (default: fix k3).
+
+    Returns
+    -------
+    StereoParams
+        The rig (``from_rig``); ``rms`` px and ``extra``: ``views_used``, ``views_dropped``,
+        ``per_view_rms_px`` (per view and camera).
+
+    Raises
+    ------
+    InputError
+        Fewer than ``min_views`` common views, or a baseline pointing the wrong way (``left`` is
+        the right camera: set ``rig.left``).
     """
     views = sorted(set(corners_left) & set(corners_right))
     if len(views) < min_views:
@@ -143,6 +175,33 @@ def calibrate(
     Views where either camera misses the board are skipped and listed in
     ``extra['views_skipped']``.  An RMS above ``max_rms_px`` warns (``rms_policy='warn'``) or
     raises InputError (``'fail'``).
+
+    Parameters
+    ----------
+    left_images, right_images : mapping of str to numpy.ndarray
+        Grey checkerboard images (H, W) of each camera, same view names and sizes.
+    board : Board
+        The board (``board_from_rig``).
+    left, right : str
+        Camera names.
+    min_views : int
+        Fewest views found in both cameras.
+    max_rms_px : float
+        Largest acceptable stereo reprojection RMS, px.
+    rms_policy : str
+        ``'warn'`` (log, and record ``extra['rms_warning']``) or ``'fail'`` above ``max_rms_px``.
+
+    Returns
+    -------
+    StereoParams
+        As ``calibrate_corners``, ``extra`` also holding ``views_skipped`` (view -> reason) and
+        ``max_rms_px``.
+
+    Raises
+    ------
+    InputError
+        Views in one camera only, images of different sizes, too few views (naming the skipped
+        ones), or the RMS above ``max_rms_px`` with ``rms_policy='fail'``.
     """
     names = sorted(left_images)
     if sorted(right_images) != names:

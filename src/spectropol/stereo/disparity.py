@@ -291,6 +291,53 @@ def disparity(
     holes up to ``max_fill_frac`` of the width are fillable; ``phases`` > 1 averages matches
     against the right view shifted by 1/phases matching px (module doc, step 2; only when the
     matching scale is a multiple of ``phases``).
+
+    Parameters
+    ----------
+    left, right : numpy.ndarray
+        Rectified grey images (H, W) of equal shape (``census``: cubes (H, W[, C]) too).
+    method : str, optional
+        One of ``METHODS`` (``robust`` when None).
+    search : tuple of float
+        (min, max) disparity px at full resolution.
+    scale : int, optional
+        Matching reduction factor (default from ``search``, ``MAX_RANGE_PX``).
+    block : int
+        SGBM block size, matching px.
+    lr_tol_px : float
+        Left-right agreement tolerance, matching px (``robust``).
+    texture_snr : float
+        A match is kept only where the 7 x 7 local std exceeds this times the image noise.
+    max_fill_frac : float
+        Longest fillable run of unknown pixels, fraction of the width.
+    fill_tol_px : float
+        Agreement of a run's two ends for it to be filled, matching px.
+    speckle_px : int
+        Connected blobs smaller than this (matching px) are removed.
+    smooth : tuple of int
+        SGBM (P1, P2) of the strong-smoothness passes, per channel and block pixel.
+    passes : tuple of str
+        ``robust`` passes in order (``raw``, ``eq``, ``free``, ``base``).
+    phases : int
+        Sub-pixel phases matched and averaged (1 disables).
+    phase_tol : float
+        Agreement of the phase estimates for averaging, matching px.
+    adopt_zncc : float
+        ZNCC the ``base`` estimate needs to replace a kept one.
+    **kw
+        Options of the ``census`` method (``spectropol.stereo.dense``); other methods take none.
+
+    Returns
+    -------
+    numpy.ndarray
+        Disparity ``x_left - x_right`` (H, W) float32 px at full resolution, NaN where unknown.
+
+    Raises
+    ------
+    ValueError
+        Unknown method, or images not grey and of equal shape.
+    TypeError
+        ``**kw`` given to a method other than ``census``.
     """
     name = method or DEFAULT_METHOD
     if name not in METHODS:

@@ -184,6 +184,34 @@ def fuse(
     (both flat-fields good); attrs ``crop_origin`` [row, col] in rectified-left px, ``units``,
     ``method``.  Cubes that carry ``diffuse``/``specular`` (``spectropol.preprocess.separation``)
     add them, warped alike: ``diffuse`` (channel, y, x) and ``specular`` (camera, y, x).
+
+    Parameters
+    ----------
+    cubes : mapping of str to cube
+        Both cameras' cubes keyed by camera name: a Dataset with ``intensity`` (and ``valid``),
+        a DataArray with dims colour, angle, y, x, or a plain (H, W, 3, 4) array; full scale.
+    params : StereoParams, mapping or str
+        The rig (``load_params``); the cubes must be its image size.
+    method : str, optional
+        Disparity method (``METHODS``; ``robust`` when None).
+    depth_range_mm : tuple of float
+        Nearest and farthest scene depth, mm (``search_range``).
+    disparity_map : numpy.ndarray, optional
+        Known disparity (H, W), rectified-left px; skips matching (method ``given``).
+    complete : bool
+        Fill unknown disparities of single-estimate methods.
+    **disparity_kw
+        Options passed to ``disparity`` (or ``census``'s ``dense``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The fused cube, variables and attrs as above.
+
+    Raises
+    ------
+    InputError
+        A camera's cube is missing, of the wrong shape, or not the calibration's size.
     """
     p = load_params(params)
     missing = [c for c in (p.left, p.right) if c not in cubes]

@@ -42,7 +42,49 @@ UNITS = {
 
 @dataclass
 class StereoParams:
-    """Calibrated and rectified stereo rig; arrays are float64."""
+    """Calibrated and rectified stereo rig; arrays are float64.
+
+    Made by ``from_rig`` (or ``calibrate``), read back by ``load_params``; the field names are
+    OpenCV's, camera 1 the left camera (module docstring; units in ``UNITS``).
+
+    Parameters
+    ----------
+    K1, K2 : numpy.ndarray
+        Camera matrices (3, 3), px.
+    D1, D2 : numpy.ndarray
+        Distortion (k1, k2, p1, p2, k3), dimensionless.
+    R : numpy.ndarray
+        Rotation (3, 3) left -> right camera.
+    T : numpy.ndarray
+        Translation (3, 1) left -> right camera, mm.
+    E, F : numpy.ndarray
+        Essential (mm) and fundamental (px^-1) matrices (3, 3).
+    R1, R2 : numpy.ndarray
+        Rectifying rotations (3, 3) of the left and right camera.
+    P1, P2 : numpy.ndarray
+        Rectified projections (3, 4), px; ``P2[0, 3] = -f * baseline_mm``.
+    Q : numpy.ndarray
+        Disparity-to-depth matrix (4, 4), disparity px -> point mm.
+    image_size : tuple of int
+        (width, height) px.
+    left, right : str
+        Camera names of camera 1 and camera 2.
+    rms : float
+        Stereo reprojection RMS, px (NaN if not calibrated).
+    extra : dict
+        Further record keys (views used, per-view RMS, ...), written by ``to_dict``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> params.focal_px, params.baseline_mm, params.shape
+    (1000.0, 100.0, (480, 640))
+    >>> float(params.disparity_px(1000.0))
+    100.0
+    """
 
     K1: np.ndarray
     D1: np.ndarray
@@ -120,7 +162,33 @@ class StereoParams:
 
 
 def load_params(source: StereoParams | Mapping[str, Any] | str | Path) -> StereoParams:
-    """StereoParams from an object, a dict, or a ``stereo.json`` path."""
+    """StereoParams from an object, a dict, or a ``stereo.json`` path.
+
+    Parameters
+    ----------
+    source : StereoParams, mapping, str or pathlib.Path
+        Returned as is; a record as ``StereoParams.to_dict`` writes it; or the JSON file of one.
+
+    Returns
+    -------
+    StereoParams
+        The rig.
+
+    Raises
+    ------
+    InputError
+        If the file is missing or not JSON, or the record lacks a key.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> again = load_params(params.to_dict())
+    >>> again.baseline_mm, again.T.shape
+    (100.0, (3, 1))
+    """
     if isinstance(source, StereoParams):
         return source
     if isinstance(source, Mapping):
@@ -152,6 +220,40 @@ def from_rig(
     """StereoParams of a rig (K, D per camera; R, T mm left -> right): E, F and rectification.
 
     Rectification: ``cv2.stereoRectify`` with ``CALIB_ZERO_DISPARITY`` and ``alpha = 0``.
+    ``E = [T]x R`` and ``F = K2^-T E K1^-1``.
+
+    Parameters
+    ----------
+    K1, K2 : array_like
+        Camera matrices (3, 3), px.
+    D1, D2 : array_like
+        Distortion coefficients (OpenCV order), dimensionless.
+    R : array_like
+        Rotation (3, 3) left -> right camera (``X2 = R X1 + T``).
+    T : array_like
+        Translation (3,) or (3, 1) left -> right camera, mm.
+    image_size : tuple of int
+        (width, height) px.
+    left, right : str
+        Camera names.
+    rms : float
+        Reprojection RMS to record, px.
+    extra : dict, optional
+        Further keys to record.
+
+    Returns
+    -------
+    StereoParams
+        The rig with E, F, R1, R2, P1, P2 and Q filled in.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> float(params.P2[0, 3])
+    -100000.0
     """
     k1, k2 = np.asarray(K1, np.float64), np.asarray(K2, np.float64)
     d1, d2 = np.asarray(D1, np.float64).ravel(), np.asarray(D2, np.float64).ravel()

@@ -74,7 +74,38 @@ def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
 def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
     """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
 
-    Trailing dims are flattened into channels (``remap``) and restored.
+    Trailing dims are flattened into channels (``remap``) and restored.  Bilinear; NaN where
+    the rectified pixel maps from outside the source image or touches a NaN source pixel.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        (H, W, ...) of that camera, the calibration's size.
+    params : StereoParams
+        The rig.
+    side : str
+        ``'left'`` (K1 D1 R1 P1) or ``'right'`` (K2 D2 R2 P2).
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape, float32, on the rectified grid.
+
+    Raises
+    ------
+    ValueError
+        If the image size is not the calibration's or ``side`` is neither.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spectropol.stereo import from_rig
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> out = rectify(np.ones((480, 640, 3), np.float32), params, "left")
+    >>> out.shape, out.dtype, float(np.nanmin(out)), float(np.nanmax(out))
+    ((480, 640, 3), dtype('float32'), 1.0, 1.0)
     """
     h, w = params.shape
     if image.shape[:2] != (h, w):
@@ -91,7 +122,34 @@ def rectify_mask(mask: np.ndarray, params: StereoParams, side: str = "left") -> 
 
 
 def rectify_points(uv: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
-    """Raw pixel coordinates (N, 2) (u = column, v = row) -> rectified pixel coordinates (N, 2)."""
+    """Raw pixel coordinates (N, 2) (u = column, v = row) -> rectified pixel coordinates (N, 2).
+
+    ``cv2.undistortPoints`` with the side's R and P (``UNDISTORT_CRITERIA`` iterations).
+
+    Parameters
+    ----------
+    uv : array_like
+        (N, 2) raw pixel coordinates (u, v) of camera ``side``, px.
+    params : StereoParams
+        The rig.
+    side : str
+        ``'left'`` or ``'right'``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2) float64 rectified (x, y) px.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spectropol.stereo import from_rig
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> rectify_points([[320.0, 240.0], [420.0, 240.0]], params).round(6).tolist()
+    [[320.0, 240.0], [420.0, 240.0]]
+    """
     k, d, r, p = _camera(params, side)
     pts = np.asarray(uv, np.float64).reshape(-1, 1, 2)
     out = cv2.undistortPoints(pts, k, d, R=r, P=p, criteria=UNDISTORT_CRITERIA)
@@ -105,6 +163,30 @@ def raw_to_fused(
 
     Undistorts and rectifies with K1 D1 R1 P1, then subtracts the cube's ``crop_origin``
     ([row, col], rectified-left px).
+
+    Parameters
+    ----------
+    uv : array_like
+        (N, 2) left-camera raw pixel coordinates (u = column, v = row), px.
+    params : StereoParams, mapping or str
+        The rig, its record or a ``stereo.json`` path (``load_params``).
+    crop_origin : tuple or list of int
+        The fused cube's attr ``crop_origin`` [row, col], rectified-left px.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2) float64 fused-cube (x, y) px.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spectropol.stereo import from_rig
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> raw_to_fused([[320.0, 240.0]], params, [10, 20]).round(6).tolist()
+    [[300.0, 230.0]]
     """
     rect = rectify_points(uv, load_params(params), "left")
     return rect - np.array([crop_origin[1], crop_origin[0]], dtype=np.float64)
@@ -116,6 +198,32 @@ def search_range(
     """Disparity range (min, max) px at full resolution for depths ``[near, far]`` mm.
 
     ``margin`` widens the range by that fraction on each side (vergence, depth-axis tilt).
+    The range is ``(f B / far * (1 - margin), f B / near * (1 + margin))``, the minimum
+    clipped at 0.
+
+    Parameters
+    ----------
+    params : StereoParams
+        The rig (rectified focal length px, baseline mm).
+    depth_range_mm : tuple of float
+        Nearest and farthest depth, mm (either order).
+    margin : float
+        Relative widening on each side.
+
+    Returns
+    -------
+    tuple of float
+        (min, max) disparity, px.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spectropol.stereo import from_rig
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> search_range(params, (500.0, 2000.0))
+    (47.0, 212.0)
     """
     near, far = sorted(float(z) for z in depth_range_mm)
     d_max = float(params.disparity_px(near)) * (1 + margin)
