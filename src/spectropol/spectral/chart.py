@@ -60,6 +60,34 @@ def measure_chart(
     ``captures``: the fused cube path, or ``[left, right]`` per-camera cube paths (named
     ``<camera>.zarr``); ``settings``: config ``spectral`` (window_px, intensity, patches);
     ``truth_zarr``: the synthetic truth of this chart (``<truth>/charts/<chart>.zarr``).
+
+    Centres come from ``locate_patches`` per capture; the fused cube's windows leaving its
+    crop give NaN (a warning), a per-camera cube's raise.  ``n_pixels`` is the smallest count
+    over the captures.
+
+    Parameters
+    ----------
+    captures : str, pathlib.Path or sequence of them
+        Fused cube store, or the two per-camera stores, left first.
+    reference : xarray.DataArray
+        Reference reflectances (wavelength, patch) (``read_reference``); its patch names.
+    settings : mapping, optional
+        Config ``spectral`` (``window_px``, ``intensity``, ``patches``).
+    patches_csv, stereo_json, truth_zarr : str or pathlib.Path, optional
+        Patch-centre sources (``locate_patches``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per patch, columns ``PATCH_COLUMNS``: ``name``, ``row``/``col`` (px in the
+        first capture), ``u``/``v`` (patches.csv, NaN without), ``source``, ``n_pixels`` and
+        the mean normalised intensity of each channel R_bg .. B_y.
+
+    Raises
+    ------
+    InputError
+        If the captures do not give all six channels, or as ``open_capture`` /
+        ``locate_patches`` / ``measure_patches``.
     """
     settings = settings or {}
     paths = [Path(captures)] if isinstance(captures, str | Path) else [Path(p) for p in captures]
@@ -98,7 +126,23 @@ def measure_chart(
 
 
 def read_patch_table(path: str | Path) -> pd.DataFrame:
-    """A patch table written by the calibration rule (``patches_<chart>.csv``)."""
+    """A patch table written by the calibration rule (``patches_<chart>.csv``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV written from ``measure_chart``'s table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table, ``name`` as str.
+
+    Raises
+    ------
+    InputError
+        If the file is missing or lacks a column of ``PATCH_COLUMNS``.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError("patch table is missing", path=path, fix="rerun spectral_calibration")

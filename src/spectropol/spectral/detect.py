@@ -33,12 +33,37 @@ from ..core.errors import InputError
 
 
 class DetectionError(InputError):
-    """The patch grid could not be located."""
+    """The patch grid could not be located.
+
+    An ``InputError`` (same message contract); ``locate_patches`` adds the capture's path.
+
+    Parameters
+    ----------
+    what : str
+        What was not found.
+    path : str or pathlib.Path, optional
+        The capture.
+    fix : str, optional
+        What to do (e.g. give ``patches.csv``).
+    """
 
 
 @dataclass
 class GridDetection:
-    """Detected grid: candidate labelings of patch centres (rows*cols, 2) as (row, col)."""
+    """Detected grid: candidate labelings of patch centres (rows*cols, 2) as (row, col).
+
+    Parameters
+    ----------
+    labelings : list of numpy.ndarray
+        Candidate orderings of the same centres, each (rows * cols, 2) (row, col) px at full
+        resolution, row-major; the first is ``centres``.
+    n_found : int
+        Patch-like regions that fitted the grid.
+    pitch_px : float
+        Patch pitch, px.
+    rms_px : float
+        RMS distance of the found regions from the fitted grid, px.
+    """
 
     labelings: list[np.ndarray]
     n_found: int
@@ -178,6 +203,27 @@ def detect_grid(
     ``free_shape``: accept any grid of rows * cols patches (its rows then run along the
     image's more horizontal lattice direction).  Returns centres in full-resolution
     (row, col) pixel coordinates; raises DetectionError.
+
+    Parameters
+    ----------
+    stack : numpy.ndarray
+        Intensity image (H, W) or channels (C, H, W), any scale.
+    rows, cols : int
+        Grid shape, patches.
+    work_px : int
+        Longest side of the reduced image the detection runs on, px.
+    free_shape : bool
+        Accept any rows * cols grid orientation.
+
+    Returns
+    -------
+    GridDetection
+        Candidate labelings (row, col) px and fit statistics.
+
+    Raises
+    ------
+    DetectionError
+        Too few patch-like regions, or too few on a consistent grid.
     """
     work, scale = _work_image(stack, work_px)
     pts = _candidates(work, rows, cols)

@@ -351,6 +351,39 @@ def estimate(
     """Fit M with ``method`` (plain arrays, see module docstring); returns an Estimate.
 
     ``kwargs`` go to the method (``bayes``: ``noise_model``, ``prior``); others ignore them.
+
+    Parameters
+    ----------
+    intensities : array_like
+        (K, N) flat-field normalised channel means of the training patches (white ~ 1).
+    reflectances : array_like
+        (36, N) reference reflectances, 0..1, on 380..730 nm step 10.
+    method : str, optional
+        One of ``METHODS``; None = ``DEFAULT_METHOD``.
+    **kwargs
+        Passed to the method.
+
+    Returns
+    -------
+    Estimate
+        ``matrix`` M (36, K), ``method`` and the chosen hyper-parameters ``params``.
+
+    Raises
+    ------
+    InputError
+        Unknown method, shapes that do not match, a wavelength count other than 36, or
+        NaN/inf values.
+
+    Examples
+    --------
+    >>> intensities = np.array([[1.0, 0.2, 0.5, 0.9, 0.1],
+    ...                         [0.3, 1.0, 0.4, 0.2, 0.8],
+    ...                         [0.1, 0.3, 1.0, 0.6, 0.5]])
+    >>> m_true = np.linspace(0.0, 0.3, 108).reshape(36, 3)
+    >>> reflectances = m_true @ intensities
+    >>> fit = estimate(intensities, reflectances, "pinv")
+    >>> fit.method, fit.matrix.shape, bool(np.allclose(fit.matrix, m_true))
+    ('pinv', (36, 3), True)
     """
     i_arr, r_arr = _check(intensities, reflectances)
     return FITTERS[resolve_method(method)](i_arr, r_arr, **kwargs)
@@ -371,6 +404,45 @@ def fit_matrix(
     None = DEFAULT_METHOD.  Hyper-parameters are in ``M.attrs``.  Keyword arguments go to the
     method: ``bayes`` takes ``noise_model`` (``spectral.noise.NoiseModel``, the session's
     per-pixel noise from its dark and white frames) and ``prior`` (36, P reflectances).
+
+    Parameters
+    ----------
+    intensities : array_like
+        (K, N) normalised channel means of the training patches.
+    reflectances : array_like
+        (36, N) reference reflectances, 0..1.
+    method : str, optional
+        One of ``METHODS``; None = ``DEFAULT_METHOD``.
+    channels : sequence of str, optional
+        K channel labels (default the first K of ``CHANNELS``).
+    **kwargs
+        Passed to the method (``estimate``).
+
+    Returns
+    -------
+    xarray.DataArray
+        ``M`` float64 (wavelength: 36 nm coords, channel: K labels); attrs ``method``,
+        ``units`` (reflectance per unit intensity), ``long_name`` and the hyper-parameters.
+
+    Raises
+    ------
+    InputError
+        As ``estimate``, or a label count other than K.
+
+    Examples
+    --------
+    Noise-free linear data: the minimum-norm least-squares fit recovers the true M.
+
+    >>> intensities = np.array([[1.0, 0.2, 0.5, 0.9, 0.1],
+    ...                         [0.3, 1.0, 0.4, 0.2, 0.8],
+    ...                         [0.1, 0.3, 1.0, 0.6, 0.5]])
+    >>> m_true = np.linspace(0.0, 0.3, 108).reshape(36, 3)
+    >>> reflectances = m_true @ intensities
+    >>> M = fit_matrix(intensities, reflectances, "pinv", channels=["R_bg", "G_bg", "B_bg"])
+    >>> M.dims, M.shape, bool(np.allclose(M.values, m_true))
+    (('wavelength', 'channel'), (36, 3), True)
+    >>> M.wavelength.values[[0, -1]].tolist(), M.attrs["method"]
+    ([380, 730], 'pinv')
     """
     est = estimate(intensities, reflectances, method, **kwargs)
     k = est.matrix.shape[1]
@@ -393,7 +465,34 @@ def fit_matrix(
 
 
 def reconstruct(matrix: np.ndarray | xr.DataArray, intensities: np.ndarray) -> np.ndarray:
-    """Reflectance (36, N) = M (36, K) @ intensities (K, N); a (K,) vector gives (36,)."""
+    """Reflectance (36, N) = M (36, K) @ intensities (K, N); a (K,) vector gives (36,).
+
+    Parameters
+    ----------
+    matrix : numpy.ndarray or xarray.DataArray
+        M (36, K), in reflectance per unit intensity (``fit_matrix``), channel order of the
+        intensities.
+    intensities : array_like
+        (K, N) or (K,) normalised intensities.
+
+    Returns
+    -------
+    numpy.ndarray
+        Reflectance (36, N) or (36,) float64, 0..1 scale (not clipped).
+
+    Raises
+    ------
+    InputError
+        If M is not 2-D or K does not match.
+
+    Examples
+    --------
+    >>> M = np.full((36, 2), 0.25)
+    >>> reconstruct(M, [1.0, 1.0]).shape, float(reconstruct(M, [1.0, 1.0])[0])
+    ((36,), 0.5)
+    >>> reconstruct(M, np.ones((2, 5))).shape
+    (36, 5)
+    """
     m = np.asarray(matrix, dtype=np.float64)
     i_arr = np.asarray(intensities, dtype=np.float64)
     if m.ndim != 2 or i_arr.shape[0] != m.shape[1]:
@@ -407,7 +506,42 @@ def reconstruct(matrix: np.ndarray | xr.DataArray, intensities: np.ndarray) -> n
 def loo_predict(
     intensities: np.ndarray, reflectances: np.ndarray, method: str | None = None, **kwargs: object
 ) -> np.ndarray:
-    """Leave-one-out reconstructions (36, N): patch i predicted by M fitted on the others."""
+    """Leave-one-out reconstructions (36, N): patch i predicted by M fitted on the others.
+
+    The method's hyper-parameters are re-selected inside every fold.
+
+    Parameters
+    ----------
+    intensities : array_like
+        (K, N) normalised channel means.
+    reflectances : array_like
+        (36, N) reference reflectances, 0..1.
+    method : str, optional
+        One of ``METHODS``; None = ``DEFAULT_METHOD``.
+    **kwargs
+        Passed to the method.
+
+    Returns
+    -------
+    numpy.ndarray
+        (36, N) float64 predictions.
+
+    Raises
+    ------
+    InputError
+        As ``estimate``.
+
+    Examples
+    --------
+    >>> intensities = np.array([[1.0, 0.2, 0.5, 0.9, 0.1],
+    ...                         [0.3, 1.0, 0.4, 0.2, 0.8],
+    ...                         [0.1, 0.3, 1.0, 0.6, 0.5]])
+    >>> m_true = np.linspace(0.0, 0.3, 108).reshape(36, 3)
+    >>> reflectances = m_true @ intensities
+    >>> loo = loo_predict(intensities, reflectances, "pinv")
+    >>> loo.shape, bool(np.allclose(loo, reflectances))
+    ((36, 5), True)
+    """
     i_arr, r_arr = _check(intensities, reflectances)
     fitter = FITTERS[resolve_method(method)]
     n = i_arr.shape[1]

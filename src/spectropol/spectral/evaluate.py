@@ -58,7 +58,36 @@ def evaluate(
     methods: Sequence[str] = METHODS,
     channel_sets: dict[int, tuple[str, ...]] | None = None,
 ) -> tuple[pd.DataFrame, dict[tuple[str, str, int], Prediction]]:
-    """Metrics table (METRIC_COLUMNS) and predictions keyed by (evaluation, method, channels)."""
+    """Metrics table (METRIC_COLUMNS) and predictions keyed by (evaluation, method, channels).
+
+    Per channel set and method: M fitted on the training patches and applied to the test
+    patches (``test``), and leave-one-out on the training patches (``loo``); module docstring.
+
+    Parameters
+    ----------
+    train, test : pandas.DataFrame
+        Patch tables (``measure_chart``) of the training and test charts; patches without a
+        finite measurement are left out.
+    ref_train, ref_test : xarray.DataArray
+        Their reference reflectances (wavelength, patch), 0..1.
+    methods : sequence of str
+        Estimators to evaluate.
+    channel_sets : dict of int to tuple of str, optional
+        Channel sets keyed by their size (default ``CHANNEL_SETS``).
+
+    Returns
+    -------
+    metrics : pandas.DataFrame
+        Long table with columns ``METRIC_COLUMNS``.
+    predictions : dict
+        ``Prediction`` (names, reference, estimate (36, N)) keyed by
+        (evaluation, method, channel count).
+
+    Raises
+    ------
+    InputError
+        Fewer usable patches than channels + 2, or a patch not in the reference.
+    """
     channel_sets = CHANNEL_SETS if channel_sets is None else channel_sets
     tables, preds = [], {}
     for k, chans in channel_sets.items():
@@ -78,7 +107,20 @@ def evaluate(
 
 
 def summary(metrics: pd.DataFrame, statistic: str = "mean") -> pd.DataFrame:
-    """One row per (evaluation, channels, method) with the ``statistic`` of every metric."""
+    """One row per (evaluation, channels, method) with the ``statistic`` of every metric.
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        The long table of ``evaluate``.
+    statistic : str
+        ``mean``, ``median`` or ``p95``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by (evaluation, channels, method), sorted; one column per metric in METRICS.
+    """
     agg = metrics[(metrics["kind"] == "aggregate") & (metrics["patch"] == statistic)]
     return agg.set_index(["evaluation", "channels", "method"])[list(METRICS)].sort_index()
 
@@ -90,7 +132,24 @@ def improvement(
     evaluation: str = "test",
     channels: int = 6,
 ) -> float:
-    """Relative reduction of mean RMSE of ``method`` versus ``baseline`` (0.3 = 30 % lower)."""
+    """Relative reduction of mean RMSE of ``method`` versus ``baseline`` (0.3 = 30 % lower).
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        The long table of ``evaluate``.
+    method, baseline : str
+        The estimators compared.
+    evaluation : str
+        ``test`` or ``loo``.
+    channels : int
+        Channel-set size.
+
+    Returns
+    -------
+    float
+        ``1 - rmse(method) / rmse(baseline)`` of the mean RMSEs; NaN if the baseline's is 0.
+    """
     table = summary(metrics)
     base = float(table.loc[(evaluation, channels, baseline), "rmse"])
     value = float(table.loc[(evaluation, channels, method), "rmse"])

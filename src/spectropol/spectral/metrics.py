@@ -52,10 +52,22 @@ def rmse(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
 def gfc_method(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
     """The method's GFC (N,): 1 - ||r - r_hat||_2 / 36 (0..1 reflectance scale).
 
+    Parameters
+    ----------
+    ref, est : array_like
+        Reference and estimated reflectances (36, N), (wavelength, patch), 0..1.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) GFC, 1 for a perfect estimate (= 1 - RMSE / 6 on this scale).
+
     Examples
     --------
     >>> gfc_method(np.ones((36, 1)), np.ones((36, 1))).tolist()
     [1.0]
+    >>> gfc_method(np.zeros((36, 1)), np.full((36, 1), 0.1)).round(4).tolist()
+    [0.9833]
     """
     return 1.0 - np.linalg.norm(np.asarray(ref) - np.asarray(est), axis=0) / WAVELENGTHS_NM.size
 
@@ -99,7 +111,23 @@ def _colorimetry() -> tuple[
 
 
 def reflectance_to_lab(refl: np.ndarray) -> np.ndarray:
-    """CIELAB (N, 3) of reflectances (36, N) under D65, CIE 1931 2-degree observer."""
+    """CIELAB (N, 3) of reflectances (36, N) under D65, CIE 1931 2-degree observer.
+
+    Parameters
+    ----------
+    refl : array_like
+        Reflectances (36, N) on ``WAVELENGTHS_NM``, 0..1 (not clipped).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) L*, a*, b*, relative to the perfect white (r = 1) under D65.
+
+    Examples
+    --------
+    >>> reflectance_to_lab(np.ones((36, 1))).round(6).tolist()
+    [[100.0, 0.0, 0.0]]
+    """
     cmfs, illuminant, white = _colorimetry()
     xyz = colour.msds_to_XYZ(
         np.asarray(refl, dtype=np.float64).T,
@@ -112,14 +140,55 @@ def reflectance_to_lab(refl: np.ndarray) -> np.ndarray:
 
 
 def de2000(ref: np.ndarray, est: np.ndarray) -> np.ndarray:
-    """Per-patch CIEDE2000 (N,) between reference and estimated reflectance, D65 / 2 deg."""
+    """Per-patch CIEDE2000 (N,) between reference and estimated reflectance, D65 / 2 deg.
+
+    Parameters
+    ----------
+    ref, est : array_like
+        Reference and estimated reflectances (36, N), 0..1 (not clipped).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) delta E 2000 of their CIELAB colours (``reflectance_to_lab``).
+
+    Examples
+    --------
+    >>> ref = np.full((36, 2), 0.5)
+    >>> est = np.stack([np.full(36, 0.5), np.full(36, 0.4)], axis=1)
+    >>> de2000(ref, est).round(2).tolist()
+    [0.0, 4.94]
+    """
     return np.asarray(
         colour.delta_E(reflectance_to_lab(ref), reflectance_to_lab(est), method="CIE 2000")
     )
 
 
 def patch_metrics(ref: np.ndarray, est: np.ndarray, names: list[str] | None = None) -> pd.DataFrame:
-    """DataFrame indexed by patch name with one column per metric in METRICS."""
+    """DataFrame indexed by patch name with one column per metric in METRICS.
+
+    Parameters
+    ----------
+    ref, est : array_like
+        Reference and estimated reflectances (36, N), 0..1.
+    names : list of str, optional
+        Patch names (default ``"0"``, ``"1"``, ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``patch``; columns ``rmse``, ``gfc``, ``gfc_cosine`` (1), ``de2000`` (delta E).
+
+    Examples
+    --------
+    >>> ref = np.full((36, 2), 0.5)
+    >>> est = np.stack([np.full(36, 0.5), np.full(36, 0.4)], axis=1)
+    >>> table = patch_metrics(ref, est, ["a", "b"])
+    >>> table.columns.tolist()
+    ['rmse', 'gfc', 'gfc_cosine', 'de2000']
+    >>> table.loc["b"].round(3).tolist()
+    [0.1, 0.983, 1.0, 4.943]
+    """
     ref = np.asarray(ref, dtype=np.float64)
     est = np.asarray(est, dtype=np.float64)
     index = names if names is not None else [str(i) for i in range(ref.shape[1])]
@@ -135,7 +204,26 @@ def patch_metrics(ref: np.ndarray, est: np.ndarray, names: list[str] | None = No
 
 
 def aggregate(per_patch: pd.DataFrame) -> pd.DataFrame:
-    """Mean, median and 95th percentile (rows) of each metric column."""
+    """Mean, median and 95th percentile (rows) of each metric column.
+
+    Parameters
+    ----------
+    per_patch : pandas.DataFrame
+        One row per patch, one column per metric (``patch_metrics``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows ``mean``, ``median``, ``p95`` (pandas' linear-interpolated quantile), the same
+        columns.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> stats = aggregate(pd.DataFrame({"rmse": [0.0, 0.1]}))
+    >>> stats.index.tolist(), stats["rmse"].round(3).tolist()
+    (['mean', 'median', 'p95'], [0.05, 0.05, 0.095])
+    """
     return pd.DataFrame(
         {"mean": per_patch.mean(), "median": per_patch.median(), "p95": per_patch.quantile(0.95)},
     ).T.rename_axis("patch")

@@ -38,7 +38,34 @@ SATURATION_VARS: tuple[str, ...] = ("saturated", "saturation")
 
 
 def combine_angles(per_angle: np.ndarray, mode: str = "half_sum", axis: int = 1) -> np.ndarray:
-    """Total intensity from per-angle samples (angle axis ``axis`` in order 0 45 90 135 deg)."""
+    """Total intensity from per-angle samples (angle axis ``axis`` in order 0 45 90 135 deg).
+
+    Parameters
+    ----------
+    per_angle : array_like
+        Intensities with 4 samples along ``axis`` (0, 45, 90, 135 deg), any unit.
+    mode : str
+        ``half_sum``: (I0 + I45 + I90 + I135) / 2; ``i0_i90``: I0 + I90.
+    axis : int
+        The angle axis.
+
+    Returns
+    -------
+    numpy.ndarray
+        float32, ``per_angle``'s shape without ``axis``, same unit.
+
+    Raises
+    ------
+    InputError
+        If the axis does not hold 4 samples or ``mode`` is unknown.
+
+    Examples
+    --------
+    >>> combine_angles([[1.0, 0.5, 0.0, 0.5]], axis=1).tolist()
+    [1.0]
+    >>> combine_angles([[1.0, 0.5, 0.0, 0.5]], "i0_i90", axis=1).tolist()
+    [1.0]
+    """
     arr = np.moveaxis(np.asarray(per_angle, dtype=np.float32), axis, 0)
     if arr.shape[0] != len(ANGLES_DEG):
         raise InputError(f"angle axis has {arr.shape[0]} samples, expected 4 (0 45 90 135)")
@@ -54,7 +81,24 @@ def combine_angles(per_angle: np.ndarray, mode: str = "half_sum", axis: int = 1)
 
 @dataclass
 class ChartCapture:
-    """A chart capture opened lazily: per-angle intensity (channel, angle, y, x) and masks."""
+    """A chart capture opened lazily: per-angle intensity (channel, angle, y, x) and masks.
+
+    Made by ``open_capture``.
+
+    Parameters
+    ----------
+    intensity : xarray.DataArray
+        (channel, angle, y, x), channels labelled e.g. R_bg .. B_y, angles 0 45 90 135 deg;
+        normalised intensity (flat-fielded, full scale), lazy.
+    valid : xarray.DataArray or None
+        (y, x) True where usable.
+    saturated : xarray.DataArray or None
+        (..., y, x) True where saturated (``saturated`` or ``saturation`` variable).
+    path : pathlib.Path
+        The store.
+    crop_origin : tuple of int
+        [row, col] of the cube's pixel (0, 0) in rectified-left px (fused cubes).
+    """
 
     intensity: xr.DataArray
     valid: xr.DataArray | None
@@ -74,7 +118,27 @@ class ChartCapture:
 
 
 def open_capture(path: str | Path, camera: str | None = None) -> ChartCapture:
-    """Open a fused cube, or a per-camera cube (``camera`` labels its channels)."""
+    """Open a fused cube, or a per-camera cube (``camera`` labels its channels).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A complete zarr store with ``intensity`` (channel, angle, y, x) or (colour, angle, y, x).
+    camera : str, optional
+        Camera of a per-camera cube: channels become ``<colour>_<camera>``; default the
+        store's stem (``bg.zarr`` -> ``bg``).
+
+    Returns
+    -------
+    ChartCapture
+        Lazy intensity in (channel, angle, y, x) order, angles 0 45 90 135, ``valid`` and
+        saturation masks if stored, and the attr ``crop_origin`` (default (0, 0)).
+
+    Raises
+    ------
+    InputError
+        If the store is missing or incomplete, or its intensity has other dims.
+    """
     path = Path(path)
     ds = read_zarr(path, ("intensity",), load=False)
     da = ds["intensity"]
@@ -130,7 +194,50 @@ def measure_patches(
     ``per_angle`` (C, 4, H, W) (numpy or lazy xarray), ``centres_rc`` (N, 2) as (row, col)
     in its pixel grid, ``valid`` (H, W) True = usable, ``saturated`` (H, W) or (..., H, W)
     True = saturated.  Patches without a usable pixel get NaN and count 0; so do windows
-    leaving the image when ``outside="nan"`` (default ``"error"``: InputError).
+    leaving the image when ``outside="nan"`` (default ``"error"``: InputError).  Windows and
+    exclusions are the module docstring's.
+
+    Parameters
+    ----------
+    per_angle : numpy.ndarray or xarray.DataArray
+        (C, 4, H, W) intensities, angles 0 45 90 135 deg.
+    centres_rc : array_like
+        (N, 2) patch centres (row, col), px.
+    window : int
+        Window side, px (>= 1).
+    mode : str
+        ``combine_angles`` mode.
+    valid : array_like, optional
+        (H, W) True = usable.
+    saturated : array_like, optional
+        (H, W) or (..., H, W) True = saturated.
+    names : list of str, optional
+        Patch names for messages.
+    path : str or pathlib.Path, optional
+        Named by errors.
+    outside : str
+        ``"error"`` or ``"nan"`` for windows leaving the image.
+
+    Returns
+    -------
+    means : numpy.ndarray
+        (C, N) float64 window means of the combined intensity.
+    counts : numpy.ndarray
+        (N,) int64 pixels used.
+
+    Raises
+    ------
+    InputError
+        ``window < 1``, or a window leaving the image with ``outside="error"``.
+
+    Examples
+    --------
+    >>> cube = np.ones((2, 4, 8, 8), np.float32)
+    >>> cube[1] *= 2
+    >>> cube[0, 0, 1, 1] = np.nan  # excluded in every channel
+    >>> means, counts = measure_patches(cube, [[2.0, 2.0], [5.5, 5.5]], window=4)
+    >>> means.tolist(), counts.tolist()
+    ([[2.0, 2.0], [4.0, 4.0]], [15, 16])
     """
     centres = np.asarray(centres_rc, dtype=np.float64).reshape(-1, 2)
     n_ch, _, height, width = per_angle.shape
@@ -181,7 +288,30 @@ def measure_capture(
     names: list[str] | None = None,
     outside: str = "error",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``measure_patches`` on an opened capture (centres in the capture's pixel grid)."""
+    """``measure_patches`` on an opened capture (centres in the capture's pixel grid).
+
+    Parameters
+    ----------
+    capture : ChartCapture
+        From ``open_capture``; its ``valid`` and saturation masks are applied.
+    centres_rc : array_like
+        (N, 2) patch centres (row, col), px in the capture's grid.
+    window : int
+        Window side, px.
+    mode : str
+        ``combine_angles`` mode.
+    names : list of str, optional
+        Patch names for messages.
+    outside : str
+        ``"error"`` or ``"nan"`` for windows leaving the image.
+
+    Returns
+    -------
+    means : numpy.ndarray
+        (C, N) window means, channels in ``capture.channels`` order.
+    counts : numpy.ndarray
+        (N,) pixels used.
+    """
     return measure_patches(
         capture.intensity,
         centres_rc,

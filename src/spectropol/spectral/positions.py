@@ -38,7 +38,24 @@ SOURCES: tuple[str, ...] = ("auto", "csv", "truth", "detect")
 
 
 def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[int]) -> np.ndarray:
-    """Left-camera raw pixels (N, 2) as (u=col, v=row) -> fused-cube (row, col)."""
+    """Left-camera raw pixels (N, 2) as (u=col, v=row) -> fused-cube (row, col).
+
+    ``spectropol.stereo.raw_to_fused`` with its (x, y) output swapped to (row, col).
+
+    Parameters
+    ----------
+    uv : array_like
+        (N, 2) left-camera raw pixel coordinates (u = column, v = row), px.
+    stereo_json : str or pathlib.Path
+        The stereo calibration record.
+    crop_origin : sequence of int
+        The fused cube's ``crop_origin`` [row, col], rectified-left px.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2) float64 (row, col) px in the fused cube.
+    """
     from ..stereo import raw_to_fused as stereo_raw_to_fused  # noqa: PLC0415 - fused input only
 
     xy = np.asarray(stereo_raw_to_fused(uv, str(stereo_json), list(crop_origin)))
@@ -188,7 +205,46 @@ def locate_patches(
     window: int = 10,
     role: str = "fused",
 ) -> tuple[np.ndarray, str]:
-    """Centres (N, 2) (row, col) in the capture grid and the source used (csv/truth/detect)."""
+    """Centres (N, 2) (row, col) in the capture grid and the source used (csv/truth/detect).
+
+    Sources and ``auto``'s choice are the module docstring's.
+
+    Parameters
+    ----------
+    capture : ChartCapture
+        The opened chart capture.
+    names : list of str
+        Patch names (the reference's), in the order of the returned rows.
+    mode : str
+        One of ``SOURCES`` (config ``spectral.patches``).
+    patches_csv : str or pathlib.Path, optional
+        The chart's ``patches.csv``.
+    stereo_json : str or pathlib.Path, optional
+        Stereo record, to map left raw pixels into a fused cube.
+    truth_zarr : str or pathlib.Path, optional
+        The synthetic chart truth store.
+    reference : numpy.ndarray, optional
+        (36, N) reference reflectances, to choose the detected grid's labeling.
+    window : int
+        Measurement window, px (used by the detection's labeling choice).
+    role : str
+        Grid of the capture: ``fused``, ``left`` or ``right``.
+
+    Returns
+    -------
+    centres : numpy.ndarray
+        (N, 2) (row, col) px in the capture's grid.
+    source : str
+        ``csv``, ``truth`` or ``detect``.
+
+    Raises
+    ------
+    InputError
+        Unknown mode, or ``csv``/``truth`` forced without its file; DetectionError when
+        detection fails.
+    ValueError
+        Unknown ``role``.
+    """
     if mode not in SOURCES:
         raise InputError(
             f"unknown patch source {mode!r}", fix=f"set spectral.patches to one of {SOURCES}"

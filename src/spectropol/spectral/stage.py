@@ -45,7 +45,32 @@ def _plain(value: object) -> object:
 
 
 def write_matrix(matrix: xr.DataArray, csv_path: str | Path, zarr_path: str | Path) -> None:
-    """M as CSV (index wavelength_nm, one column per channel) and as a zarr DataArray."""
+    """M as CSV (index wavelength_nm, one column per channel) and as a zarr DataArray.
+
+    Both written atomically; the CSV with 9 significant digits, the zarr variable named ``M``
+    with its attrs made JSON-plain (numbers, lists of numbers, else strings).
+
+    Parameters
+    ----------
+    matrix : xarray.DataArray
+        M (wavelength: 36, channel) from ``fit_matrix``.
+    csv_path : str or pathlib.Path
+        Target ``M.csv``.
+    zarr_path : str or pathlib.Path
+        Target ``M.zarr``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> M = xr.DataArray(np.full((36, 6), 0.5), dims=("wavelength", "channel"),
+    ...                  coords={"wavelength": WAVELENGTHS_NM, "channel": list(CHANNELS)},
+    ...                  attrs={"method": "pinv"})
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_matrix(M, f"{folder}/M.csv", f"{folder}/M.zarr")
+    ...     from_csv, from_zarr = read_matrix(f"{folder}/M.csv"), read_matrix(f"{folder}/M.zarr")
+    >>> from_csv.shape, bool((from_csv == from_zarr).all()), from_zarr.attrs["method"]
+    ((36, 6), True, 'pinv')
+    """
     frame = pd.DataFrame(
         np.asarray(matrix),
         index=pd.Index(WAVELENGTHS_NM, name="wavelength_nm"),
@@ -57,7 +82,24 @@ def write_matrix(matrix: xr.DataArray, csv_path: str | Path, zarr_path: str | Pa
 
 
 def read_matrix(path: str | Path) -> xr.DataArray:
-    """M (wavelength, channel) from ``M.zarr`` or ``M.csv``."""
+    """M (wavelength, channel) from ``M.zarr`` or ``M.csv``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        ``*.zarr`` (read with its attrs) or a CSV as ``write_matrix`` writes it.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``M`` float64 (wavelength: 36, channel), the CSV's columns reordered to ``CHANNELS``.
+
+    Raises
+    ------
+    InputError
+        Missing or incomplete store or file, or a CSV without the 36 wavelength rows and the
+        six channel columns.
+    """
     path = Path(path)
     if path.suffix == ".zarr":
         return read_zarr(path, ("M",))["M"]
@@ -92,7 +134,35 @@ def calibrate_chart(
     stereo_json: str | Path | None = None,
     truth_zarr: str | Path | None = None,
 ) -> xr.DataArray:
-    """Measure the training chart, fit M, write M.csv, M.zarr and the patch table."""
+    """Measure the training chart, fit M, write M.csv, M.zarr and the patch table.
+
+    Parameters
+    ----------
+    captures : str, pathlib.Path or list of them
+        Fused cube, or the two per-camera cubes (``measure_chart``).
+    reference_csv : str or pathlib.Path
+        The chart's ``reference.csv``.
+    settings : mapping or None
+        Config ``spectral`` (``method``, ``intensity``, ``window_px``, ``patches``).
+    out_csv, out_zarr : str or pathlib.Path
+        Targets of M (``write_matrix``).
+    out_patches : str or pathlib.Path
+        Target of the patch table (CSV).
+    patches_csv, stereo_json, truth_zarr : str or pathlib.Path, optional
+        Patch-centre sources (``locate_patches``).
+
+    Returns
+    -------
+    xarray.DataArray
+        M (wavelength: 36, channel: 6), attrs as ``fit_matrix`` plus ``n_patches``,
+        ``default_method``, ``intensity``, ``window_px``, ``patch_source`` and
+        ``uncertainty_bias_per_energy``.
+
+    Raises
+    ------
+    InputError
+        As ``read_reference``, ``measure_chart`` and ``fit_matrix``, or too few usable patches.
+    """
     settings = dict(settings or {})
     method = resolve_method(settings.get("method"))
     reference = read_reference(reference_csv)
@@ -126,7 +196,28 @@ def evaluate_charts(
 ) -> pd.DataFrame:
     """Evaluate every estimator; ``outputs`` keys: metrics, patches, spectra_train,
     spectra_test, metrics_train, metrics_test and optionally channels (3 versus 6 channels
-    figure with the metrics table) (paths).  Returns the metrics table."""
+    figure with the metrics table) (paths).  Returns the metrics table.
+
+    Parameters
+    ----------
+    train_patches : str or pathlib.Path
+        The training chart's patch table (``calibrate_chart``'s ``out_patches``).
+    test_captures : str, pathlib.Path or list of them
+        The test chart's cube(s) (``measure_chart``).
+    ref_train_csv, ref_test_csv : str or pathlib.Path
+        The two charts' ``reference.csv``.
+    settings : mapping or None
+        Config ``spectral``; ``method`` is the one shown next to ``pinv`` in the figures.
+    outputs : mapping of str to path
+        Output paths by the keys above.
+    patches_csv, stereo_json, truth_zarr : str or pathlib.Path, optional
+        Patch-centre sources of the test chart.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The metrics table of ``evaluate`` (also written to ``outputs["metrics"]``).
+    """
     settings = dict(settings or {})
     ref_train, ref_test = read_reference(ref_train_csv), read_reference(ref_test_csv)
     train = read_patch_table(train_patches)
