@@ -17,7 +17,6 @@ API_MD = Path(__file__).resolve().parents[1] / "docs" / "API.md"
 
 TODO_MODULES = frozenset(
     {
-        "spectropol.products",
         "spectropol.publish",
         "spectropol.synth",
         "spectropol.pipeline",

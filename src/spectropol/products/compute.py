@@ -56,6 +56,24 @@ class Tile:
     ``stokes`` and ``reflectance`` are views of reused buffers; ``xyz`` is a view of the
     scene's ``SceneArrays.xyz``. ``valid`` (h, W): pixels the products were computed on (not
     ``outside``); ``labels``: the source's fusion label, confidence and flat-field validity.
+
+    Parameters
+    ----------
+    rows : slice
+        The tile's image rows.
+    stokes : Stokes
+        S0, S1, S2, U (intensity units), DoLP (1), AoLP (deg) and ``defined``, each (6, h, W)
+        over the channels R_bg .. B_y.
+    valid : numpy.ndarray
+        (h, W) bool.
+    reflectance : numpy.ndarray
+        (2, 36, h, W) float32 r = M S0 and r' = M U, reflectance 0..1 scale.
+    xyz : numpy.ndarray
+        (2, 3, h, W) float32 XYZ of r and r'.
+    labels : FusionTile
+        Fusion label, confidence and flat-field validity of the rows.
+    reflectance_std : numpy.ndarray, optional
+        (h, W) float32 per-pixel std of r (``ReflectanceUncertainty``), reflectance units.
     """
 
     rows: slice
@@ -97,6 +115,21 @@ class SceneArrays:
     """The whole-image results kept in memory: XYZ of r and r', broadband Stokes, mean S0/U.
 
     Mean spectra use the pixels where S0 and U are finite in every channel.
+
+    Parameters
+    ----------
+    xyz : numpy.ndarray
+        (2, 3, H, W) float32 XYZ of r and r'.
+    s012 : numpy.ndarray
+        (3, H, W) float32 channel sums of S0, S1, S2 (broadband Stokes), intensity units.
+    intensity_sum : numpy.ndarray
+        (2, 6) float64 sums of S0 and U over the pixels finite in all channels.
+    fusion : numpy.ndarray
+        (H, W) uint8 fusion label of the source.
+    confidence : numpy.ndarray
+        (H, W) float32 fusion confidence, 0..1.
+    n_pixels : int
+        Pixels counted in ``intensity_sum``.
     """
 
     xyz: np.ndarray  # (2, 3, H, W)
@@ -208,6 +241,37 @@ def iter_tiles(
     of a yielded tile live in one of ``n_buffers`` reused buffers: finish with a tile (e.g. its
     write) before asking for the tile ``n_buffers`` later. ``threads``: compute threads
     (default: the process's cores). ``uncertainty``: adds the per-pixel std of r to the tiles.
+
+    Parameters
+    ----------
+    source : TileSource
+        Normalised intensities (6, 4, h, W) per tile.
+    matrix : array_like
+        M (36, 6), reflectance per unit intensity.
+    recipe : ColourRecipe
+        The colour recipe (XYZ weights).
+    settings : ProductSettings
+        ``intensity``, ``min_s0`` and ``tile_rows``.
+    keep : SceneArrays, optional
+        Whole-image arrays to fill (``SceneArrays.empty(source.shape)``).
+    n_buffers : int
+        Reused tile buffers.
+    threads : int, optional
+        Compute threads.
+    uncertainty : ReflectanceUncertainty, optional
+        Model of the per-pixel std of r.
+
+    Yields
+    ------
+    Tile
+        The products of each row tile, top to bottom.
+
+    Raises
+    ------
+    InputError
+        M not (36, 6) or not finite.
+    ValueError
+        ``keep`` not of the source's shape or not C-contiguous.
     """
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.shape != (len(WAVELENGTHS_NM), len(CHANNELS)):

@@ -124,7 +124,27 @@ def _lut(name: str) -> np.ndarray:
 
 def colour_map(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
     """(H, W, 3) uint8: ``values`` mapped linearly lo..hi onto ``cmap`` (clipped), NaN mid grey
-    (``NO_VALUE_GREY``)."""
+    (``NO_VALUE_GREY``).
+
+    Parameters
+    ----------
+    values : array_like
+        (H, W) values, any unit.
+    lo, hi : float
+        Values mapped to the map's first and last colour (``hi != lo``).
+    cmap : str
+        A matplotlib colour map name (256-entry table).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3) uint8 RGB.
+
+    Examples
+    --------
+    >>> colour_map(np.array([[0.0, 1.0, 2.0, np.nan]]), 0.0, 1.0, "gray").tolist()
+    [[[0, 0, 0], [255, 255, 255], [255, 255, 255], [128, 128, 128]]]
+    """
     scaled = np.clip((np.asarray(values, dtype=np.float32) - lo) * (255.0 / (hi - lo)), 0, 255)
     nan = np.isnan(scaled)
     scaled[nan] = 0
@@ -197,7 +217,20 @@ def with_colour_bar(
 
 
 def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray:
-    """DoLP 0..1 on viridis with ``marks`` and a colour bar (NaN mid grey)."""
+    """DoLP 0..1 on viridis with ``marks`` and a colour bar (NaN mid grey).
+
+    Parameters
+    ----------
+    dolp : numpy.ndarray
+        (H, W) degree of linear polarization, 1 (0..1; NaN where undefined).
+    marks : FusionMarks, optional
+        Pixels to mark (``outside``, low confidence).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H + strip, W, 3) uint8 RGB: the image with its labelled colour bar strip below.
+    """
     img = colour_map(dolp, 0.0, 1.0, "viridis")
     img = img if marks is None else marks.apply(img)
     return with_colour_bar(img, "viridis", ["0", "0.25", "0.5", "0.75", "1"], "DoLP")
@@ -288,6 +321,24 @@ def preview_image(
 
     ``images`` are shown as given (mark them first); S0 gets ``marks`` and the figure a line
     explaining them.
+
+    Parameters
+    ----------
+    images : mapping of str to numpy.ndarray
+        Up to four RGB uint8 images by title, shown in order (panels 1-4).
+    s0 : numpy.ndarray
+        (H, W) broadband S0, intensity units; shown grey from 0 to its 99.5th percentile.
+    spectra : numpy.ndarray
+        (2, 36) mean r (S0) and r' (U) reflectance, plotted against wavelength (nm).
+    title : str
+        Figure title.
+    marks : FusionMarks, optional
+        Pixels marked on S0, explained below the figure.
+
+    Returns
+    -------
+    numpy.ndarray
+        (900, 1500, 3) uint8 RGB page (15 x 9 in at 100 dpi).
     """
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -41,6 +41,19 @@ class ProductSettings:
 
     ``min_s0``: the noise floor (intensity units of the source) at or under which DoLP/AoLP
     are NaN and ``defined`` False; ``tile_rows``: rows per tile (and per zarr chunk row).
+
+    Parameters
+    ----------
+    intensity : str
+        Total-intensity mode (``polarimetry.INTENSITY_MODES``).
+    recipe : str
+        Colour recipe, ``standard`` or ``published``.
+    illuminant : str
+        Illuminant of the standard recipe (e.g. D65).
+    tile_rows : int
+        Rows per tile.
+    min_s0 : float
+        Noise floor of S0, intensity units of the source.
     """
 
     intensity: str = "half_sum"
@@ -59,6 +72,33 @@ def resolve_settings(
     wherever S0 > 0); otherwise the intensity M was fitted with (``spectral_intensity``,
     default half_sum, the method's text), the standard recipe and the read-noise floor
     ``DEFAULT_MIN_S0``. An explicit intensity other than M's is logged.
+
+    Parameters
+    ----------
+    cfg : mapping or None
+        Config ``products:``.
+    source : str
+        The run's source (``published``, ``raw`` or ``synthetic``).
+    spectral_intensity : str, optional
+        Config ``spectral.intensity``, the intensity M was fitted with.
+
+    Returns
+    -------
+    ProductSettings
+        The resolved settings.
+
+    Raises
+    ------
+    InputError
+        ``min_s0`` not a number >= 0, unknown intensity or recipe, or ``tile_rows < 1``.
+
+    Examples
+    --------
+    >>> published = resolve_settings({}, "published")
+    >>> published.intensity, published.recipe, published.min_s0
+    ('i0_i90', 'published', 0.0)
+    >>> resolve_settings({"min_s0": "auto"}, "synthetic").min_s0 == DEFAULT_MIN_S0
+    True
     """
     cfg = dict(cfg or {})
     published = source == "published"
@@ -111,7 +151,25 @@ def resolve_settings(
 
 def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) -> ColourRecipe:
     """The colour recipe of ``settings``; ``cmf_table`` (n, 4) for the published one, by default
-    colour-science's CIE 1931 2-degree table (the database's ``ciexyz31.csv`` holds the same)."""
+    colour-science's CIE 1931 2-degree table (the database's ``ciexyz31.csv`` holds the same).
+
+    Parameters
+    ----------
+    settings : ProductSettings
+        ``recipe`` and ``illuminant``.
+    cmf_table : numpy.ndarray, optional
+        (n, 4) wavelength nm, x-bar, y-bar, z-bar (published recipe only).
+
+    Returns
+    -------
+    ColourRecipe
+        ``colour.standard_recipe(illuminant)`` or ``colour.published_recipe(cmf_table)``.
+
+    Raises
+    ------
+    InputError
+        An unknown illuminant for the standard recipe.
+    """
     if settings.recipe == "standard":
         try:
             return standard_recipe(settings.illuminant)
@@ -123,7 +181,23 @@ def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) 
 
 
 def load_matrix(path: str | Path) -> np.ndarray:
-    """M (36, 6) float64 from a labelled CSV (wavelength_nm rows 380..730, channel columns)."""
+    """M (36, 6) float64 from a labelled CSV (wavelength_nm rows 380..730, channel columns).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        ``M.csv`` (or ``M.zarr``), read by ``spectropol.spectral.read_matrix``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (36, 6) float64, channels in ``CHANNELS`` order.
+
+    Raises
+    ------
+    InputError
+        As ``read_matrix``.
+    """
     from ..spectral import read_matrix
 
     return read_matrix(path).to_numpy()

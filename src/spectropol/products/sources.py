@@ -19,6 +19,11 @@ class TileSource(Protocol):
     A source whose ``block_reads`` attribute is True (in-memory sources such as
     ``spectropol.io.published.PublishedScene``) costs only the rows asked for, so products read
     it a compute block at a time; others (zarr stores) are read once per tile.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        Image size (rows, columns), px.
     """
 
     shape: tuple[int, int]
@@ -48,6 +53,27 @@ class FusedCube:
     (``spectropol.products.fusion``, which also labels older cubes without ``fusion``).
     ``attrs`` holds the cube's ``crop_origin`` [row, col] (rectified-left px), so that the
     products can be located in the rectified frame.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A complete fused cube store: ``intensity`` (channel, angle, y, x) with the labels of
+        ``CHANNELS`` x ``ANGLES_DEG`` (any order; tiles come in that order) and ``valid``
+        (y, x); optional ``fusion``, ``confidence``, ``disparity`` (y, x).
+
+    Attributes
+    ----------
+    shape : tuple of int
+        (rows, columns), px.
+    attrs : dict
+        ``crop_origin`` and ``sha256_stereo.json`` when the cube has them.
+    label_attrs : dict
+        Attrs of the label variables (``fusion.label_attrs``).
+
+    Raises
+    ------
+    InputError
+        If the store is missing or incomplete, or a variable has other dims or labels.
     """
 
     block_reads = False
@@ -103,5 +129,23 @@ class FusedCube:
 
 
 def row_slices(height: int, tile_rows: int) -> list[slice]:
-    """Consecutive row slices of ``tile_rows`` (the last one shorter)."""
+    """Consecutive row slices of ``tile_rows`` (the last one shorter).
+
+    Parameters
+    ----------
+    height : int
+        Image rows.
+    tile_rows : int
+        Rows per tile (> 0).
+
+    Returns
+    -------
+    list of slice
+        Covering ``0..height`` in order.
+
+    Examples
+    --------
+    >>> row_slices(10, 4)
+    [slice(0, 4, None), slice(4, 8, None), slice(8, 10, None)]
+    """
     return [slice(r, min(r + tile_rows, height)) for r in range(0, height, tile_rows)]

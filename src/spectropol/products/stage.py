@@ -66,6 +66,39 @@ def scene_products(
     ``confidence`` take the source's ``label_attrs`` when it has them. Returns a summary (shape,
     seconds, fraction of pixels with broadband DoLP, fraction of non-``outside`` pixels with
     every product value).
+
+    Parameters
+    ----------
+    source : TileSource
+        Normalised intensities of the scene.
+    matrix : numpy.ndarray
+        M (36, 6), reflectance per unit intensity.
+    settings : ProductSettings
+        Resolved ``products:`` settings.
+    outputs : mapping of str to path
+        Output path per key of ``PRODUCT_FILES`` (``stokes``, ``reflectance``, the PNGs; the
+        separation keys when ``separated`` is given).
+    recipe : ColourRecipe
+        The colour recipe.
+    attrs : mapping, optional
+        Extra attrs of both stores (e.g. ``scene``, provenance).
+    threads : int, optional
+        Compute threads.
+    uncertainty : ReflectanceUncertainty, optional
+        Adds ``reflectance_std``.
+    separated : SceneParts, optional
+        Diffuse/specular parts on the source's grid.
+
+    Returns
+    -------
+    dict
+        ``shape`` [H, W] px, ``seconds``, ``broadband_dolp_defined`` (fraction) and
+        ``complete_share`` (fraction; NaN if every pixel is ``outside``).
+
+    Raises
+    ------
+    InputError
+        M not (36, 6) or not finite (``iter_tiles``).
     """
     t0 = time.perf_counter()
     h, w = source.shape
@@ -154,7 +187,28 @@ def write_images(
     title: str,
     min_s0: float = 0.0,
 ) -> float:
-    """Write the PNG products; returns the fraction of pixels with a broadband DoLP."""
+    """Write the PNG products; returns the fraction of pixels with a broadband DoLP.
+
+    Parameters
+    ----------
+    keep : SceneArrays
+        The scene's whole-image results (``iter_tiles``).
+    spectra : numpy.ndarray
+        (2, 36) mean r and r' (``SceneArrays.mean_spectra``).
+    recipe : ColourRecipe
+        The colour recipe (XYZ -> sRGB).
+    outputs : mapping of str to path
+        Paths of ``srgb``, ``srgb_unpolarized``, ``dolp``, ``aolp`` and ``preview``.
+    title : str
+        Preview title.
+    min_s0 : float
+        Per-channel S0 floor; the broadband floor is ``sqrt(6) * min_s0``.
+
+    Returns
+    -------
+    float
+        Fraction of pixels where the broadband DoLP is defined.
+    """
     marks = FusionMarks.of(keep.fusion, keep.confidence)
     srgb8 = [recipe.to_srgb8(keep.xyz[k]) for k in range(2)]
     no_value = [~np.isfinite(keep.xyz[k]).all(axis=0) for k in range(2)]
@@ -195,6 +249,33 @@ def build_scene_products(
     otherwise ``cube`` (fused cube zarr) and ``matrix`` (M.csv, fitted with
     ``spectral_intensity``), optionally ``matrix_zarr`` (M.zarr: its uncertainty model adds
     ``reflectance_std``). ``threads``: compute threads (the rule's ``threads:``).
+
+    Parameters
+    ----------
+    inputs : mapping of str to str
+        Input paths by the keys above.
+    outputs : mapping of str to str
+        Output paths (``scene_products``).
+    products_cfg : mapping or None
+        Config ``products:`` (``resolve_settings``).
+    source : str
+        The run's source (``published``, ``raw``, ``synthetic``).
+    scene : str
+        Scene name, recorded in the stores' attrs.
+    spectral_intensity : str, optional
+        Config ``spectral.intensity``.
+    threads : int, optional
+        Compute threads.
+
+    Returns
+    -------
+    dict
+        The summary of ``scene_products``.
+
+    Raises
+    ------
+    InputError
+        Bad settings or inputs (``resolve_settings``, the readers, ``scene_products``).
     """
     from ..io import published
 

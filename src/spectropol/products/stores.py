@@ -52,6 +52,15 @@ class TiledZarr:
     xarray writes the first tile (labels, attrs, encodings) and the arrays are then resized to
     the full height; later tiles go straight into the zarr arrays' row ranges. Every chunk is
     written (``write_empty_chunks``: no test for all-NaN chunks, a quarter of the write time).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The store to write.
+    chunks : dict of str to int
+        Chunk size per dimension (``store_chunks``); ``y`` is the tile height.
+    height : int
+        Rows of the full image.
     """
 
     def __init__(self, path: Path, chunks: dict[str, int], height: int):
