@@ -107,7 +107,21 @@ def dependency_versions() -> dict[str, str]:
 
 def provenance(config: Mapping[str, Any], repo: str | Path) -> dict[str, Any]:
     """Package version, git revision, config hash, date (UTC) and dependency versions of a
-    build."""
+    build.
+
+    Parameters
+    ----------
+    config : mapping
+        The run's config (hashed as canonical JSON, sorted keys).
+    repo : str or pathlib.Path
+        The git checkout whose ``HEAD`` is recorded.
+
+    Returns
+    -------
+    dict
+        ``package``, ``version``, ``git_revision`` (None outside git), ``config_sha256``,
+        ``date_utc`` (ISO 8601, ``Z``), ``python`` and ``dependencies`` (name -> version).
+    """
     import platform
 
     return {
@@ -140,6 +154,22 @@ def export_published_layout(
     camera's view) are 0, every other pixel keeps its fused value, as the products do.
     Misc/M_s.mat: ``M_s`` (36 x 6, channel order R_bg..B_y); Misc/norm_factors.mat: ones (1 x 6),
     as our cubes are already flat-field normalised; Misc/ciexyz31.csv: the CMF table.
+
+    Parameters
+    ----------
+    fused : mapping of str to path
+        Fused cube stores keyed by scene.
+    matrix : xarray.DataArray
+        M (wavelength, channel).
+    left : str
+        The left camera, recorded in the TIFFs' metadata.
+    out_dir : str or pathlib.Path
+        Folder receiving ``Data/`` and ``Misc/`` (each file written atomically).
+
+    Raises
+    ------
+    InputError
+        If a fused cube store is missing or incomplete.
     """
     out = Path(out_dir)
     for scene, path in fused.items():
@@ -211,7 +241,20 @@ def write_release_readme(path: str | Path, prov: Mapping[str, Any], scenes: list
 
 
 def write_catalog(release_dir: str | Path, scenes: list[str]) -> pd.DataFrame:
-    """Build and write ``catalog.csv`` of a release; returns it."""
+    """Build and write ``catalog.csv`` of a release; returns it.
+
+    Parameters
+    ----------
+    release_dir : str or pathlib.Path
+        The release folder (``products/<scene>/`` inside).
+    scenes : list of str
+        Scenes to list.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per product (``catalog``): scene, product, path, shape, dtype, sha256.
+    """
     table = catalog(release_dir, scenes)
     write_csv(Path(release_dir) / "catalog.csv", table, index=False)
     return table
@@ -238,6 +281,35 @@ def build_release(
     ``fused`` cubes and ``matrix_path`` are given, the database is also exported in the
     published layout under ``published_layout/``. The whole folder is built under a temporary
     name and renamed at the end, so a killed build leaves no release that looks complete.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The release folder (replaced if it exists).
+    scenes : list of str
+        Scenes whose ``<products_dir>/<scene>/`` folders are copied.
+    products_dir : str or pathlib.Path
+        The products folder.
+    calibration : mapping of str to path
+        Calibration files or stores by their name inside ``calibration/``.
+    config : mapping
+        The run's config (provenance).
+    repo : str or pathlib.Path
+        The git checkout (provenance).
+    fused : mapping of str to path, optional
+        Fused cubes by scene, for the published layout.
+    matrix_path : str or pathlib.Path, optional
+        M (``M.csv`` or ``M.zarr``), for the published layout.
+    left : str
+        The left camera.
+    envi : bool
+        Also export reflectance as ENVI.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The release's catalog (also written as ``catalog.csv``); README.md and
+        provenance.json are written beside it.
     """
     from ..spectral import read_matrix
 
