@@ -17,8 +17,6 @@ API_MD = Path(__file__).resolve().parents[1] / "docs" / "API.md"
 
 TODO_MODULES = frozenset(
     {
-        "spectropol.publish",
-        "spectropol.synth",
         "spectropol.pipeline",
         "spectropol.pipeline.inputs",
         "spectropol.pipeline.config",

@@ -35,6 +35,10 @@ MODULES = (
     "spectropol.stereo.board",
     "spectropol.stereo.params",
     "spectropol.stereo.rectify",
+    "spectropol.synth.captures",
+    "spectropol.synth.plan",
+    "spectropol.synth.rig",
+    "spectropol.synth.session",
 )
 
 

@@ -42,7 +42,28 @@ TABLE_Y_MM = 125.0
 
 @dataclass(frozen=True, eq=False)
 class Capture:
-    """What one capture shows: primitives, the material table they index, and metadata."""
+    """What one capture shows: primitives, the material table they index, and metadata.
+
+    Made by ``make_capture``.
+
+    Parameters
+    ----------
+    kind : str
+        One of ``KINDS``.
+    name : str
+        Capture name.
+    primitives : tuple of Primitive
+        The surfaces (world frame, mm).
+    materials : tuple of str
+        Material names (``materials.library``) the primitives index.
+    lit : bool
+        Whether the lamps light it (False for dark frames).
+    shadows : bool
+        Whether shadows are cast.
+    info : dict
+        Kind-specific truth (e.g. a chart's ``patch_names``, ``patch_materials``,
+        ``patch_centres_world_mm``).
+    """
 
     kind: str
     name: str
@@ -410,7 +431,25 @@ RECIPES: dict[str, Callable[[_SceneBuilder], None]] = {
 
 
 def scene_recipe(name: str) -> str:
-    """Recipe of a scene name: its prefix if it is a recipe, else one chosen by a stable hash."""
+    """Recipe of a scene name: its prefix if it is a recipe, else one chosen by a stable hash.
+
+    Parameters
+    ----------
+    name : str
+        Scene name (e.g. ``flip_02``).
+
+    Returns
+    -------
+    str
+        One of ``SCENE_KINDS``.
+
+    Examples
+    --------
+    >>> scene_recipe("flip_02"), scene_recipe("specular")
+    ('flip', 'specular')
+    >>> scene_recipe("kitchen") in SCENE_KINDS
+    True
+    """
     prefix = name.split("_")[0]
     if prefix in RECIPES:
         return prefix
@@ -425,7 +464,37 @@ def _scene(name: str, rig: Rig, seed: int) -> Capture:
 
 
 def make_capture(kind: str, name: str, rig: Rig, seed: int) -> Capture:
-    """The capture ``kind/name`` of a session with ``seed`` (kind in ``KINDS``)."""
+    """The capture ``kind/name`` of a session with ``seed`` (kind in ``KINDS``).
+
+    Parameters
+    ----------
+    kind : str
+        ``checkerboard``, ``charts``, ``scenes``, ``dark`` or ``white``.
+    name : str
+        Capture name (view ``vNN``, chart ``train``/``test``, scene name).
+    rig : Rig
+        The rig (poses are chosen to be visible in both cameras).
+    seed : int
+        Session seed; with ``name`` it fixes the capture.
+
+    Returns
+    -------
+    Capture
+        What the capture shows.
+
+    Raises
+    ------
+    InputError
+        Unknown ``kind``.
+
+    Examples
+    --------
+    >>> from spectropol.synth import make_rig
+    >>> rig = make_rig({"size": "small"})
+    >>> chart = make_capture("charts", "train", rig, rig.seed)
+    >>> chart.kind, len(chart.materials), chart.reflectance.shape
+    ('charts', 25, (25, 71))
+    """
     if kind == "checkerboard":
         return _checkerboard(name, rig, seed)
     if kind == "charts":

@@ -41,7 +41,25 @@ colour edges whose contrast flips between the BG39 and GG475 cameras; textured m
 
 
 def scene_names(cfg: Mapping[str, Any]) -> list[str]:
-    """Scene names of a synthetic session: ``scene_names`` if given, else ``<kind>_<i>``."""
+    """Scene names of a synthetic session: ``scene_names`` if given, else ``<kind>_<i>``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Config ``synthetic:`` (``scene_names`` or ``n_scenes``, default 4).
+
+    Returns
+    -------
+    list of str
+        The names; generated ones cycle through ``SCENE_KINDS``.
+
+    Examples
+    --------
+    >>> scene_names({"n_scenes": 5})
+    ['specular_00', 'depths_01', 'flip_02', 'texture_03', 'specular_04']
+    >>> scene_names({"scene_names": ["a", "b"]})
+    ['a', 'b']
+    """
     names = cfg.get("scene_names")
     if names:
         return [str(n) for n in names]
@@ -50,7 +68,25 @@ def scene_names(cfg: Mapping[str, Any]) -> list[str]:
 
 
 def session_plan(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Names of every frame set of the synthetic session described by config ``synthetic:``."""
+    """Names of every frame set of the synthetic session described by config ``synthetic:``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Config ``synthetic:`` (``size``, ``n_dark``, ``n_white``, ``n_checkerboard``, scenes).
+
+    Returns
+    -------
+    dict
+        ``shape`` (rows, columns) px, ``n_dark``, ``n_white``, ``checkerboard`` (view names),
+        ``charts`` (train, test) and ``scenes``.
+
+    Examples
+    --------
+    >>> plan = session_plan({"size": "small", "n_checkerboard": 2, "n_scenes": 1})
+    >>> plan["shape"], plan["checkerboard"], plan["charts"], plan["scenes"]
+    ((512, 612), ['v00', 'v01'], ['train', 'test'], ['specular_00'])
+    """
     return {
         "shape": SIZES[cfg.get("size", "full")],
         "n_dark": int(cfg.get("n_dark", 4)),

@@ -42,6 +42,27 @@ class Rendered:
     (H, W) float32 z of the surface hit by each pixel centre (camera frame), NaN for none.
     ``clean`` (lazy): (H, W, 3, 4) float32 noiseless expected value of every (colour, angle)
     including vignetting and black level, so ``mosaic(clean)`` quantised is the noiseless raw.
+
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        (H, W) uint16 mosaic, DN.
+    stokes : numpy.ndarray
+        (H, W, 3, 3) float32 incident Stokes, full scale.
+    depth_mm : numpy.ndarray
+        (H, W) float32 depth, mm.
+    vignetting : numpy.ndarray
+        (H, W) relative vignetting gain.
+    dark_level : float
+        Black level, full scale.
+    eta : float
+        Polarizer diattenuation.
+    layout : str
+        Mosaic layout name.
+    camera : str
+        Camera name.
+    extra : dict
+        Further truth (the surfaces hit).
     """
 
     raw: np.ndarray
@@ -331,6 +352,29 @@ def render_capture(
     """Render ``capture`` through camera ``camera`` (bg | y) into a raw frame and its truth.
 
     ``seed`` selects the noise realisation (the fixed patterns belong to the rig).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+    capture : Capture
+        What to render (no primitives: a dark frame).
+    camera : str
+        ``bg`` or ``y``.
+    noise : bool
+        Add sensor noise (False: the noiseless expected value, quantised).
+    seed : int
+        Noise realisation.
+
+    Returns
+    -------
+    Rendered
+        The raw frame and its truth.
+
+    Raises
+    ------
+    InputError
+        Unknown camera.
     """
     cam = rig.camera(camera)
     h, w = cam.shape

@@ -80,7 +80,39 @@ class Sensor:
 
 @dataclass(frozen=True, eq=False)
 class Camera:
-    """One CPFA camera: intrinsics, pose in the world (left camera) frame, response, sensor."""
+    """One CPFA camera: intrinsics, pose in the world (left camera) frame, response, sensor.
+
+    Made by ``make_rig``.
+
+    Parameters
+    ----------
+    name : str
+        Camera name (``bg`` or ``y``).
+    filter : str
+        Its filter (``CAMERA_FILTERS``).
+    K : numpy.ndarray
+        Camera matrix (3, 3), px.
+    D : numpy.ndarray
+        Distortion (k1, k2, p1, p2, k3), dimensionless.
+    R_world, t_world : numpy.ndarray
+        Pose: a world point X (mm) is at ``R_world @ X + t_world`` in the camera frame.
+    image_size : tuple of int
+        (width, height) px.
+    response : numpy.ndarray
+        (3 colours, 36) response on ``WAVELENGTHS_NM``, exposure included.
+    response_fine : numpy.ndarray
+        (3 colours, len(FINE_NM)) the same on the fine grid.
+    exposure : float
+        Scale making the white target's brightest channel read ``WHITE_TARGET_LEVEL``.
+    vignetting_strength : float
+        Relative fall-off of the vignetting model.
+    vignetting_centre : tuple of float
+        Its centre offset, relative to the image centre.
+    sensor : Sensor
+        Radiometric constants (12-bit ADC, noise, fixed patterns).
+    seed : int
+        Seed of the camera's fixed patterns.
+    """
 
     name: str
     filter: str
@@ -118,7 +150,57 @@ class Light:
 
 @dataclass(frozen=True, eq=False)
 class Rig:
-    """The synthetic rig.  ``left``/``right`` are camera names; cameras by ``rig.cameras[name]``."""
+    """The synthetic rig.  ``left``/``right`` are camera names; cameras by ``rig.cameras[name]``.
+
+    Made by ``make_rig`` from config ``synthetic:``; world frame = the left camera's (mm).
+
+    Parameters
+    ----------
+    size : str
+        ``full`` (2448 x 2048) or ``small`` (612 x 512).
+    seed : int
+        The session seed.
+    left, right : str
+        Camera names.
+    cameras : dict of str to Camera
+        Both cameras.
+    R, T : numpy.ndarray
+        Stereo extrinsics (3, 3) and (3,) mm, ``x_right = R x_left + T``.
+    illuminant : str
+        ``A`` or ``D65``.
+    illuminant_spd : numpy.ndarray
+        Its spectral power on ``fine_nm``.
+    qe : numpy.ndarray
+        (3 colours, len(fine_nm)) sensor quantum efficiency.
+    extinction_ratio : float
+        Polarizer extinction ratio (> 1).
+    lights : tuple of Light
+        The point lamps.
+    ambient : float
+        Ambient irradiance, relative.
+    psf_sigma_um : float
+        Lens PSF Gaussian sigma, um.
+    supersample : int
+        Rays per pixel side.
+    pixel_um : float
+        Pixel pitch, um.
+    pixel_aperture_sigma_px : float
+        Pixel aperture blur, px.
+    bit_depth : int
+        ADC bit depth.
+    layout : str
+        Mosaic layout name.
+    wavelengths_nm, fine_nm : numpy.ndarray
+        The 36-band grid and the fine rendering grid, nm.
+
+    Examples
+    --------
+    >>> rig = make_rig({"size": "small"})
+    >>> rig.left, rig.right, rig.image_size, round(rig.baseline_mm, 3)
+    ('bg', 'y', (612, 512), 80.0)
+    >>> rig.cameras["bg"].shape, rig.cameras["bg"].response.shape
+    ((512, 612), (3, 36))
+    """
 
     size: str
     seed: int
@@ -234,7 +316,33 @@ def _intrinsics(rng: np.random.Generator, size: str) -> tuple[np.ndarray, np.nda
 
 
 def make_rig(cfg: Mapping[str, Any] | None = None) -> Rig:
-    """Build the rig from config ``synthetic:`` (missing keys take ``DEFAULTS``)."""
+    """Build the rig from config ``synthetic:`` (missing keys take ``DEFAULTS``).
+
+    Deterministic in the config: intrinsics, the right camera's misalignment, vignetting and
+    fixed-pattern seeds are drawn from ``stable_seed`` streams of ``seed`` and camera name.
+
+    Parameters
+    ----------
+    cfg : mapping, optional
+        Config ``synthetic:`` (``size``, ``seed``, ``illuminant``, ``extinction_ratio``,
+        ``baseline_mm``, ``vergence_deg``, ``left``); None values take the defaults.
+
+    Returns
+    -------
+    Rig
+        The rig.
+
+    Raises
+    ------
+    InputError
+        A value out of range (``resolve_config``).
+
+    Examples
+    --------
+    >>> rig = make_rig({"size": "small", "left": "y"})
+    >>> rig.left, rig.cameras["y"].shape, rig.illuminant
+    ('y', (512, 612), 'A')
+    """
     c = resolve_config(cfg)
     seed = int(c["seed"])
     size = str(c["size"])

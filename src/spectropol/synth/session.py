@@ -59,6 +59,28 @@ def rig_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
 
     The other keys (``n_scenes``, ``scene_names``, ``n_checkerboard``, ``n_dark``, ``n_white``)
     only say which pieces exist, never what a piece holds.
+
+    Parameters
+    ----------
+    cfg : mapping or None
+        Config ``synthetic:``.
+
+    Returns
+    -------
+    dict
+        The keys of ``DEFAULTS`` (size, seed, illuminant, extinction_ratio, baseline_mm mm,
+        vergence_deg deg, left), defaults filled.
+
+    Raises
+    ------
+    InputError
+        A value out of range.
+
+    Examples
+    --------
+    >>> keys = rig_config({"size": "small", "n_scenes": 9})
+    >>> keys["size"], keys["seed"], keys["left"], "n_scenes" in keys
+    ('small', 2026, 'bg', False)
     """
     resolved = resolve_config(cfg)
     return {key: resolved[key] for key in DEFAULTS}
@@ -94,7 +116,17 @@ def _chart_tables(rig: Rig, info: dict[str, Any]) -> tuple[pd.DataFrame, pd.Data
 
 
 def simulate_rig(raw_dir: str | Path, truth_dir: str | Path, cfg: Mapping[str, Any] | None) -> None:
-    """Rig facts ``raw_dir/rig.yaml`` and rig truth ``truth_dir/rig.json``, ``rig.zarr``."""
+    """Rig facts ``raw_dir/rig.yaml`` and rig truth ``truth_dir/rig.json``, ``rig.zarr``.
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The simulated raw session root.
+    truth_dir : str or pathlib.Path
+        The truth root.
+    cfg : mapping or None
+        Config ``synthetic:``.
+    """
     rig = make_rig(cfg)
     truth = TruthLayout(truth_dir)
     write_json(truth.rig_json, rig_json(rig))
@@ -112,6 +144,22 @@ def simulate_flat(
 
     One render per camera (none for dark), one noise draw per frame; the frame count is
     ``n_dark`` / ``n_white`` of ``cfg``.
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The simulated raw session root.
+    kind : str
+        ``dark`` or ``white``.
+    cfg : mapping or None
+        Config ``synthetic:``.
+    cameras : iterable of str
+        Cameras to simulate.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The frames written, camera by camera.
     """
     names = flat_names(kind, cfg)
     rig = make_rig(cfg)
@@ -135,7 +183,25 @@ def simulate_checkerboard(
     raw_dir: str | Path, truth_dir: str | Path, view: str, cfg: Mapping[str, Any] | None
 ) -> dict[str, Any]:
     """One checkerboard view: ``raw_dir/checkerboard/<cam>/<view>.tif`` of both cameras and
-    ``truth_dir/checkerboard/<view>.json`` (board pose, world corners in mm, corner pixels)."""
+    ``truth_dir/checkerboard/<view>.json`` (board pose, world corners in mm, corner pixels).
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The simulated raw session root.
+    truth_dir : str or pathlib.Path
+        The truth root.
+    view : str
+        View name (``v00`` ..).
+    cfg : mapping or None
+        Config ``synthetic:``.
+
+    Returns
+    -------
+    dict
+        ``board_R``, ``board_centre_mm``, ``corners_world_mm`` and ``corners_px`` (per camera,
+        (N, 2) px), as written to the truth file.
+    """
     rig = make_rig(cfg)
     capture = make_capture("checkerboard", view, rig, rig.seed)
     corners_px = {}
@@ -161,7 +227,20 @@ def simulate_checkerboard(
 def merge_checkerboard_truth(view_files: Iterable[str | Path], out: str | Path) -> None:
     """Collect per-view truth files (``simulate_checkerboard``) into ``out``:
     ``{"square_mm": .., "views": {view: {board_R, board_centre_mm, corners_world_mm,
-    corners_px}}}`` in the order given."""
+    corners_px}}}`` in the order given.
+
+    Parameters
+    ----------
+    view_files : iterable of path
+        Per-view truth files.
+    out : str or pathlib.Path
+        The merged JSON (written atomically).
+
+    Raises
+    ------
+    InputError
+        A file that is not a view truth file, or views of different ``square_mm``.
+    """
     views: dict[str, Any] = {}
     square_mm = None
     for path in view_files:
@@ -193,7 +272,26 @@ def simulate_capture(
 ) -> None:
     """A chart or scene (``kind`` charts or scenes): both frames ``raw_dir/<kind>/<name>/``,
     the truth ``truth_dir/<kind>/<name>.zarr`` on the left camera's grid, and for a chart
-    ``reference.csv`` and ``patches.csv`` beside its frames."""
+    ``reference.csv`` and ``patches.csv`` beside its frames.
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The simulated raw session root.
+    truth_dir : str or pathlib.Path
+        The truth root.
+    kind : str
+        ``charts`` or ``scenes``.
+    name : str
+        Capture name.
+    cfg : mapping or None
+        Config ``synthetic:``.
+
+    Raises
+    ------
+    InputError
+        Unknown ``kind`` or a bad config.
+    """
     if kind not in CAPTURES:
         raise InputError(f"unknown capture kind {kind!r}", fix=f"use one of {list(CAPTURES)}")
     raw, truth = RawLayout(raw_dir), TruthLayout(truth_dir)
@@ -247,6 +345,28 @@ def simulate_session(
 
     Runs every piece's writer; ``workers`` = processes (default: min(2, CPUs)).  Returns a
     summary (frame counts and the CPU seconds of all jobs, ``cpu_s``).
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The raw session root to write (layout ``RawLayout``).
+    truth_dir : str or pathlib.Path
+        The truth root (layout ``TruthLayout``).
+    cfg : mapping, optional
+        Config ``synthetic:``.
+    workers : int, optional
+        Worker processes (1: in this process).
+
+    Returns
+    -------
+    dict
+        ``cpu_s``, ``raw_dir``, ``truth_dir``, ``size``, ``dark``, ``white``, ``checkerboard``
+        (counts), ``charts`` and ``scenes`` (names).
+
+    Raises
+    ------
+    InputError
+        A bad config.
     """
     cfg = resolve_config(cfg)
     raw_dir, truth_dir = Path(raw_dir), Path(truth_dir)
