@@ -1,7 +1,9 @@
 """Every callable listed in docs/API.md has numpydoc Parameters / Returns sections.
 
-Strict for the modules whose docstrings are finished; the others are listed in TODO_MODULES
-(issue 15 item 6) and only reported.  A finished module that loses a section fails.
+Strict for the modules whose docstrings are finished; unfinished ones are listed in TODO_MODULES
+(issue 15 item 6) and not enforced (every API.md section is finished now, so it is empty; list
+a new section there until its docstrings are written).  A finished module that loses a section
+fails.
 """
 
 from __future__ import annotations
@@ -15,15 +17,8 @@ import pytest
 
 API_MD = Path(__file__).resolve().parents[1] / "docs" / "API.md"
 
-TODO_MODULES = frozenset(
-    {
-        "spectropol.pipeline",
-        "spectropol.pipeline.inputs",
-        "spectropol.pipeline.config",
-        "spectropol.pipeline.resources",
-    }
-)
-"""API.md sections whose docstrings are not finished yet: checked, not enforced."""
+TODO_MODULES: frozenset[str] = frozenset()
+"""API.md sections whose docstrings are not finished yet: not enforced."""
 
 _HEADING = re.compile(r"^## `([\w.]+)`")
 _ENTRY = re.compile(r"^- `(\w+)`")

@@ -22,6 +22,8 @@ MODULES = (
     "spectropol.io.zarrio",
     "spectropol.preprocess.demosaic",
     "spectropol.pipeline.config",
+    "spectropol.pipeline.inputs",
+    "spectropol.pipeline.plan",
     "spectropol.products.colour",
     "spectropol.products.images",
     "spectropol.products.polarimetry",

@@ -48,7 +48,13 @@ def _read_yaml(path: Path) -> dict[str, Any]:
 
 
 def load_schema() -> dict[str, Any]:
-    """The workflow's config schema (``workflow/schemas/config.schema.yaml``)."""
+    """The workflow's config schema (``workflow/schemas/config.schema.yaml``).
+
+    Returns
+    -------
+    dict
+        The JSON schema, parsed from YAML.
+    """
     return yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
 
 
@@ -131,7 +137,26 @@ def validate_config(
 
 def load_config(*paths: str | Path, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Default config, then each file in ``paths``, then ``overrides``; validated, and every
-    key the files do not give filled from the schema's ``default:`` (as Snakemake does)."""
+    key the files do not give filled from the schema's ``default:`` (as Snakemake does).
+
+    Parameters
+    ----------
+    *paths : str or pathlib.Path
+        YAML config files, merged in order over the default config.
+    overrides : mapping, optional
+        Merged last (like ``--config``).
+
+    Returns
+    -------
+    dict
+        The validated config with defaults filled.
+
+    Raises
+    ------
+    InputError
+        An unreadable file, a file not holding a mapping, or every schema violation with its
+        key path (``validate_config``).
+    """
     config = _read_yaml(DEFAULT_CONFIG)
     for path in paths:
         config = merge(config, _read_yaml(Path(path)))

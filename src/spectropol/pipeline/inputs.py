@@ -30,7 +30,23 @@ def chart_cubes(plan: Plan, chart: str, fused: bool) -> list[str]:
 
 def chart_inputs(plan: Plan, chart: str, fused: bool) -> dict[str, Any]:
     """Captures, reference, optional patches.csv, stereo record (fused) and, for a synthetic
-    session, the chart's truth store (patch centres)."""
+    session, the chart's truth store (patch centres).
+
+    Parameters
+    ----------
+    plan : Plan
+        The run's plan.
+    chart : str
+        Chart name.
+    fused : bool
+        Measure on the fused cube (else both per-camera cubes).
+
+    Returns
+    -------
+    dict
+        ``cubes`` (list of paths), ``reference``, and when they apply ``patches``, ``stereo``
+        and ``truth``.
+    """
     inputs: dict[str, Any] = {
         "cubes": chart_cubes(plan, chart, fused),
         "reference": plan.reference(chart),
@@ -53,7 +69,23 @@ def chart_truth(plan: Plan, chart: str) -> str | None:
 
 
 def spectral_settings(config: Mapping[str, Any]) -> dict[str, Any]:
-    """The ``spectral`` config keys the measurement and the estimators read."""
+    """The ``spectral`` config keys the measurement and the estimators read.
+
+    Parameters
+    ----------
+    config : mapping
+        The workflow config.
+
+    Returns
+    -------
+    dict
+        The keys of ``SETTINGS_KEYS`` that ``spectral:`` gives.
+
+    Examples
+    --------
+    >>> spectral_settings({"spectral": {"method": "pinv", "train_chart": "cc24"}})
+    {'method': 'pinv'}
+    """
     cfg = config.get("spectral", {}) or {}
     return {k: cfg[k] for k in SETTINGS_KEYS if k in cfg}
 
@@ -61,7 +93,25 @@ def spectral_settings(config: Mapping[str, Any]) -> dict[str, Any]:
 def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
     """Inputs of rule ``scene_products`` for ``scene``: the published pair + Misc files in
     published mode, else the fused cube, M.csv and M.zarr
-    (whose attrs hold the reflectance uncertainty model)."""
+    (whose attrs hold the reflectance uncertainty model).
+
+    Parameters
+    ----------
+    plan : Plan
+        The run's plan.
+    scene : str
+        Scene name.
+
+    Returns
+    -------
+    dict of str to str
+        Published: ``bg``, ``y`` and the Misc files; else ``cube``, ``matrix``, ``matrix_zarr``.
+
+    Raises
+    ------
+    InputError
+        If ``scene`` is not in the plan.
+    """
     plan.check_name("scenes", scene)
     if plan.source == "published":
         from ..io.published import data_path, misc_paths  # noqa: PLC0415 - published mode only

@@ -20,7 +20,35 @@ SYNTHETIC_TRUTH = str(RESULTS.synthetic_truth.root)
 
 @dataclass
 class Plan:
-    """The captures and rig facts of one workflow run."""
+    """The captures and rig facts of one workflow run.
+
+    Made by ``resolve_plan``; the rules' input functions ask it for paths.
+
+    Parameters
+    ----------
+    source : str
+        ``synthetic``, ``raw`` or ``published``.
+    raw_dir : pathlib.Path
+        The raw session root (the database root in published mode).
+    rig : dict
+        Rig facts (``left``, ``right``, and for raw/synthetic ``bit_depth``, ``layout``,
+        ``checkerboard``).
+    dark, white : dict of str to list of str
+        Dark and white frame paths per camera.
+    checkerboard : list of str
+        Checkerboard view names.
+    charts, scenes : list of str
+        Chart and scene names.
+
+    Examples
+    --------
+    >>> plan = resolve_plan({"source": "synthetic",
+    ...                      "synthetic": {"size": "small", "n_scenes": 1, "n_dark": 1}})
+    >>> plan.frame("scenes", "specular_00", "bg")
+    'results/synthetic/raw/scenes/specular_00/bg.tif'
+    >>> plan.dark["bg"], plan.charts
+    (['results/synthetic/raw/dark/bg/d00.tif'], ['train', 'test'])
+    """
 
     source: str
     raw_dir: Path
@@ -138,7 +166,35 @@ def _raw_plan(config: Mapping[str, Any]) -> Plan:
 
 
 def resolve_plan(config: Mapping[str, Any]) -> Plan:
-    """Resolve config into a Plan; InputError for a bad source or session."""
+    """Resolve config into a Plan; InputError for a bad source or session.
+
+    ``synthetic``: names from ``synthetic:`` (no file is read); ``raw``: ``raw_dir`` checked by
+    ``spectropol.io.validate_session`` (folders, rig facts, every frame header); ``published``:
+    the scenes found under ``published_dir`` (left camera from ``rig.left``, default ``y``).
+
+    Parameters
+    ----------
+    config : mapping
+        The workflow config.
+
+    Returns
+    -------
+    Plan
+        The run's captures and rig facts.
+
+    Raises
+    ------
+    InputError
+        Unknown ``source``, ``raw_dir`` / ``published_dir`` not set, or every problem of a raw
+        session in one error.
+
+    Examples
+    --------
+    >>> plan = resolve_plan({"source": "synthetic",
+    ...                      "synthetic": {"size": "small", "n_scenes": 1, "n_dark": 1}})
+    >>> plan.source, plan.rig["left"], plan.rig["right"], plan.scenes
+    ('synthetic', 'bg', 'y', ['specular_00'])
+    """
     source = config.get("source", "synthetic")
     if source == "synthetic":
         return _synthetic_plan(config)

@@ -73,7 +73,16 @@ def frame_megapixels(plan: Any, config: Mapping[str, Any]) -> float:
 
 @dataclass(frozen=True)
 class ResourceModel:
-    """Resource requests for one run, from the frame size in megapixels."""
+    """Resource requests for one run, from the frame size in megapixels.
+
+    Requests interpolate linearly between the measured small- and full-size figures of each
+    rule (``MEASURED``).
+
+    Parameters
+    ----------
+    megapixels : float
+        Frame size, MP (``frame_megapixels``).
+    """
 
     megapixels: float
 
