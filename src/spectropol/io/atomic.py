@@ -88,6 +88,15 @@ def write_text(path: str | Path, text: str) -> None:
         Target file; parent folders are created.
     text : str
         The content.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_text(Path(folder) / "sub" / "note.txt", "ok")
+    ...     (Path(folder) / "sub" / "note.txt").read_text()
+    'ok'
     """
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
@@ -140,6 +149,16 @@ def write_csv(path: str | Path, frame: Any, **kwargs: Any) -> None:
         The table (anything with a ``to_csv(path, **kwargs)`` method).
     **kwargs
         Passed to ``frame.to_csv`` (e.g. ``index=False``, ``float_format``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_csv(Path(folder) / "t.csv", pd.DataFrame({"a": [1, 2]}), index=False)
+    ...     (Path(folder) / "t.csv").read_text().split()
+    ['a', '1', '2']
     """
     with atomic_path(path) as tmp:
         frame.to_csv(tmp, **kwargs)

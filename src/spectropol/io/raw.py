@@ -117,6 +117,23 @@ def read_raw_stack(
     ------
     InputError
         If ``paths`` is empty or any frame fails ``read_raw_frame``'s checks.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np, tifffile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     a, b = Path(folder) / "a.tif", Path(folder) / "b.tif"
+    ...     tifffile.imwrite(a, np.zeros((8, 8), np.uint16))
+    ...     tifffile.imwrite(b, np.zeros((8, 12), np.uint16))
+    ...     print(read_raw_stack([a, a]).shape)
+    ...     try:
+    ...         read_raw_stack([a, b])
+    ...     except InputError as err:
+    ...         print(err.what)
+    (2, 8, 8)
+    raw frame size (8, 12) differs from the session's (8, 8)
     """
     if not paths:
         raise InputError("no frames given", fix="the frame folder is empty")

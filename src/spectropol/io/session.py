@@ -254,6 +254,19 @@ def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> 
     ------
     InputError
         One error naming every problem found (``raise_problems``).
+
+    Examples
+    --------
+    An empty folder: both cameras' dark, white and checkerboard folders and the charts and
+    scenes folders are missing, all in one error:
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     try:
+    ...         scan_session(folder)
+    ...     except InputError as err:
+    ...         print(len(err.problems), err.problems[0].what)
+    8 dark folder is missing
     """
     session, problems = collect_session(raw_dir, required_charts)
     raise_problems(problems, raw_dir)

@@ -151,6 +151,19 @@ def frame_problems(
     -------
     list of InputError
         Every header problem (``frame_header``) and size mismatch; empty when all is fine.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import tifffile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     a, b = Path(folder) / "a.tif", Path(folder) / "b.tif"
+    ...     tifffile.imwrite(a, np.zeros((8, 8), np.uint16))
+    ...     tifffile.imwrite(b, np.zeros((8, 12), np.uint16))
+    ...     print(frame_problems({"bg": [a], "y": [a]}, folder))
+    ...     print(frame_problems({"bg": [a], "y": [b]}, folder)[0].what)
+    []
+    the cameras' frames differ in size: bg (8, 8) (e.g. .../a.tif), y (8, 12) (e.g. .../b.tif)
     """
     problems: list[InputError] = []
     shapes: dict[str, dict[Path, tuple[int, ...]]] = {}

@@ -86,6 +86,19 @@ def validate_zarr(path: str | Path, variables: tuple[str, ...] = ()) -> None:
     ------
     InputError
         If the store is missing, cannot be opened, is incomplete or lacks a variable.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import xarray as xr
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_zarr(xr.DataArray([1.0, 2.0], dims="x", name="a"), f"{folder}/a.zarr")
+    ...     validate_zarr(f"{folder}/a.zarr", ("a",))
+    ...     try:
+    ...         validate_zarr(f"{folder}/a.zarr", ("b",))
+    ...     except InputError as err:
+    ...         print(err.what)
+    zarr store lacks variables ['b']
     """
     path = Path(path)
     if not path.is_dir():
@@ -126,6 +139,17 @@ def read_zarr(path: str | Path, variables: tuple[str, ...] = (), load: bool = Tr
     ------
     InputError
         As ``validate_zarr``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import xarray as xr
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_zarr(xr.DataArray([1.0, 2.0], dims="x", name="a", attrs={"units": "mm"}),
+    ...                f"{folder}/a.zarr")
+    ...     ds = read_zarr(f"{folder}/a.zarr", ("a",))
+    >>> ds["a"].values.tolist(), ds["a"].attrs["units"]
+    ([1.0, 2.0], 'mm')
     """
     validate_zarr(path, variables)
     ds = xr.open_zarr(Path(path), consolidated=None)
