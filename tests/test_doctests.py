@@ -21,6 +21,7 @@ MODULES = (
     "spectropol.io.validate",
     "spectropol.io.zarrio",
     "spectropol.preprocess.demosaic",
+    "spectropol.preprocess.flatfield",
     "spectropol.pipeline.config",
     "spectropol.pipeline.inputs",
     "spectropol.pipeline.plan",

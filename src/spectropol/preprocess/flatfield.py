@@ -89,6 +89,12 @@ def master_dark(
         ``dark_raw`` (y, x), the averaged raw dark in DN, and ``dark`` (colour, angle, y, x),
         the demosaicked pattern-free dark (full scale); attrs record the demosaic method,
         layout, bit depth, ``n_frames`` and ``dark_pedestal_dn``.
+
+    Examples
+    --------
+    >>> dark = master_dark(np.full((2, 16, 16), 60, np.uint16), "bilinear")
+    >>> dark.attrs["dark_pedestal_dn"], dark["dark"].dims, dark["dark_raw"].shape
+    (60.0, ('colour', 'angle', 'y', 'x'), (16, 16))
     """
     raw_mean = average_frames(frames)
     pedestal = float(np.median(raw_mean))
@@ -177,6 +183,19 @@ def master_white(
     InputError
         A bad ``white_saturation``, frames of another size than the dark's, or no usable pixel
         (naming ``path``).
+
+    Examples
+    --------
+    A white target seen with 20 % fall-off on the left half of a 16 x 16 frame:
+
+    >>> from spectropol.core.layouts import mosaic
+    >>> dark = master_dark(np.full((2, 16, 16), 60, np.uint16), "bilinear")
+    >>> scene = np.zeros((16, 16, 3, 4), np.float32)
+    >>> scene[..., 0, :], scene[..., 1, :], scene[..., 2, :] = 1500, 2500, 1000  # R G B, DN
+    >>> scene[:, :8] *= 0.8
+    >>> master = master_white(np.stack([mosaic(scene).astype(np.uint16)] * 2), dark)
+    >>> int(master["valid"].sum()), master["white_mean"].dims
+    (256, ('colour', 'angle'))
     """
     if not 0 < white_saturation <= 1:
         raise InputError(
@@ -267,6 +286,23 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
     ------
     InputError
         The cube was demosaicked differently from the master, or has another size.
+
+    Examples
+    --------
+    A capture at half the white's level above the dark is flat after correction (the
+    fall-off on the left half is removed):
+
+    >>> from spectropol.core.layouts import mosaic
+    >>> dark = master_dark(np.full((2, 16, 16), 60, np.uint16), "bilinear")
+    >>> scene = np.zeros((16, 16, 3, 4), np.float32)
+    >>> scene[..., 0, :], scene[..., 1, :], scene[..., 2, :] = 1500, 2500, 1000
+    >>> scene[:, :8] *= 0.8
+    >>> master = master_white(np.stack([mosaic(scene).astype(np.uint16)] * 2), dark)
+    >>> capture = mosaic(60 + 0.5 * (scene - 60)).astype(np.uint16)
+    >>> out = correct(demosaic_frame(capture, master), master)
+    >>> g0 = out["intensity"].sel(colour="G", angle=0).values
+    >>> round(float(g0.mean()), 4), bool(np.ptp(g0) < 1e-6), bool(out["valid"].all())
+    (0.2653, True, True)
     """
     for key in ("method", "layout", "bit_depth"):
         if str(cube.attrs.get(key)) != str(master.attrs.get(key)):
