@@ -157,6 +157,22 @@ def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
         (columns * rows, 2) float32 (x, y) px, index ``k`` being object point ``k`` of
         ``board.object_points()``; None if no detector finds the board or its corners stay
         inconsistent with a homography.
+
+    Examples
+    --------
+    A drawn board of 6 x 5 squares of 16 px (5 x 4 inner corners), its first square dark:
+
+    >>> board = Board(columns=5, rows=4, square_mm=20.0)
+    >>> image = np.full((136, 152), 0.8, np.float32)
+    >>> for r in range(5):
+    ...     for c in range(6):
+    ...         if (r + c) % 2 == 0:
+    ...             image[20 + 16 * r : 36 + 16 * r, 20 + 16 * c : 36 + 16 * c] = 0.1
+    >>> corners = find_corners(image, board)
+    >>> corners.shape, corners[[0, 1, 5]].round(1).tolist()
+    ((20, 2), [[35.5, 35.5], [51.5, 35.5], [35.5, 51.5]])
+    >>> find_corners(np.zeros((64, 64), np.float32), board) is None
+    True
     """
     stretched = _stretch(image)
     img8 = stretched.astype(np.uint8)
