@@ -31,6 +31,7 @@ MODULES = (
     "spectropol.products.settings",
     "spectropol.products.sources",
     "spectropol.spectral.estimators",
+    "spectropol.spectral.evaluate",
     "spectropol.spectral.metrics",
     "spectropol.spectral.patches",
     "spectropol.spectral.reference",

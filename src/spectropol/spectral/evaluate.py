@@ -120,6 +120,15 @@ def summary(metrics: pd.DataFrame, statistic: str = "mean") -> pd.DataFrame:
     -------
     pandas.DataFrame
         Indexed by (evaluation, channels, method), sorted; one column per metric in METRICS.
+
+    Examples
+    --------
+    >>> metrics = pd.DataFrame({"evaluation": "test", "method": ["pinv", "wiener"],
+    ...     "channels": 6, "kind": "aggregate", "patch": "mean", "rmse": [0.04, 0.03],
+    ...     "gfc": [0.99, 0.995], "gfc_cosine": [0.98, 0.99], "de2000": [2.0, 1.5]})
+    >>> table = summary(metrics)
+    >>> table.index.tolist(), table["rmse"].tolist()
+    ([('test', 6, 'pinv'), ('test', 6, 'wiener')], [0.04, 0.03])
     """
     agg = metrics[(metrics["kind"] == "aggregate") & (metrics["patch"] == statistic)]
     return agg.set_index(["evaluation", "channels", "method"])[list(METRICS)].sort_index()
@@ -149,6 +158,14 @@ def improvement(
     -------
     float
         ``1 - rmse(method) / rmse(baseline)`` of the mean RMSEs; NaN if the baseline's is 0.
+
+    Examples
+    --------
+    >>> metrics = pd.DataFrame({"evaluation": "test", "method": ["pinv", "wiener"],
+    ...     "channels": 6, "kind": "aggregate", "patch": "mean", "rmse": [0.04, 0.03],
+    ...     "gfc": [0.99, 0.995], "gfc_cosine": [0.98, 0.99], "de2000": [2.0, 1.5]})
+    >>> round(improvement(metrics, "wiener"), 6)
+    0.25
     """
     table = summary(metrics)
     base = float(table.loc[(evaluation, channels, baseline), "rmse"])

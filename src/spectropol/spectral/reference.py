@@ -174,6 +174,16 @@ def read_patch_centres(path: str | Path, names: list[str] | None = None) -> pd.D
     InputError
         Missing or unparsable file, another header, a non-finite centre, or a name of
         ``names`` without a row.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "patches.csv"
+    ...     _ = path.write_text("name,u,v\\nwhite,10,20.5\\ngrey,30,20.5\\n")
+    ...     centres = read_patch_centres(path, ["grey", "white"])
+    >>> centres.index.tolist(), centres["u"].tolist(), centres["v"].tolist()
+    (['grey', 'white'], [30.0, 10.0], [20.5, 20.5])
     """
     path = Path(path)
     if not path.is_file():
