@@ -180,6 +180,12 @@ def with_colour_bar(
     -------
     numpy.ndarray
         (H + strip, W, 3) uint8.
+
+    Examples
+    --------
+    >>> out = with_colour_bar(np.zeros((32, 256, 3), np.uint8), "viridis", ["0", "1"], "DoLP")
+    >>> out.shape[1:], out.dtype, out.shape[0] > 32, bool((out[:32] == 0).all())
+    ((256, 3), dtype('uint8'), True, True)
     """
     import cv2
 
@@ -230,6 +236,15 @@ def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray
     -------
     numpy.ndarray
         (H + strip, W, 3) uint8 RGB: the image with its labelled colour bar strip below.
+
+    Examples
+    --------
+    >>> dolp = np.full((32, 256), 0.5)
+    >>> dolp[0, 0] = np.nan
+    >>> image = dolp_image(dolp)
+    >>> mid = colour_map(np.array([[0.5]]), 0.0, 1.0, "viridis")[0, 0]
+    >>> image.shape[1:], image[0, 0].tolist(), bool((image[1, 1] == mid).all())
+    ((256, 3), [128, 128, 128], True)
     """
     img = colour_map(dolp, 0.0, 1.0, "viridis")
     img = img if marks is None else marks.apply(img)
@@ -292,6 +307,14 @@ def aolp_image(
     -------
     numpy.ndarray
         (H + strip, W, 3) uint8 RGB with a hue (AoLP) x brightness (DoLP) key below the image.
+
+    Examples
+    --------
+    >>> aolp = np.zeros((32, 256))
+    >>> aolp[0, 0] = np.nan
+    >>> image = aolp_image(aolp, np.full((32, 256), 0.5))
+    >>> image.shape[1:], image.dtype, image[0, 0].tolist()
+    ((256, 3), dtype('uint8'), [128, 128, 128])
     """
     if dolp is None:
         dolp = np.where(np.isnan(aolp), np.nan, dolp_full)

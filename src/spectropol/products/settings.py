@@ -54,6 +54,11 @@ class ProductSettings:
         Rows per tile.
     min_s0 : float
         Noise floor of S0, intensity units of the source.
+
+    Examples
+    --------
+    >>> ProductSettings().tile_rows == DEFAULT_TILE_ROWS, ProductSettings().min_s0
+    (True, 0.0015)
     """
 
     intensity: str = "half_sum"
@@ -169,6 +174,13 @@ def make_recipe(settings: ProductSettings, cmf_table: np.ndarray | None = None) 
     ------
     InputError
         An unknown illuminant for the standard recipe.
+
+    Examples
+    --------
+    >>> make_recipe(ProductSettings()).name
+    'standard:D65'
+    >>> make_recipe(ProductSettings(recipe="published")).name.startswith("published")
+    True
     """
     if settings.recipe == "standard":
         try:
@@ -197,6 +209,20 @@ def load_matrix(path: str | Path) -> np.ndarray:
     ------
     InputError
         As ``read_matrix``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import xarray as xr
+    >>> from spectropol.core.constants import CHANNELS
+    >>> from spectropol.spectral import write_matrix
+    >>> M = xr.DataArray(np.full((36, 6), 0.5), dims=("wavelength", "channel"),
+    ...                  coords={"wavelength": WAVELENGTHS_NM, "channel": list(CHANNELS)})
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_matrix(M, f"{folder}/M.csv", f"{folder}/M.zarr")
+    ...     matrix = load_matrix(f"{folder}/M.csv")
+    >>> matrix.shape, matrix.dtype, float(matrix.max())
+    ((36, 6), dtype('float64'), 0.5)
     """
     from ..spectral import read_matrix
 
