@@ -25,6 +25,7 @@ MODULES = (
     "spectropol.pipeline.config",
     "spectropol.pipeline.inputs",
     "spectropol.pipeline.plan",
+    "spectropol.pipeline.resources",
     "spectropol.products.colour",
     "spectropol.products.images",
     "spectropol.products.polarimetry",

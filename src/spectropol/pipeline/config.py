@@ -54,6 +54,12 @@ def load_schema() -> dict[str, Any]:
     -------
     dict
         The JSON schema, parsed from YAML.
+
+    Examples
+    --------
+    >>> schema = load_schema()
+    >>> schema["type"], "synthetic" in schema["properties"]
+    ('object', True)
     """
     return yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
 
@@ -156,6 +162,12 @@ def load_config(*paths: str | Path, overrides: Mapping[str, Any] | None = None) 
     InputError
         An unreadable file, a file not holding a mapping, or every schema violation with its
         key path (``validate_config``).
+
+    Examples
+    --------
+    >>> config = load_config(overrides={"synthetic": {"size": "small"}})
+    >>> config["source"], config["synthetic"]["size"]
+    ('synthetic', 'small')
     """
     config = _read_yaml(DEFAULT_CONFIG)
     for path in paths:

@@ -46,6 +46,16 @@ def chart_inputs(plan: Plan, chart: str, fused: bool) -> dict[str, Any]:
     dict
         ``cubes`` (list of paths), ``reference``, and when they apply ``patches``, ``stereo``
         and ``truth``.
+
+    Examples
+    --------
+    >>> from spectropol.pipeline import resolve_plan
+    >>> plan = resolve_plan({"source": "synthetic", "synthetic": {"size": "small"}})
+    >>> inputs = chart_inputs(plan, "train", fused=False)
+    >>> inputs["cubes"]
+    ['results/cubes/charts/train/bg.zarr', 'results/cubes/charts/train/y.zarr']
+    >>> sorted(inputs)
+    ['cubes', 'patches', 'reference', 'truth']
     """
     inputs: dict[str, Any] = {
         "cubes": chart_cubes(plan, chart, fused),
@@ -111,6 +121,19 @@ def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:
     ------
     InputError
         If ``scene`` is not in the plan.
+
+    Examples
+    --------
+    >>> from spectropol.pipeline import resolve_plan
+    >>> plan = resolve_plan({"source": "synthetic", "synthetic": {"size": "small"}})
+    >>> scene_inputs(plan, "flip_02")["cube"]
+    'results/cubes/scenes/flip_02.zarr'
+    >>> from spectropol.core.errors import InputError
+    >>> try:
+    ...     scene_inputs(plan, "nope")
+    ... except InputError as err:
+    ...     print(err.what)
+    scene 'nope' is not in the synthetic session (it has scenes: specular_00, depths_01, ...)
     """
     plan.check_name("scenes", scene)
     if plan.source == "published":

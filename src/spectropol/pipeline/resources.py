@@ -82,6 +82,14 @@ class ResourceModel:
     ----------
     megapixels : float
         Frame size, MP (``frame_megapixels``).
+
+    Examples
+    --------
+    >>> small, full = ResourceModel(SMALL_MP), ResourceModel(FULL_MP)
+    >>> small.mem_mb("fuse_capture") < full.mem_mb("fuse_capture")
+    True
+    >>> full.runtime_min("fuse_capture") >= small.runtime_min("fuse_capture")
+    True
     """
 
     megapixels: float
