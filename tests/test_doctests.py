@@ -31,6 +31,7 @@ MODULES = (
     "spectropol.products.polarimetry",
     "spectropol.products.settings",
     "spectropol.products.sources",
+    "spectropol.publish.stage",
     "spectropol.spectral.estimators",
     "spectropol.spectral.evaluate",
     "spectropol.spectral.metrics",

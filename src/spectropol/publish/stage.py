@@ -121,6 +121,14 @@ def provenance(config: Mapping[str, Any], repo: str | Path) -> dict[str, Any]:
     dict
         ``package``, ``version``, ``git_revision`` (None outside git), ``config_sha256``,
         ``date_utc`` (ISO 8601, ``Z``), ``python`` and ``dependencies`` (name -> version).
+
+    Examples
+    --------
+    >>> record = provenance({"source": "synthetic"}, ".")
+    >>> sorted(record)
+    ['config_sha256', 'date_utc', 'dependencies', 'git_revision', 'package', 'python', 'version']
+    >>> record["config_sha256"] == provenance({"source": "synthetic"}, ".")["config_sha256"]
+    True
     """
     import platform
 
