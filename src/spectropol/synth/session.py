@@ -240,6 +240,19 @@ def merge_checkerboard_truth(view_files: Iterable[str | Path], out: str | Path) 
     ------
     InputError
         A file that is not a view truth file, or views of different ``square_mm``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     for view in ("v00", "v01"):
+    ...         record = {"view": view, "square_mm": 25.0, "board_centre_mm": [0, 0, 600]}
+    ...         _ = (Path(folder) / f"{view}.json").write_text(json.dumps(record))
+    ...     merge_checkerboard_truth([Path(folder) / "v01.json", Path(folder) / "v00.json"],
+    ...                              Path(folder) / "checkerboard.json")
+    ...     merged = json.loads((Path(folder) / "checkerboard.json").read_text())
+    >>> merged["square_mm"], list(merged["views"]), merged["views"]["v00"]
+    (25.0, ['v01', 'v00'], {'board_centre_mm': [0, 0, 600]})
     """
     views: dict[str, Any] = {}
     square_mm = None
