@@ -45,6 +45,7 @@ MODULES = (
     "spectropol.synth.plan",
     "spectropol.synth.rig",
     "spectropol.synth.session",
+    "spectropol.viewer.data",
 )
 
 

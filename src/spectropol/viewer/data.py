@@ -61,6 +61,23 @@ class ViewerData:
 
     ``layers``: name -> (label, PNG bytes) on the display grid; ``arrays``: name -> array on the
     data grid (float16 or uint8), C order; ``meta``: JSON-ready facts (grids, labels, units).
+
+    Parameters
+    ----------
+    layers : dict of str to (str, bytes)
+        Layer images by name: label and PNG bytes.
+    arrays : dict of str to numpy.ndarray
+        Sampled per-pixel arrays by name.
+    meta : dict
+        JSON-ready facts of the scene (``viewer_data`` fills ``scene``, ``shape``,
+        ``display_shape``, ``step``, ...).
+
+    Examples
+    --------
+    >>> data = ViewerData(arrays={"s0": np.ones((2, 3), np.float16)}, meta={"scene": "s"})
+    >>> payload = data.payload()
+    >>> payload["arrays"]["s0"]["dtype"], payload["arrays"]["s0"]["shape"], payload["layers"]
+    ('float16', [2, 3], [])
     """
 
     layers: dict[str, tuple[str, bytes]] = field(default_factory=dict)
@@ -121,7 +138,28 @@ black)."""
 
 
 def data_step(shape: tuple[int, int], bytes_per_pixel: int, budget: int = MAX_DATA_BYTES) -> int:
-    """Smallest sampling step whose grid of ``shape`` (rows, cols) fits ``budget`` bytes."""
+    """Smallest sampling step whose grid of ``shape`` (rows, cols) fits ``budget`` bytes.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        Image size (rows, columns), px.
+    bytes_per_pixel : int
+        Bytes of all arrays per sampled pixel.
+    budget : int
+        Most bytes of the sampled arrays.
+
+    Returns
+    -------
+    int
+        Step (>= 1): every ``step``-th row and column, ceil(rows / step) x ceil(cols / step)
+        samples.
+
+    Examples
+    --------
+    >>> data_step((100, 100), 4, budget=10_000), data_step((100, 100), 4, budget=40_000)
+    (2, 1)
+    """
     h, w = shape
     step = max(1, math.ceil(math.sqrt(h * w * bytes_per_pixel / budget)))
     while math.ceil(h / step) * math.ceil(w / step) * bytes_per_pixel > budget:

@@ -40,7 +40,28 @@ def _note(data: ViewerData) -> str:
 
 
 def render_page(data: ViewerData) -> str:
-    """HTML text of the page of ``data`` (``viewer_data``)."""
+    """HTML text of the page of ``data`` (``viewer_data``).
+
+    The page template with the scene name, a note on the grids, the viewer script and the
+    JSON payload (``ViewerData.payload``) inlined; ``</`` in the payload is escaped so the
+    script element cannot close early.
+
+    Parameters
+    ----------
+    data : ViewerData
+        What the page embeds; ``meta`` needs ``scene``, ``shape``, ``display_shape``,
+        ``data_rows``, ``data_cols`` and ``step``.
+
+    Returns
+    -------
+    str
+        A self-contained HTML document.
+
+    Raises
+    ------
+    ValueError
+        If the payload holds NaN or infinity (not JSON).
+    """
     payload = json.dumps(data.payload(), separators=(",", ":"), allow_nan=False)
     payload = payload.replace("</", "<\\/")  # never close the script element early
     html = _asset("viewer.html")
