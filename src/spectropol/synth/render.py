@@ -62,7 +62,8 @@ class Rendered:
     camera : str
         Camera name.
     extra : dict
-        Further truth (the surfaces hit).
+        Further truth: ``hits`` (the surfaces hit) and ``mosaic`` (the noiseless mosaic before
+        exposure).
     """
 
     raw: np.ndarray

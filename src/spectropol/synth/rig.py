@@ -105,9 +105,9 @@ class Camera:
     exposure : float
         Scale making the white target's brightest channel read ``WHITE_TARGET_LEVEL``.
     vignetting_strength : float
-        Relative fall-off of the vignetting model.
+        Coefficient of the radial term ``1 - strength * r^2`` of the vignetting (times cos^4).
     vignetting_centre : tuple of float
-        Its centre offset, relative to the image centre.
+        Offset of the vignetting centre from the principal point, fractions of width, height.
     sensor : Sensor
         Radiometric constants (12-bit ADC, noise, fixed patterns).
     seed : int
