@@ -32,6 +32,7 @@ MODULES = (
     "spectropol.products.settings",
     "spectropol.products.sources",
     "spectropol.publish.stage",
+    "spectropol.spectral.detect",
     "spectropol.spectral.estimators",
     "spectropol.spectral.evaluate",
     "spectropol.spectral.metrics",

@@ -224,6 +224,18 @@ def detect_grid(
     ------
     DetectionError
         Too few patch-like regions, or too few on a consistent grid.
+
+    Examples
+    --------
+    A drawn 4 x 6 chart of 30-px patches at a 45-px pitch:
+
+    >>> image = np.full((200, 300), 0.2, np.float32)
+    >>> for r in range(4):
+    ...     for c in range(6):
+    ...         image[20 + 45 * r : 50 + 45 * r, 20 + 45 * c : 50 + 45 * c] = 0.3 + 0.1 * (c % 5)
+    >>> grid = detect_grid(image, rows=4, cols=6)
+    >>> grid.n_found, round(grid.pitch_px, 1), grid.centres[:2].round(1).tolist()
+    (24, 45.0, [[34.5, 34.5], [34.5, 79.5]])
     """
     work, scale = _work_image(stack, work_px)
     pts = _candidates(work, rows, cols)

@@ -138,6 +138,18 @@ def open_capture(path: str | Path, camera: str | None = None) -> ChartCapture:
     ------
     InputError
         If the store is missing or incomplete, or its intensity has other dims.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from spectropol.io import write_zarr
+    >>> from spectropol.preprocess.demosaic import demosaic
+    >>> cube = demosaic(np.full((16, 16), 2047, np.uint16), "bilinear")  # half scale
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_zarr(cube.to_dataset(name="intensity"), f"{folder}/bg.zarr")
+    ...     capture = open_capture(f"{folder}/bg.zarr")
+    ...     print(capture.channels, capture.shape, capture.crop_origin, capture.valid)
+    ['R_bg', 'G_bg', 'B_bg'] (16, 16) (0, 0) None
     """
     path = Path(path)
     ds = read_zarr(path, ("intensity",), load=False)
@@ -311,6 +323,19 @@ def measure_capture(
         (C, N) window means, channels in ``capture.channels`` order.
     counts : numpy.ndarray
         (N,) pixels used.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from spectropol.io import write_zarr
+    >>> from spectropol.preprocess.demosaic import demosaic
+    >>> cube = demosaic(np.full((16, 16), 2047, np.uint16), "bilinear")  # half scale
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_zarr(cube.to_dataset(name="intensity"), f"{folder}/bg.zarr")
+    ...     capture = open_capture(f"{folder}/bg.zarr")
+    ...     means, counts = measure_capture(capture, [[8.0, 8.0]], window=4)
+    >>> means.round(4).tolist(), counts.tolist()  # (I0 + I45 + I90 + I135) / 2
+    ([[0.9998], [0.9998], [0.9998]], [16])
     """
     return measure_patches(
         capture.intensity,

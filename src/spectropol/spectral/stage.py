@@ -99,6 +99,18 @@ def read_matrix(path: str | Path) -> xr.DataArray:
     InputError
         Missing or incomplete store or file, or a CSV without the 36 wavelength rows and the
         six channel columns.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "M.csv"
+    ...     _ = path.write_text("wavelength_nm,R_bg\\n380,0.1\\n")
+    ...     try:
+    ...         read_matrix(path)
+    ...     except InputError as err:
+    ...         print(err.what.split(" and ")[0])
+    matrix table has columns ['R_bg']
     """
     path = Path(path)
     if path.suffix == ".zarr":
