@@ -181,6 +181,19 @@ def write_png(path: str | Path, image: np.ndarray) -> None:
     ------
     RuntimeError
         If OpenCV cannot encode the array.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import cv2
+    >>> from pathlib import Path
+    >>> red = np.zeros((2, 3, 3), np.uint8)
+    >>> red[..., 0] = 255
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_png(Path(folder) / "red.png", red)
+    ...     back = cv2.imread(str(Path(folder) / "red.png"))  # OpenCV reads BGR
+    >>> back.shape, back[0, 0].tolist()
+    ((2, 3, 3), [0, 0, 255])
     """
     import cv2
 

@@ -106,6 +106,12 @@ class Session:
         Checkerboard view names present for both cameras.
     charts, scenes : list of str
         Chart and scene names (sub-folder names).
+
+    Examples
+    --------
+    >>> session = Session(Path("raw"), charts=["train", "test"], scenes=["s1"])
+    >>> session.frame("scenes", "s1", "y").as_posix()
+    'raw/scenes/s1/y.tif'
     """
 
     root: Path

@@ -242,6 +242,18 @@ def validate_session(
     ------
     InputError
         One error listing every problem found (``raise_problems``).
+
+    Examples
+    --------
+    An empty folder: eight missing folders and the missing rig facts, in one error:
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     try:
+    ...         validate_session(folder)
+    ...     except InputError as err:
+    ...         print(len(err.problems), err.problems[-1].what)
+    9 rig facts missing: ['left', 'bit_depth', 'layout', 'checkerboard']
     """
     session, problems = collect_session(raw_dir, required_charts=required_charts)
     rig: dict[str, Any] = {}
