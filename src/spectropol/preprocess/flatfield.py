@@ -133,6 +133,19 @@ def demosaic_frame(
     xarray.DataArray
         ``demosaic`` of ``raw`` minus the dark's fixed pattern (averaged raw dark minus its
         pedestal): (colour, angle, y, x) float32, full scale, at the master's bit depth.
+
+    Examples
+    --------
+    A hot pixel (+840 DN) of the dark is removed before interpolation, not spread by it:
+
+    >>> darks = np.full((2, 16, 16), 60, np.uint16)
+    >>> darks[:, 5, 5] = 900
+    >>> dark = master_dark(darks, "bilinear")
+    >>> raw = np.full((16, 16), 2095, np.uint16)
+    >>> raw[5, 5] += 840
+    >>> cube = demosaic_frame(raw, dark)
+    >>> round(float(cube.min()), 4), round(float(cube.max()), 4)  # 2095 / 4095
+    (0.5116, 0.5116)
     """
     clean = raw.astype(np.float32) - _pattern(master)
     return demosaic(
