@@ -74,6 +74,23 @@ class FusedCube:
     ------
     InputError
         If the store is missing or incomplete, or a variable has other dims or labels.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import xarray as xr
+    >>> from spectropol.io import write_zarr
+    >>> ds = xr.Dataset(
+    ...     {"intensity": (("channel", "angle", "y", "x"), np.full((6, 4, 3, 5), 0.5, np.float32)),
+    ...      "valid": (("y", "x"), np.ones((3, 5), bool))},
+    ...     coords={"channel": list(CHANNELS), "angle": list(ANGLES_DEG)},
+    ...     attrs={"crop_origin": [4, 2]})
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     write_zarr(ds, f"{folder}/scene.zarr")
+    ...     cube = FusedCube(f"{folder}/scene.zarr")
+    ...     intensity, defined = cube.tile(slice(0, 2))
+    >>> cube.shape, cube.attrs, intensity.shape, bool(defined.all())
+    ((3, 5), {'crop_origin': [4, 2]}, (6, 4, 2, 5), True)
     """
 
     block_reads = False
