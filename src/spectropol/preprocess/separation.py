@@ -144,6 +144,100 @@ def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
+EDGE_PX = 7
+"""Width (px) of the colour-edge lines removed from the excess whiteness."""
+CORE_RADIUS_PX = 8.0
+"""Radius of the largest highlight core whose body colour is taken from its rim."""
+CHROMA_MIN = (0.10, 0.25)
+"""Body chroma ``1 - min(d) / mean(d)`` (illuminant units) ramped from unusable to trusted:
+a grey body cannot tell its own light from the illuminant's."""
+CORE_EXCESS = (0.02, 0.05)
+"""Whiteness above the rim's (``t - t_rim``) ramped from noise to a highlight core."""
+
+
+CORE_OFF_LINE = (0.1, 0.25)
+"""Distance of a core's colour from the line rim colour - white (relative), ramped from
+trusted to rejected."""
+HAT_ACHROMATIC = (0.5, 0.8)
+"""min / max colour of a core's excess over its rim (illuminant units) ramped from a bright
+texture (coloured) to a highlight (the illuminant's colour)."""
+HAT_SHARE = (0.04, 0.10)
+"""A core's excess over its rim, as a share of its light, ramped from shading to highlight."""
+
+
+def _refine_cores(
+    x: np.ndarray,
+    spec: np.ndarray,
+    ok: np.ndarray,
+    w: np.ndarray,
+    radius: float,
+    diffuse: np.ndarray,
+) -> None:
+    """Highlight cores by colour (in place): where the polarization under-reads a highlight
+    (near normal incidence), the diffuse light keeps the illuminant's colour, so it is whiter
+    than the rim around it.  The body's whiteness ``t = min(d) / mean(d)`` (illuminant units)
+    is taken from the rim by a grey-scale opening (which removes whiter blobs narrower than
+    ``radius`` and keeps material edges), and the dichromatic model ``x_c = a c + s`` with
+    that whiteness gives ``s = (min(x) - t mean(x)) / (1 - t)``."""
+    f32 = np.float32
+    d = np.maximum(x - spec, 0)
+    dm = (d[0] + d[1] + d[2]) * f32(1 / 3)
+    t = np.minimum(np.minimum(d[0], d[1]), d[2]) / np.maximum(dm, f32(1e-6))
+    t = np.where(ok & (dm > 0), t, f32(1)).astype(f32)
+    t = _blur(t, 1.0)
+    r = max(1, int(round(radius)))
+    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    t_rim = cv2.morphologyEx(t, cv2.MORPH_OPEN, se, borderType=cv2.BORDER_REFLECT)
+    lo, hi = CHROMA_MIN
+    trust = np.clip((f32(1) - t_rim - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+    lo, hi = CORE_EXCESS
+    # the excess whiteness, opened by a small disk: a colour edge's mixed pixels are whiter
+    # too, but only in a line a few pixels wide
+    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (EDGE_PX, EDGE_PX))
+    excess = cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small, borderType=cv2.BORDER_REFLECT)
+    trust *= np.clip((excess - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+    xmin = np.minimum(np.minimum(x[0], x[1]), x[2])
+    xm = (x[0] + x[1] + x[2]) * f32(1 / 3)
+    # the white top-hat of each colour's diffuse light: how much a blob is brighter than its
+    # rim; a highlight core is brighter (a colour edge's mixed pixels are whiter, not brighter)
+    hat = np.stack([
+        cv2.morphologyEx(_blur(np.ascontiguousarray(d[c]), 1.0), cv2.MORPH_TOPHAT, se,
+                         borderType=cv2.BORDER_REFLECT) for c in range(3)
+    ])  # fmt: skip
+    hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
+    hmax = np.maximum(np.maximum(hat[0], hat[1]), hat[2])
+    lo, hi = HAT_SHARE
+    big = np.clip((hmin / np.maximum(xm, f32(1e-9)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+    # a chromatic body: the dichromatic model with the rim's whiteness, where the pixel's
+    # colour is the rim's diffuse colour plus white (a texture's whiter blob is not)
+    rim = np.stack([_blur(np.ascontiguousarray(d[c]), 1.0) - hat[c] for c in range(3)])
+    u = rim - (rim[0] + rim[1] + rim[2]) * f32(1 / 3)
+    v = x - xm
+    k = (u * v).sum(0) / np.maximum((u * u).sum(0), f32(1e-12))
+    off = np.sqrt(np.square(v - k * u).sum(0) / np.maximum(np.square(v).sum(0), f32(1e-12)))
+    lo, hi = CORE_OFF_LINE
+    trust *= np.clip((f32(hi) - off) * f32(1 / (hi - lo)), 0, 1)
+    s_col = (xmin - t_rim * xm) / np.maximum(f32(1) - t_rim, f32(1e-3))
+    s_new = spec + trust * np.maximum(s_col - spec, 0)
+    # a grey body: the blob's excess, the same in every colour (the illuminant's colour)
+    lo, hi = HAT_ACHROMATIC
+    grey = np.clip((hmin / np.maximum(hmax, f32(1e-9)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+    s_new = s_new + grey * big * np.maximum(spec + hmin - s_new, 0)
+    s_new = np.clip(s_new, 0, np.maximum(xmin, 0))
+    changed = ok & (s_new != spec)
+    spec[changed] = s_new[changed]
+    d_new = x - s_new
+    # a core that takes all of a colour (a clipped or mis-coloured highlight: its colours no
+    # longer follow the model) keeps the rim's diffuse light, colour by colour (the opening)
+    emptied = changed & (s_new >= f32(0.95) * xmin) & (grey * big > 0)
+    if emptied.any():
+        for c in range(3):
+            rim = _blur(np.ascontiguousarray(d[c]), 1.0) - hat[c]
+            d_new[c][emptied] = np.maximum(rim[emptied], 0)
+    dnew = np.moveaxis(d_new * w.astype(f32)[:, None, None], 0, -1)
+    diffuse[changed] = dnew[changed]
+
+
 def separate(
     cube: np.ndarray,
     illuminant: np.ndarray,
@@ -155,6 +249,7 @@ def separate(
     noise_floor: float = NOISE_FLOOR,
     rho_min: float = RHO_MIN,
     min_share: tuple[float, float] = MIN_SHARE,
+    core_radius: float = CORE_RADIUS_PX,
 ) -> Separation:
     """Diffuse and specular parts of one camera's cube (module doc).
 
@@ -218,7 +313,8 @@ def separate(
     lut_scale = f32((len(rho_s_of_rho_d) - 1) / rho_d_max)
     spec = np.empty((h, wd), f32)
     diffuse = np.empty((h, wd, 3), f32)
-    # pass 3 (row blocks): the specular amount and the diffuse light
+    qrm_s, qim_s = _smooth(maps["qrm"], sig_r), _smooth(maps["qim"], sig_r)
+    # pass 3 (row blocks): the specular amount
     for rows in blocks:
         b_r, b_i, r_r, r_i, e2 = br[rows], bi[rows], rr[rows], ri[rows], res2[rows]
         xm, own = maps["xm"][rows], maps["own"][rows]
@@ -229,18 +325,24 @@ def separate(
         # only the part of R opposite to B is specular; where it is not (grey surfaces), only
         # the polarized amount is removed (as U would), never divided by rho
         b_err = np.sqrt(e2 / np.maximum(own, f32(1e-12)))
-        rel = np.clip((bmag / np.maximum(b_err, f32(1e-12)) - 1) * f32(0.5), 0, 1)
+        rel = np.clip((bmag / np.maximum(b_err, f32(1e-12)) - 2) * f32(0.5), 0, 1)
         floor = f32(noise_floor) * xm
         opp = np.maximum(-(r_r * b_r + r_i * b_i) / np.maximum(bmag, f32(1e-12)) - floor, 0)
         mag2 = np.square(np.maximum(np.hypot(r_r, r_i) - floor, 0))
         gate = mag2 / np.maximum(mag2 + e2, f32(1e-20))
         s = rel * gate * opp / np.maximum(rho_s + rho_d, f32(rho_min))
-        # 3. small shares are not told apart from model error (diffuse polarization, faint
-        # sheen): ramped to zero below ``min_share``; then no negative diffuse light
-        lo, hi = min_share
-        s *= np.clip((s / np.maximum(xm, f32(1e-12)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-        own_pol = np.maximum(np.hypot(maps["qrm"][rows], maps["qim"][rows]) - floor, 0)
+        own_pol = np.maximum(np.hypot(qrm_s[rows], qim_s[rows]) - floor, 0)
         s += (1 - rel) * own_pol  # where B is unknown: the polarized amount, as U removes
+        spec[rows] = s / np.maximum(xm, f32(1e-12))
+    del qrm_s, qim_s
+    # 3. small shares are not told apart from model error and noise (diffuse polarization,
+    # faint sheen): ramped to zero where the share, averaged over the residual's
+    # neighbourhood, is below ``min_share`` (an isolated noisy pixel is not a highlight)
+    lo, hi = min_share
+    ramp = np.clip((_blur(spec, sig_r) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
+    # pass 4 (row blocks): no negative diffuse light; the diffuse light
+    for rows in blocks:
+        s = spec[rows] * ramp[rows] * maps["xm"][rows]
         x, okb = planes[0, :, rows], ok[rows]
         s = np.clip(s, 0, np.maximum(np.minimum(np.minimum(x[0], x[1]), x[2]), 0))
         d = np.moveaxis((x - s) * w.astype(f32)[:, None, None], 0, -1)
@@ -249,6 +351,9 @@ def separate(
             s[~okb] = np.nan
         spec[rows] = s
         diffuse[rows] = d
+    del ramp
+    if core_radius > 0:
+        _refine_cores(planes[0], spec, ok, w, core_radius * wd / REFERENCE_WIDTH_PX, diffuse)
     return Separation(diffuse, spec)
 
 
