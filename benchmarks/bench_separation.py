@@ -8,7 +8,9 @@ also gives the truth's diffuse part of S0 per channel), demosaicked and flat-fie
 white.  ``preprocess.separation.separate`` runs per camera on its 12-channel cube; the diffuse
 parts travel through the fusion as unpolarized cubes.  Fusion uses the true rig (``from_rig``)
 and the true disparity (``--chain`` adds the chain as built: disparity matched by the default
-method), so the tables isolate the separation.  M is the ridge fit of the rig's true responses
+method, scored on its own fused grid), so the tables isolate the separation.  ``D_before`` is
+the separation of ``--before`` (a git revision, default main), run in the same process on the
+same cubes: the before/after of a change in one run.  M is the ridge fit of the rig's true responses
 over the material library (the same M for every source).
 
 Scored on the fused grid against the truth (``synth.truth``): reflectance RMSE of ``r = M S0``
@@ -59,7 +61,29 @@ from spectropol.synth.truth import _coarse, capture_truth, specular_share, truth
 OUT = Path(__file__).parent / "out" / "separation.json"
 MATTE_MAX, GLOSSY_MIN = 0.02, 0.10
 SOURCES = ("I", "U", "D")
-COLUMNS = (*SOURCES, "D_fused", "oracle")
+COLUMNS = (*SOURCES, "D_before", "D_fused", "oracle")
+CHAIN_SOURCES = (*SOURCES, "D_before")
+SEPARATION_FILE = "src/spectropol/preprocess/separation.py"
+
+
+def separation_at(rev: str):
+    """``separate`` of ``preprocess/separation.py`` at git revision ``rev`` (the before column,
+    measured in the same run), imported as a module of the installed package."""
+    import importlib.util
+    import subprocess
+    import tempfile
+
+    root = Path(__file__).resolve().parent.parent
+    text = subprocess.run(
+        ["git", "-C", str(root), "show", f"{rev}:{SEPARATION_FILE}"],
+        check=True, capture_output=True, text=True,
+    ).stdout  # fmt: skip
+    path = Path(tempfile.mkdtemp()) / "separation_before.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("spectropol.preprocess._separation_before", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.separate
 
 
 def flat_cube(raw: np.ndarray, cam, layout: str) -> np.ndarray:
@@ -102,7 +126,24 @@ def _rmse(est: np.ndarray, ref: np.ndarray, gain: bool) -> np.ndarray:
     return rmse(ref.T, est.T)
 
 
-def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dict:
+def grid_truth(rig, params, fused, saturated) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixels of a fused grid scored against the truth: mask ``ok`` (valid, inside the left raw
+    frame, not saturated) and the nearest raw-left pixel (rows, cols) of each such pixel."""
+    r0, c0 = fused.attrs["crop_origin"]
+    h, w = fused.sizes["y"], fused.sizes["x"]
+    mx, my = rectify_maps(params, "left")
+    cols = np.rint(mx[r0 : r0 + h, c0 : c0 + w]).astype(int)
+    rows = np.rint(my[r0 : r0 + h, c0 : c0 + w]).astype(int)
+    inside = (rows >= 0) & (rows < rig.image_size[1]) & (cols >= 0) & (cols < rig.image_size[0])
+    ok = fused["valid"].values & inside & ~saturated
+    return ok, rows[ok], cols[ok]
+
+
+def _sat_cube(mask: np.ndarray) -> np.ndarray:
+    return np.repeat(np.repeat(mask[..., None, None], 3, 2), 4, 3)
+
+
+def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separate_before) -> dict:
     cap = make_capture("scenes", name, rig, seed)
     left, right = rig.cameras[rig.left], rig.cameras[rig.right]
     (pl_r,), depth_r, _ = render_stokes(rig, cap, right)
@@ -123,6 +164,9 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dic
     t0, c0 = time.perf_counter(), time.process_time()
     seps = {c: separate(cubes[c], white[c]) for c in cubes}
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    t1, c1 = time.perf_counter(), time.process_time()
+    seps_before = {c: separate_before(cubes[c], white[c]) for c in cubes}
+    seconds_before, cpu_before = time.perf_counter() - t1, time.process_time() - c1
     tracemalloc.start()
     separate(cubes[left.name], white[left.name])
     peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
@@ -136,14 +180,18 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dic
     d_given = np.where(occ, np.nan, d_true).astype(np.float32)
     fused = fuse(cubes, params, disparity_map=d_given)
     dif = fuse({c: diffuse_cube(s.diffuse) for c, s in seps.items()}, params, disparity_map=d_given)
-    satf = fuse(
-        {c: np.repeat(np.repeat(m[..., None, None], 3, 2), 4, 3) for c, m in sat.items()},
-        params,
-        disparity_map=d_given,
+    dif_before = fuse(
+        {c: diffuse_cube(s.diffuse) for c, s in seps_before.items()}, params, disparity_map=d_given
     )
+    satf = fuse({c: _sat_cube(m) for c, m in sat.items()}, params, disparity_map=d_given)
     inten = fused["intensity"].values
     s0 = _s0(inten)
-    est = {"I": s0, "U": _fused_u(inten), "D": _s0(dif["intensity"].values)}
+    est = {
+        "I": s0,
+        "U": _fused_u(inten),
+        "D": _s0(dif["intensity"].values),
+        "D_before": _s0(dif_before["intensity"].values),
+    }
     # the separation on each camera's half of the fused cube instead
     fused_d = np.empty_like(s0)
     for k, c in enumerate(CAMERAS):
@@ -151,14 +199,7 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dic
         fused_d[3 * k : 3 * k + 3] = np.moveaxis(separate(half, white[c]).diffuse, -1, 0)
 
     # truth on the fused grid (nearest raw-left pixel of each rectified pixel)
-    r0, c0 = fused.attrs["crop_origin"]
-    h, w = fused.sizes["y"], fused.sizes["x"]
-    mx, my = rectify_maps(params, "left")
-    cols = np.rint(mx[r0 : r0 + h, c0 : c0 + w]).astype(int)
-    rows = np.rint(my[r0 : r0 + h, c0 : c0 + w]).astype(int)
-    inside = (rows >= 0) & (rows < rig.image_size[1]) & (cols >= 0) & (cols < rig.image_size[0])
-    ok = fused["valid"].values & inside & (satf["intensity"].values.max(axis=(0, 1)) == 0)
-    rr, cc = rows[ok], cols[ok]
+    ok, rr, cc = grid_truth(rig, params, fused, satf["intensity"].values.max(axis=(0, 1)) > 0)
     ref = truth_reflectance(truth, rr, cc)
     share = specular_share(truth, rr, cc)
     d_true_px = truth["diffuse"].values[:, rr, cc].T  # (n, 6)
@@ -172,6 +213,8 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dic
     out: dict = {
         "seconds_both_cameras": seconds,
         "cpu_seconds_both_cameras": cpu,
+        "seconds_both_cameras_before": seconds_before,
+        "cpu_seconds_both_cameras_before": cpu_before,
         "load_1min": os.getloadavg()[0],
         "peak_mb_one_camera": peak_mb,
     }
@@ -195,31 +238,63 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool) -> dic
         out.setdefault("highlight", {})[f"within10_{src}"] = float(np.mean(e <= 0.10))
         out["highlight"][f"median_relerr_{src}"] = float(np.median(e))
     if chain:
-        built = fuse(cubes, params)
-        d_full = np.full(params.shape, np.nan, np.float32)
-        br0, bc0 = built.attrs["crop_origin"]
-        bh, bw = built.sizes["y"], built.sizes["x"]
-        d_full[br0 : br0 + bh, bc0 : bc0 + bw] = built["disparity"].values
-        bdif = fuse(
-            {c: diffuse_cube(s.diffuse) for c, s in seps.items()}, params, disparity_map=d_full
+        out["chain_as_built"] = score_chain(
+            rig, params, cubes, {"D": seps, "D_before": seps_before}, sat, truth, matrix
         )
-        # score on the pixels valid in both fused grids (same crop when disparities agree)
-        if (bh, bw) == (h, w) and [br0, bc0] == [r0, c0]:
-            okb = ok & built["valid"].values
-            sel_all = {kind: okb[ok] & sel for kind, sel in kinds.items() if kind != "metal"}
-            b_est = {
-                "I": _s0(built["intensity"].values)[:, ok].T,
-                "U": _fused_u(built["intensity"].values)[:, ok].T,
-                "D": _s0(bdif["intensity"].values)[:, ok].T,
-            }
-            for kind, sel in sel_all.items():
-                row = {"n": int(sel.sum())}
-                for src, v in b_est.items():
-                    good = sel & np.isfinite(v).all(1)
-                    r = v[good] @ matrix.T / irr[good, None]
-                    row[f"rmse_{src}"] = float(np.mean(_rmse(r, ref[good], False)))
-                out.setdefault("chain_as_built", {})[kind] = row
     return out
+
+
+def _on_grid(fused, full_shape: tuple[int, int], target):
+    """The ``intensity`` of ``fused`` (a fused cube on its own crop) on ``target``'s crop: placed
+    on the full rectified frame by ``crop_origin`` and cut to the target's (NaN elsewhere)."""
+    inten = fused["intensity"].values
+    canvas = np.full((*inten.shape[:-2], *full_shape), np.nan, np.float32)
+    r0, c0 = fused.attrs["crop_origin"]
+    canvas[..., r0 : r0 + inten.shape[-2], c0 : c0 + inten.shape[-1]] = inten
+    t0, u0 = target.attrs["crop_origin"]
+    th, tw = target.sizes["y"], target.sizes["x"]
+    return canvas[..., t0 : t0 + th, u0 : u0 + tw]
+
+
+def score_chain(rig, params, cubes, seps: dict, sat: dict, truth, matrix) -> dict:
+    """The chain as built: fused with the disparity the default method matches, scored on its
+    own grid (its crop) against the truth, per kind: mean per-pixel RMSE of r / true shading."""
+    built = fuse(cubes, params)
+    d_full = np.full(params.shape, np.nan, np.float32)
+    br0, bc0 = built.attrs["crop_origin"]
+    bh, bw = built.sizes["y"], built.sizes["x"]
+    d_full[br0 : br0 + bh, bc0 : bc0 + bw] = built["disparity"].values
+    satf = fuse({c: _sat_cube(m) for c, m in sat.items()}, params, disparity_map=d_full)
+    sat_b = _on_grid(satf, params.shape, built)  # NaN (not fused there) counts as saturated
+    ok, rr, cc = grid_truth(
+        rig, params, built, ~(np.nan_to_num(sat_b, nan=1).max(axis=(0, 1)) == 0)
+    )
+    ref = truth_reflectance(truth, rr, cc)
+    share = specular_share(truth, rr, cc)
+    d_true_px = truth["diffuse"].values[:, rr, cc].T
+    est = {"I": _s0(built["intensity"].values)[:, ok].T}
+    est["U"] = _fused_u(built["intensity"].values)[:, ok].T
+    for src, parts in seps.items():
+        dif = fuse(
+            {c: diffuse_cube(p.diffuse) for c, p in parts.items()}, params, disparity_map=d_full
+        )
+        est[src] = _s0(_on_grid(dif, params.shape, built))[:, ok].T
+    resp = np.concatenate([rig.cameras[c].response for c in CAMERAS])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        irr = d_true_px.sum(1) / (np.nan_to_num(ref) @ resp.T).sum(1)
+    has = np.isfinite(ref).all(1) & np.isfinite(share) & (d_true_px.sum(1) > 0.01)
+    rows: dict = {}
+    for kind, sel in (
+        ("matte", has & (share <= MATTE_MAX)),
+        ("glossy", has & (share > GLOSSY_MIN)),
+    ):
+        good = sel & np.all([np.isfinite(v).all(1) for v in est.values()], axis=0)
+        row: dict = {"n": int(good.sum())}
+        for src, v in est.items():
+            r = v[good] @ matrix.T / irr[good, None]
+            row[f"rmse_{src}"] = float(np.mean(_rmse(r, ref[good], False))) if good.any() else None
+        rows[kind] = row
+    return rows
 
 
 def summarise(scenes: dict) -> dict:
@@ -284,11 +359,24 @@ def table(result: dict) -> str:
         f"{result['cpu_seconds_max']:.2f} (1-min load {result['load_1min']:.1f}); peak memory "
         f"of one camera {result['peak_mb']:.0f} MB"
     )
+    g = t["glossy"]
+    for src in ("D", "D_before"):
+        if f"rmse_{src}" in g:
+            lines.append(
+                f"glossy r_{src}: {100 * (1 - g[f'rmse_{src}'] / g['rmse_U']):.1f} % below r' "
+                f"(goal 40 %), {100 * (1 - g[f'rmse_{src}'] / g['rmse_I']):.1f} % below r "
+                f"(goal 60 %); matte r_{src} / r = "
+                f"{t['matte'][f'rmse_{src}'] / t['matte']['rmse_I']:.3f} (goal <= 1.05)"
+            )
+    lines.append(
+        "CPU seconds per scene of the before separation: mean "
+        f"{result['cpu_seconds_before_mean']:.2f}"
+    )
     if "chain_total" in result:
         for kind, row in result["chain_total"].items():
             lines.append(
                 f"chain as built, {kind}: n {row['n']}, "
-                + ", ".join(f"r_{s} {row[f'rmse_{s}']:.4f}" for s in SOURCES)
+                + ", ".join(f"r_{s} {row[f'rmse_{s}']:.4f}" for s in CHAIN_SOURCES)
             )
     lines.append(
         "goals: "
@@ -303,13 +391,17 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=4)
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--chain", action="store_true", help="also score the chain as built")
+    parser.add_argument(
+        "--before", default="main", help="git revision of the separation in the before column"
+    )
     args = parser.parse_args()
+    separate_before = separation_at(args.before)
     cfg = {"size": args.size, "seed": args.seed, "n_scenes": args.scenes}
     rig = make_rig(cfg)
     matrix = ideal_matrix(rig)
     scenes = {}
     for name in scene_names(cfg)[: args.scenes]:
-        scenes[name] = run_scene(rig, name, args.seed, matrix, args.chain)
+        scenes[name] = run_scene(rig, name, args.seed, matrix, args.chain, separate_before)
         print(f"  {name}: {scenes[name]['seconds_both_cameras']:.2f} s", flush=True)
     total = summarise(scenes)
     secs = [s["seconds_both_cameras"] for s in scenes.values()]
@@ -327,6 +419,9 @@ def main() -> None:
         ),
         "cpu_seconds_max": float(np.max([s["cpu_seconds_both_cameras"] for s in scenes.values()])),
         "peak_mb": peak,
+        "cpu_seconds_before_mean": float(
+            np.mean([s["cpu_seconds_both_cameras_before"] for s in scenes.values()])
+        ),
     }
     if args.chain:
         chain_rows: dict = {}
@@ -335,8 +430,10 @@ def main() -> None:
             if rows:
                 n = sum(r["n"] for r in rows)
                 chain_rows[kind] = {"n": n} | {
-                    f"rmse_{s}": float(sum(r[f"rmse_{s}"] * r["n"] for r in rows) / max(n, 1))
-                    for s in SOURCES
+                    f"rmse_{s}": float(
+                        sum(r[f"rmse_{s}"] * r["n"] for r in rows if r["n"]) / max(n, 1)
+                    )
+                    for s in CHAIN_SOURCES
                 }
         result["chain_total"] = chain_rows
     result["goals"] = goals(total, result["cpu_seconds_max"], peak)
