@@ -165,6 +165,40 @@ HAT_SHARE = (0.04, 0.10)
 """A core's excess over its rim, as a share of its light, ramped from shading to highlight."""
 
 
+def _ramp(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """0 below ``lo``, 1 above ``hi``, linear between (float32)."""
+    return np.clip((a - np.float32(lo)) * np.float32(1 / (hi - lo)), 0, 1)
+
+
+def _core_maps(d: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """On one grid: the rim's diffuse light per colour (3, h, w) - the grey-scale opening of
+    each colour, which removes blobs brighter than their rim and narrower than ``radius`` px
+    and keeps material edges - and the trust (h, w) in the chromatic core test."""
+    f32 = np.float32
+    r = max(1, int(round(radius)))
+    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    d = np.stack([_blur(np.ascontiguousarray(d[c]), 1.0) for c in range(3)])
+    rim = np.stack([cv2.morphologyEx(d[c], cv2.MORPH_OPEN, se) for c in range(3)])
+    dm = (d[0] + d[1] + d[2]) * f32(1 / 3)
+    t = np.minimum(np.minimum(d[0], d[1]), d[2]) / np.maximum(dm, f32(1e-6))
+    t = np.where(dm > 0, t, f32(1)).astype(f32)
+    t_rim = cv2.morphologyEx(t, cv2.MORPH_OPEN, se)
+    trust = _ramp(1 - t_rim, *CHROMA_MIN)
+    # the excess whiteness, opened by a small disk: a colour edge's mixed pixels are whiter
+    # too, but only in a line a few pixels wide
+    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (EDGE_PX, EDGE_PX))
+    trust *= _ramp(cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small), *CORE_EXCESS)
+    # the pixel's colour must be the rim's diffuse colour plus white (a texture's whiter
+    # blob is not): its distance from that line, relative to its own colour
+    u = rim - (rim[0] + rim[1] + rim[2]) * f32(1 / 3)
+    v = d - dm
+    k = (u * v).sum(0) / np.maximum((u * u).sum(0), f32(1e-12))
+    off = np.sqrt(np.square(v - k * u).sum(0) / np.maximum(np.square(v).sum(0), f32(1e-12)))
+    lo, hi = CORE_OFF_LINE
+    trust *= _ramp(f32(hi + lo) - off, lo, hi)
+    return rim, np.concatenate([t_rim[None], trust[None]])
+
+
 def _refine_cores(
     x: np.ndarray,
     spec: np.ndarray,
@@ -173,69 +207,78 @@ def _refine_cores(
     radius: float,
     diffuse: np.ndarray,
 ) -> None:
-    """Highlight cores by colour (in place): where the polarization under-reads a highlight
-    (near normal incidence), the diffuse light keeps the illuminant's colour, so it is whiter
-    than the rim around it.  The body's whiteness ``t = min(d) / mean(d)`` (illuminant units)
-    is taken from the rim by a grey-scale opening (which removes whiter blobs narrower than
-    ``radius`` and keeps material edges), and the dichromatic model ``x_c = a c + s`` with
-    that whiteness gives ``s = (min(x) - t mean(x)) / (1 - t)``."""
+    """Highlight cores from their rim (in place on ``spec`` and ``diffuse``).
+
+    Where the polarization under-reads a highlight (near normal incidence), the remaining
+    "diffuse" light has a blob brighter than its rim, by the same amount in every colour (in
+    illuminant units), and whiter than the rim.  The rim's light comes from a grey-scale
+    opening (``_core_maps``); a chromatic body takes the dichromatic model with the rim's
+    whiteness ``t = min(d) / mean(d)``: ``s = (min(x) - t mean(x)) / (1 - t)``; a grey body
+    the blob's achromatic excess (the smallest colour's excess over the rim).  A core that
+    would lose all of a colour (clipped, or off the model) keeps the rim's diffuse light.
+    The openings run on the reference-width grid (``REFERENCE_WIDTH_PX``, where ``radius``
+    is given) and the per-pixel work only on the candidate pixels, so the step costs little
+    at full size.
+    """
     f32 = np.float32
-    d = np.maximum(x - spec, 0)
-    dm = (d[0] + d[1] + d[2]) * f32(1 / 3)
-    t = np.minimum(np.minimum(d[0], d[1]), d[2]) / np.maximum(dm, f32(1e-6))
-    t = np.where(ok & (dm > 0), t, f32(1)).astype(f32)
-    t = _blur(t, 1.0)
-    r = max(1, int(round(radius)))
-    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-    t_rim = cv2.morphologyEx(t, cv2.MORPH_OPEN, se, borderType=cv2.BORDER_REFLECT)
-    lo, hi = CHROMA_MIN
-    trust = np.clip((f32(1) - t_rim - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-    lo, hi = CORE_EXCESS
-    # the excess whiteness, opened by a small disk: a colour edge's mixed pixels are whiter
-    # too, but only in a line a few pixels wide
-    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (EDGE_PX, EDGE_PX))
-    excess = cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small, borderType=cv2.BORDER_REFLECT)
-    trust *= np.clip((excess - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-    xmin = np.minimum(np.minimum(x[0], x[1]), x[2])
-    xm = (x[0] + x[1] + x[2]) * f32(1 / 3)
-    # the white top-hat of each colour's diffuse light: how much a blob is brighter than its
-    # rim; a highlight core is brighter (a colour edge's mixed pixels are whiter, not brighter)
-    hat = np.stack([
-        cv2.morphologyEx(_blur(np.ascontiguousarray(d[c]), 1.0), cv2.MORPH_TOPHAT, se,
-                         borderType=cv2.BORDER_REFLECT) for c in range(3)
-    ])  # fmt: skip
+    h, wd = spec.shape
+    spec0 = spec if ok.all() else np.where(ok, spec, f32(0))
+    f = max(1, int(round(wd / REFERENCE_WIDTH_PX)))
+    size = (max(1, wd // f), max(1, h // f))
+    if f > 1:  # INTER_AREA is a mean, so the coarse diffuse light is x less s, coarse
+        s_small = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA)
+        d_small = np.stack([
+            np.maximum(cv2.resize(x[c], size, interpolation=cv2.INTER_AREA) - s_small, 0)
+            for c in range(3)
+        ])  # fmt: skip
+    else:
+        d_small = np.maximum(x - spec0, 0)
+    rim_s, aux_s = _core_maps(d_small, radius / f)
+    # candidates: a possible core on the coarse grid (any positive excess), grown by a pixel
+    dm_s = (d_small[0] + d_small[1] + d_small[2]) * f32(1 / 3)
+    hat_s = d_small - rim_s
+    hmin_s = np.minimum(np.minimum(hat_s[0], hat_s[1]), hat_s[2])
+    cand = (aux_s[1] > 0) | (hmin_s > f32(HAT_SHARE[0]) * dm_s * f32(0.5))
+    cand = cv2.dilate(cand.astype(np.uint8), np.ones((3, 3), np.uint8))
+    if f > 1:
+        cand = cv2.resize(cand, (wd, h), interpolation=cv2.INTER_NEAREST)
+    rows, cols = np.nonzero(cand.astype(bool) & ok)
+    if rows.size == 0:
+        return
+
+    def at(a: np.ndarray) -> np.ndarray:
+        """A coarse map (k, h', w') at the candidates (k, n), bilinear."""
+        if f == 1:
+            return a[:, rows, cols]
+        out = np.empty((len(a), rows.size), f32)
+        mx = ((cols + 0.5) / f - 0.5).astype(f32)
+        my = ((rows + 0.5) / f - 0.5).astype(f32)
+        for i in range(len(a)):
+            out[i] = cv2.remap(
+                a[i], mx[None], my[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+            )[0]
+        return out
+
+    rim = np.maximum(at(rim_s), 0)
+    t_rim, trust = at(aux_s)
+    xp, sp = x[:, rows, cols], spec[rows, cols]
+    dp = np.maximum(xp - sp, 0)
+    xmin = np.minimum(np.minimum(xp[0], xp[1]), xp[2])
+    xm = (xp[0] + xp[1] + xp[2]) * f32(1 / 3)
+    s_col = (xmin - t_rim * xm) / np.maximum(f32(1) - t_rim, f32(1e-3))
+    s_new = sp + trust * np.maximum(s_col - sp, 0)
+    hat = dp - rim
     hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
     hmax = np.maximum(np.maximum(hat[0], hat[1]), hat[2])
-    lo, hi = HAT_SHARE
-    big = np.clip((hmin / np.maximum(xm, f32(1e-9)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-    # a chromatic body: the dichromatic model with the rim's whiteness, where the pixel's
-    # colour is the rim's diffuse colour plus white (a texture's whiter blob is not)
-    rim = np.stack([_blur(np.ascontiguousarray(d[c]), 1.0) - hat[c] for c in range(3)])
-    u = rim - (rim[0] + rim[1] + rim[2]) * f32(1 / 3)
-    v = x - xm
-    k = (u * v).sum(0) / np.maximum((u * u).sum(0), f32(1e-12))
-    off = np.sqrt(np.square(v - k * u).sum(0) / np.maximum(np.square(v).sum(0), f32(1e-12)))
-    lo, hi = CORE_OFF_LINE
-    trust *= np.clip((f32(hi) - off) * f32(1 / (hi - lo)), 0, 1)
-    s_col = (xmin - t_rim * xm) / np.maximum(f32(1) - t_rim, f32(1e-3))
-    s_new = spec + trust * np.maximum(s_col - spec, 0)
-    # a grey body: the blob's excess, the same in every colour (the illuminant's colour)
-    lo, hi = HAT_ACHROMATIC
-    grey = np.clip((hmin / np.maximum(hmax, f32(1e-9)) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-    s_new = s_new + grey * big * np.maximum(spec + hmin - s_new, 0)
+    grey = _ramp(hmin / np.maximum(hmax, f32(1e-9)), *HAT_ACHROMATIC)
+    big = _ramp(hmin / np.maximum(xm, f32(1e-9)), *HAT_SHARE)
+    s_new = s_new + grey * big * np.maximum(sp + hmin - s_new, 0)
     s_new = np.clip(s_new, 0, np.maximum(xmin, 0))
-    changed = ok & (s_new != spec)
-    spec[changed] = s_new[changed]
-    d_new = x - s_new
-    # a core that takes all of a colour (a clipped or mis-coloured highlight: its colours no
-    # longer follow the model) keeps the rim's diffuse light, colour by colour (the opening)
-    emptied = changed & (s_new >= f32(0.95) * xmin) & (grey * big > 0)
-    if emptied.any():
-        for c in range(3):
-            rim = _blur(np.ascontiguousarray(d[c]), 1.0) - hat[c]
-            d_new[c][emptied] = np.maximum(rim[emptied], 0)
-    dnew = np.moveaxis(d_new * w.astype(f32)[:, None, None], 0, -1)
-    diffuse[changed] = dnew[changed]
+    d_new = xp - s_new
+    emptied = (s_new >= f32(0.95) * xmin) & (grey * big > 0)
+    d_new[:, emptied] = rim[:, emptied]
+    spec[rows, cols] = s_new
+    diffuse[rows, cols] = (d_new * w.astype(f32)[:, None]).T
 
 
 def separate(
