@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from spectropol.core.fresnel import diffuse_dolp, fresnel
-from spectropol.preprocess.separation import separate, unpolarized_baseline
+from spectropol.preprocess.separation import REFERENCE_WIDTH_PX, separate, unpolarized_baseline
 
 ANGLES = np.radians([0, 45, 90, 135])
 WHITE = np.array([0.7, 1.3, 0.6], np.float32)  # a camera's response to a white
@@ -73,6 +73,71 @@ def test_dichromatic_pixels_with_known_specular_share_are_recovered():
     # the baseline leaves most of this highlight in
     u_err = np.abs(unpolarized_baseline(cube) - body).sum(-1) / body.sum(-1)
     assert np.median(u_err[lit]) > 3 * np.median(err[lit])
+
+
+def _core_scene(body_colour, seed=0, h=64, w=96, noise=0.002):
+    """A flat body seen near normal incidence (its highlights barely polarized) with two round,
+    unpolarized highlight cores (radius ~4 px, up to 1.5 x the diffuse light), read noise."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w]
+    body = np.broadcast_to(np.asarray(body_colour) * WHITE, (h, w, 3)).astype(np.float64)
+    body = body * (0.9 + 0.1 * (xx / w))[..., None]  # a little shading
+    spec = np.zeros((h, w))
+    for cy, cx in ((24, 28), (40, 66)):
+        spec += 1.5 * body.mean(-1) / WHITE.mean() * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / 8)
+    rho_d = 0.01  # near normal incidence: the diffuse and specular DoLPs are ~0
+    s0 = body + spec[..., None] * WHITE
+    pol = body * rho_d
+    cube = _cube(s0, pol, 0 * pol) + rng.normal(0, noise, (h, w, 3, 4)).astype(np.float32)
+    return cube, body, spec
+
+
+@pytest.mark.parametrize(
+    "colour", [[0.55, 0.30, 0.12], [0.35, 0.35, 0.35]], ids=["chromatic", "grey"]
+)
+def test_unpolarized_highlight_cores_take_the_rims_diffuse_light(colour):
+    cube, body, spec = _core_scene(colour)
+    # 8 px on this 96-px-wide frame (the sizes are in pixels of the reference width)
+    out = separate(cube, WHITE, core_radius=8 * REFERENCE_WIDTH_PX / cube.shape[1])
+    share = spec * WHITE.sum() / (body.sum(-1) + spec * WHITE.sum())
+    core = share > 0.10
+    assert core.sum() > 60
+    err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err[core] <= 0.10) >= 0.8  # diffuse within 10 % on >= 80 % of the cores
+    # polarization alone (no core step) cannot see them: they stay in its diffuse light
+    alone = separate(cube, WHITE, core_radius=0)
+    err0 = np.abs(alone.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err0[core] <= 0.10) < 0.3
+    # and nothing is invented away from the cores
+    far = share < 1e-4
+    assert np.median(err[far]) < 0.01
+    assert np.mean(out.specular[far] * WHITE.mean() / body[far].mean(-1) > 0.02) < 0.01
+
+
+def test_noisy_matte_wall_keeps_zero_specular():
+    """A grey matte wall (the case B cannot be measured on) with shot-like noise: no speckles."""
+    rng = np.random.default_rng(7)
+    h, w = 96, 128
+    body = np.broadcast_to(0.3 * WHITE, (h, w, 3)).astype(np.float64)
+    pol = body * 0.01
+    cube = _cube(body, pol, 0 * pol)
+    cube = cube + rng.normal(0, 1, cube.shape).astype(np.float32) * np.sqrt(1e-5 + 2e-4 * cube)
+    out = separate(cube, WHITE)
+    share = out.specular * WHITE.mean() / body.mean(-1)
+    assert np.mean(share > 0.02) < 0.002  # fewer than 0.2 % of the pixels carry a highlight
+    assert np.abs(out.diffuse.mean((0, 1)) / body[0, 0] - 1).max() < 0.01
+
+
+def test_a_whiter_texture_blob_is_not_a_highlight():
+    """A brighter, whiter blob of another material (not the rim's colour plus white) is kept."""
+    h, w = 64, 96
+    yy, xx = np.mgrid[0:h, 0:w]
+    blob = ((yy - 32) ** 2 + (xx - 48) ** 2) <= 16
+    body = np.where(blob[..., None], [0.30, 0.60, 0.50], [0.55, 0.30, 0.12]) * WHITE
+    cube = _cube(body, body * 0.01, 0 * body)
+    out = separate(cube, WHITE, core_radius=8 * REFERENCE_WIDTH_PX / w)
+    np.testing.assert_allclose(out.diffuse[blob], body[blob], rtol=0.02)
+    assert np.all(out.specular[blob] == 0)
 
 
 def test_nan_pixels_stay_nan_and_bad_illuminant_is_refused():

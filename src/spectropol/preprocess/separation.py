@@ -246,18 +246,22 @@ def _refine_cores(
     if rows.size == 0:
         return
 
+    if f > 1:  # bilinear weights of the candidates on the coarse grid
+        hs, ws = rim_s.shape[1:]
+        fy = np.clip((rows + 0.5) / f - 0.5, 0, hs - 1).astype(f32)
+        fx = np.clip((cols + 0.5) / f - 0.5, 0, ws - 1).astype(f32)
+        y0, x0 = np.minimum(fy.astype(np.int64), hs - 2), np.minimum(fx.astype(np.int64), ws - 2)
+        y0, x0 = np.maximum(y0, 0), np.maximum(x0, 0)
+        wy, wx = fy - y0, fx - x0
+        y1, x1 = np.minimum(y0 + 1, hs - 1), np.minimum(x0 + 1, ws - 1)
+
     def at(a: np.ndarray) -> np.ndarray:
         """A coarse map (k, h', w') at the candidates (k, n), bilinear."""
         if f == 1:
             return a[:, rows, cols]
-        out = np.empty((len(a), rows.size), f32)
-        mx = ((cols + 0.5) / f - 0.5).astype(f32)
-        my = ((rows + 0.5) / f - 0.5).astype(f32)
-        for i in range(len(a)):
-            out[i] = cv2.remap(
-                a[i], mx[None], my[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-            )[0]
-        return out
+        top = a[:, y0, x0] * (1 - wx) + a[:, y0, x1] * wx
+        bottom = a[:, y1, x0] * (1 - wx) + a[:, y1, x1] * wx
+        return (top * (1 - wy) + bottom * wy).astype(f32)
 
     rim = np.maximum(at(rim_s), 0)
     t_rim, trust = at(aux_s)
