@@ -115,9 +115,10 @@ def test_unpolarized_highlight_cores_take_the_rims_diffuse_light(colour):
 
 
 def test_noisy_matte_wall_keeps_zero_specular():
-    """A grey matte wall (the case B cannot be measured on) with shot-like noise: no speckles."""
+    """A grey matte wall (the case B cannot be measured on) with shot-like noise (2 % per
+    polarizer channel): no speckles.  The reference width, so the sizes are the product's."""
     rng = np.random.default_rng(7)
-    h, w = 96, 128
+    h, w = 96, REFERENCE_WIDTH_PX
     body = np.broadcast_to(0.3 * WHITE, (h, w, 3)).astype(np.float64)
     pol = body * 0.01
     cube = _cube(body, pol, 0 * pol)

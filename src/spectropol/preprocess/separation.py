@@ -62,6 +62,10 @@ RHO_MIN = 0.15
 """Smallest polarization sum divided by: near normal incidence a highlight is barely
 polarized, and its size cannot be read from the polarization (s is then underestimated)."""
 
+CHROMA_FOR_B = (0.04, 0.12)
+"""Neighbourhood colour spread (RMS over the colours / mean, illuminant units) ramped from a
+grey body (B, the slope across colours, is noise there) to a measurable one."""
+
 MIN_SHARE = (0.02, 0.06)
 """Estimated specular shares (of the mean intensity) ramped from 0 (at the first) to kept (at
 the second): the model's error on matte surfaces is a few per cent."""
@@ -187,7 +191,8 @@ def _core_maps(d: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     # the excess whiteness, opened by a small disk: a colour edge's mixed pixels are whiter
     # too, but only in a line a few pixels wide
     small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (EDGE_PX, EDGE_PX))
-    trust *= _ramp(cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small), *CORE_EXCESS)
+    excess = cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small)
+    trust *= _ramp(excess, *_above_noise(excess, CORE_EXCESS))
     # the pixel's colour must be the rim's diffuse colour plus white (a texture's whiter
     # blob is not): its distance from that line, relative to its own colour
     u = rim - (rim[0] + rim[1] + rim[2]) * f32(1 / 3)
@@ -196,7 +201,29 @@ def _core_maps(d: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     off = np.sqrt(np.square(v - k * u).sum(0) / np.maximum(np.square(v).sum(0), f32(1e-12)))
     lo, hi = CORE_OFF_LINE
     trust *= _ramp(f32(hi + lo) - off, lo, hi)
-    return rim, np.concatenate([t_rim[None], trust[None]])
+    # a grey body: a blob brighter than its rim by about the same in every colour
+    hat = d - rim
+    hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
+    hmax = np.maximum(np.maximum(hat[0], hat[1]), hat[2])
+    grey = _ramp(hmin / np.maximum(hmax, f32(1e-9)), *HAT_ACHROMATIC)
+    share = hmin / np.maximum(dm, f32(1e-9))
+    grey *= _ramp(share, *_above_noise(share, HAT_SHARE))
+    return rim, np.stack([t_rim, trust, grey])
+
+
+NOISE_SIGMAS = 4.0
+"""A core test's threshold is at least this many robust sigmas (1.4826 MAD) above the
+image's median of the tested quantity: noise alone must not make cores."""
+
+
+def _above_noise(a: np.ndarray, ramp: tuple[float, float]) -> tuple[float, float]:
+    """``ramp`` moved up to ``NOISE_SIGMAS`` robust sigmas above ``a``'s median (most pixels are
+    no core, so the median and MAD measure what noise and shading alone give)."""
+    sample = a[:: max(1, a.shape[0] // 128), :: max(1, a.shape[1] // 128)]
+    med = float(np.median(sample))
+    mad = float(np.median(np.abs(sample - med)))
+    lo = max(ramp[0], med + NOISE_SIGMAS * 1.4826 * mad)
+    return lo, lo + (ramp[1] - ramp[0])
 
 
 def _refine_cores(
@@ -234,18 +261,13 @@ def _refine_cores(
     else:
         d_small = np.maximum(x - spec0, 0)
     rim_s, aux_s = _core_maps(d_small, radius / f)
-    # candidates: a possible core on the coarse grid (any positive excess), grown by a pixel
-    dm_s = (d_small[0] + d_small[1] + d_small[2]) * f32(1 / 3)
-    hat_s = d_small - rim_s
-    hmin_s = np.minimum(np.minimum(hat_s[0], hat_s[1]), hat_s[2])
-    cand = (aux_s[1] > 0) | (hmin_s > f32(HAT_SHARE[0]) * dm_s * f32(0.5))
-    cand = cv2.dilate(cand.astype(np.uint8), np.ones((3, 3), np.uint8))
+    # candidates: a possible core on the coarse grid, grown by a pixel
+    cand = cv2.dilate(((aux_s[1] > 0) | (aux_s[2] > 0)).astype(np.uint8), np.ones((3, 3), np.uint8))
     if f > 1:
         cand = cv2.resize(cand, (wd, h), interpolation=cv2.INTER_NEAREST)
     rows, cols = np.nonzero(cand.astype(bool) & ok)
     if rows.size == 0:
         return
-
     if f > 1:  # bilinear weights of the candidates on the coarse grid
         hs, ws = rim_s.shape[1:]
         fy = np.clip((rows + 0.5) / f - 0.5, 0, hs - 1).astype(f32)
@@ -264,22 +286,18 @@ def _refine_cores(
         return (top * (1 - wy) + bottom * wy).astype(f32)
 
     rim = np.maximum(at(rim_s), 0)
-    t_rim, trust = at(aux_s)
+    t_rim, trust, grey = at(aux_s)
     xp, sp = x[:, rows, cols], spec[rows, cols]
-    dp = np.maximum(xp - sp, 0)
     xmin = np.minimum(np.minimum(xp[0], xp[1]), xp[2])
     xm = (xp[0] + xp[1] + xp[2]) * f32(1 / 3)
     s_col = (xmin - t_rim * xm) / np.maximum(f32(1) - t_rim, f32(1e-3))
     s_new = sp + trust * np.maximum(s_col - sp, 0)
-    hat = dp - rim
+    hat = np.maximum(xp - sp, 0) - rim
     hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
-    hmax = np.maximum(np.maximum(hat[0], hat[1]), hat[2])
-    grey = _ramp(hmin / np.maximum(hmax, f32(1e-9)), *HAT_ACHROMATIC)
-    big = _ramp(hmin / np.maximum(xm, f32(1e-9)), *HAT_SHARE)
-    s_new = s_new + grey * big * np.maximum(sp + hmin - s_new, 0)
+    s_new = s_new + grey * np.maximum(sp + hmin - s_new, 0)
     s_new = np.clip(s_new, 0, np.maximum(xmin, 0))
     d_new = xp - s_new
-    emptied = (s_new >= f32(0.95) * xmin) & (grey * big > 0)
+    emptied = (s_new >= f32(0.95) * xmin) & (grey > 0)
     d_new[:, emptied] = rim[:, emptied]
     spec[rows, cols] = s_new
     diffuse[rows, cols] = (d_new * w.astype(f32)[:, None]).T
@@ -345,6 +363,9 @@ def separate(
     den = np.maximum(_smooth(maps["own"], sig_b), f32(1e-8))
     br = _smooth(maps.pop("num_r"), sig_b) / den
     bi = _smooth(maps.pop("num_i"), sig_b) / den
+    # how chromatic the neighbourhood is (its colour spread / its level): B, a slope across
+    # the colours, is only measurable on a chromatic body
+    chroma = _ramp(np.sqrt(den) / np.maximum(maps["xm"], f32(1e-6)), *CHROMA_FOR_B)
     del den
     # 2. polarized residual R: the achromatic (specular) polarization, and how achromatic it is
     rr = maps["qrm"] - maps["xm"] * br
@@ -373,6 +394,7 @@ def separate(
         # the polarized amount is removed (as U would), never divided by rho
         b_err = np.sqrt(e2 / np.maximum(own, f32(1e-12)))
         rel = np.clip((bmag / np.maximum(b_err, f32(1e-12)) - 2) * f32(0.5), 0, 1)
+        rel *= chroma[rows]
         floor = f32(noise_floor) * xm
         opp = np.maximum(-(r_r * b_r + r_i * b_i) / np.maximum(bmag, f32(1e-12)) - floor, 0)
         mag2 = np.square(np.maximum(np.hypot(r_r, r_i) - floor, 0))
