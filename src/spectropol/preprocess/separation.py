@@ -27,7 +27,18 @@ Estimate (vectorised numpy/OpenCV, no per-pixel loop):
    ``residual_sigma``), less a noise floor ``noise_floor * mean(x)``, and weighted down where the
    polarization is not achromatic (demosaicking's false polarization at edges is coloured):
    ``s = |R| g / max(rho_s + rho_d, rho_min)``, ``g = |R|^2 / (|R|^2 + residual^2)``.
-3. ``s`` is clipped to ``[0, min_c x_c]`` (no negative diffuse light); diffuse intensities are
+   B is used only where the neighbourhood is chromatic (``CHROMA_FOR_B``) and B stands out of
+   its error (2 sigma): on a grey body B is noise, and dividing by its small rho made
+   specular speckles on matte walls.  Shares below ``min_share`` are ramped to zero on the
+   share averaged over the residual's neighbourhood (an isolated noisy pixel is no highlight).
+3. Highlight cores (``_refine_cores``): near normal incidence a highlight is barely polarized,
+   so steps 1-2 leave it in the diffuse light, where it is a blob brighter than its rim by
+   the same amount in every colour and whiter than the rim.  The rim's light is a grey-scale
+   opening (radius ``core_radius``); a chromatic body takes the dichromatic model with the
+   rim's whiteness, a grey body the blob's achromatic excess; thresholds sit above the
+   image's own noise (median + ``NOISE_SIGMAS`` robust sigmas); a core that would lose a
+   whole colour (clipped) keeps the rim's diffuse colour.
+4. ``s`` is clipped to ``[0, min_c x_c]`` (no negative diffuse light); diffuse intensities are
    ``D_c = (x_c - s) w_c``, the specular intensity ``s`` (illuminant units, i.e. the S0 a white
    would have reflected specularly, per colour times ``w_c``).
 
@@ -326,8 +337,9 @@ def separate(
     illuminant
         (3,) the camera's response to a white (any common scale), e.g. the white master's
         channel levels.
-    ior, depolarization, slope_sigma, residual_sigma, noise_floor, rho_min, min_share
-        Model constants (module doc); sigmas in pixels of a 612-px-wide frame.
+    ior, depolarization, slope_sigma, residual_sigma, noise_floor, rho_min, min_share, core_radius
+        Model constants (module doc); sigmas and the core radius in pixels of a 612-px-wide
+        frame (``core_radius=0`` skips the highlight-core step).
 
     Returns
     -------
