@@ -114,6 +114,22 @@ def test_unpolarized_highlight_cores_take_the_rims_diffuse_light(colour):
     assert np.mean(out.specular[far] * WHITE.mean() / body[far].mean(-1) > 0.02) < 0.01
 
 
+def test_a_clipped_core_keeps_the_rims_diffuse_light():
+    """Polarizer channels clipped at the sensor's full scale: the core's colours no longer
+    follow the model; its diffuse light is the rim's, never above the measured light."""
+    cube, body, spec = _core_scene([0.55, 0.30, 0.12])
+    clipped = np.minimum(cube, np.float32(0.45))
+    sat = (clipped >= np.float32(0.45)).any((-1, -2))
+    assert sat.sum() >= 4
+    out = separate(clipped, WHITE, core_radius=8 * REFERENCE_WIDTH_PX / clipped.shape[1])
+    s0 = 0.5 * clipped.sum(-1)
+    assert (out.diffuse <= s0 * (1 + 1e-6) + 1e-7).all()  # no negative specular
+    err = np.abs(out.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)
+    assert np.median(err) < 0.10  # polarization alone leaves > 100 % there
+    alone = separate(clipped, WHITE, core_radius=0)
+    assert np.median(np.abs(alone.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)) > 0.5
+
+
 def test_noisy_matte_wall_keeps_zero_specular():
     """A grey matte wall (the case B cannot be measured on) with shot-like noise (2 % per
     polarizer channel): no speckles.  The reference width, so the sizes are the product's."""

@@ -309,7 +309,7 @@ def _refine_cores(
     s_new = np.clip(s_new, 0, np.maximum(xmin, 0))
     d_new = xp - s_new
     emptied = (s_new >= f32(0.95) * xmin) & (grey > 0)
-    d_new[:, emptied] = rim[:, emptied]
+    d_new[:, emptied] = np.minimum(rim[:, emptied], xp[:, emptied])  # no negative specular
     spec[rows, cols] = s_new
     diffuse[rows, cols] = (d_new * w.astype(f32)[:, None]).T
 
