@@ -198,8 +198,10 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separa
         half = np.moveaxis(inten[3 * k : 3 * k + 3], (0, 1), (2, 3))  # (h, w, 3, 4)
         fused_d[3 * k : 3 * k + 3] = np.moveaxis(separate(half, white[c]).diffuse, -1, 0)
 
+    del dif, dif_before  # bounded memory at full size: the fused cubes go once read
     # truth on the fused grid (nearest raw-left pixel of each rectified pixel)
     ok, rr, cc = grid_truth(rig, params, fused, satf["intensity"].values.max(axis=(0, 1)) > 0)
+    del satf
     ref = truth_reflectance(truth, rr, cc)
     share = specular_share(truth, rr, cc)
     d_true_px = truth["diffuse"].values[:, rr, cc].T  # (n, 6)
