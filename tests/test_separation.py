@@ -76,18 +76,22 @@ def test_dichromatic_pixels_with_known_specular_share_are_recovered():
 
 
 def _core_scene(body_colour, seed=0, h=64, w=96, noise=0.002):
-    """A flat body seen near normal incidence (its highlights barely polarized) with two round,
-    unpolarized highlight cores (radius ~4 px, up to 1.5 x the diffuse light), read noise."""
+    """A flat body with two round highlights (up to 1.5 x the diffuse light): polarized on
+    their flanks (DoLP 0.8 perpendicular to the diffuse one), unpolarized in their cores (normal
+    incidence there), read noise."""
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:h, 0:w]
     body = np.broadcast_to(np.asarray(body_colour) * WHITE, (h, w, 3)).astype(np.float64)
     body = body * (0.9 + 0.1 * (xx / w))[..., None]  # a little shading
     spec = np.zeros((h, w))
+    spec_pol = np.zeros((h, w))
     for cy, cx in ((24, 28), (40, 66)):
-        spec += 1.5 * body.mean(-1) / WHITE.mean() * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / 8)
-    rho_d = 0.01  # near normal incidence: the diffuse and specular DoLPs are ~0
+        r2 = (yy - cy) ** 2 + (xx - cx) ** 2
+        blob = 1.5 * body.mean(-1) / WHITE.mean() * np.exp(-r2 / 12)
+        spec += blob
+        spec_pol += blob * 0.8 * (1 - np.exp(-r2 / 3))
     s0 = body + spec[..., None] * WHITE
-    pol = body * rho_d
+    pol = body * 0.01 - spec_pol[..., None] * WHITE
     cube = _cube(s0, pol, 0 * pol) + rng.normal(0, noise, (h, w, 3, 4)).astype(np.float32)
     return cube, body, spec
 
@@ -104,10 +108,11 @@ def test_unpolarized_highlight_cores_take_the_rims_diffuse_light(colour):
     assert core.sum() > 60
     err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
     assert np.mean(err[core] <= 0.10) >= 0.8  # diffuse within 10 % on >= 80 % of the cores
-    # polarization alone (no core step) cannot see them: they stay in its diffuse light
+    # polarization alone (no core step) cannot see the cores: they stay in its diffuse light
     alone = separate(cube, WHITE, core_radius=0)
     err0 = np.abs(alone.diffuse - body).sum(-1) / body.sum(-1)
-    assert np.mean(err0[core] <= 0.10) < 0.3
+    centre = share > 0.5
+    assert np.median(err0[centre]) > 2 * np.median(err[centre])
     # and nothing is invented away from the cores
     far = share < 1e-4
     assert np.median(err[far]) < 0.01
@@ -125,9 +130,9 @@ def test_a_clipped_core_keeps_the_rims_diffuse_light():
     s0 = 0.5 * clipped.sum(-1)
     assert (out.diffuse <= s0 * (1 + 1e-6) + 1e-7).all()  # no negative specular
     err = np.abs(out.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)
-    assert np.median(err) < 0.10  # polarization alone leaves > 100 % there
+    assert np.median(err) < 0.10  # polarization alone leaves > 30 % there
     alone = separate(clipped, WHITE, core_radius=0)
-    assert np.median(np.abs(alone.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)) > 0.5
+    assert np.median(np.abs(alone.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)) > 0.3
 
 
 def test_noisy_matte_wall_keeps_zero_specular():

@@ -222,6 +222,9 @@ def _core_maps(d: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     return rim, np.stack([t_rim, trust, grey])
 
 
+HALO_SHARE = 0.3
+"""Specular share (of the light) the polarization must have found within ``core_radius`` of
+a core candidate: a highlight core is flanked by its polarized part."""
 NOISE_SIGMAS = 4.0
 """A core test's threshold is at least this many robust sigmas (1.4826 MAD) above the
 image's median of the tested quantity: noise alone must not make cores."""
@@ -272,6 +275,13 @@ def _refine_cores(
     else:
         d_small = np.maximum(x - spec0, 0)
     rim_s, aux_s = _core_maps(d_small, radius / f)
+    # a core lies within a highlight the polarization did see (its polarized flanks): only
+    # there, so a matte texture's bright blob is never one
+    s_coarse = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA) if f > 1 else spec0
+    seen = (s_coarse > f32(HALO_SHARE) * (d_small.mean(0) + s_coarse)).astype(np.uint8)
+    r = max(1, int(round(radius / f)))
+    seen = cv2.dilate(seen, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    aux_s[1:] *= seen.astype(f32)
     # candidates: a possible core on the coarse grid, grown by a pixel
     cand = cv2.dilate(((aux_s[1] > 0) | (aux_s[2] > 0)).astype(np.uint8), np.ones((3, 3), np.uint8))
     if f > 1:
