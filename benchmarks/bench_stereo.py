@@ -22,7 +22,12 @@ vignetting), then measures, against the rig's true K, D, R, T:
   RMSE of r = M S0 between the cube fused with the estimated disparity and the same cube fused
   with the true disparity (``fuse(..., disparity_map=truth)``), over the diffuse scored pixels
   (true broadband DoLP < ``DIFFUSE_DOLP`` and no colour above ``DIFFUSE_S0``), M the ridge fit of
-  the spectral model's ColorChecker (``spectropol.synth.spectral_toy``).
+  the spectral model's ColorChecker (``spectropol.synth.spectral_toy``); and the issue's
+  product ratio: the RMSE of r = M S0 against the *true* reflectance (material truth of the
+  left camera's pixel) with the estimated disparity over the same RMSE with the true disparity,
+  M the least-squares fit of the true reflectance on the true-disparity cube's S0 over the
+  scene's diffuse scored pixels (one M per scene, the same for every method: the ratio isolates
+  the disparity's effect from the spectral model's).
 
 True disparity lives on the rectified-left grid of the *estimated* calibration: each rectified
 pixel's raw-left source and true depth give a 3-D point, the true rig projects it into the right
@@ -51,6 +56,7 @@ from spectropol.stereo.dense import dense_disparity
 from spectropol.stereo.rectify import UNDISTORT_CRITERIA, rectify_maps
 from spectropol.synth import make_capture, make_rig, render_capture, scene_names, session_plan
 from spectropol.synth.spectral_toy import reflectances, responses
+from spectropol.synth.truth import material_reflectance
 
 OUT = Path(__file__).parent / "out" / "stereo.json"
 METHODS = ("sgbm", "robust", "census")
@@ -179,10 +185,52 @@ def diffuse_mask(rendered_left, params) -> np.ndarray:
         return (np.hypot(s1, s2) / s0 < DIFFUSE_DOLP) & (st[..., 0].max(-1) <= DIFFUSE_S0)
 
 
-def product_metrics(ds, truth, scored: np.ndarray, matrix: np.ndarray) -> dict:
+def true_reflectance(rendered_left, capture, params, pixels: np.ndarray) -> np.ndarray:
+    """(n, 36) float32 true reflectance at ``pixels`` (H, W) bool of the estimated
+    rectified-left grid (nearest left raw pixel's material mix; NaN where no surface)."""
+    mx, my = rectify_maps(params, "left")
+    h, w = mx.shape
+    mx, my = mx[pixels], my[pixels]
+    u = np.clip(np.rint(mx), 0, w - 1).astype(np.intp)
+    v = np.clip(np.rint(my), 0, h - 1).astype(np.intp)
+    hits = rendered_left.extra["hits"]
+    a, b = hits["mat_a"][v, u], hits["mat_b"][v, u]
+    mix = hits["mix"][v, u][:, None].astype(np.float32)
+    table = material_reflectance(capture).astype(np.float32)
+    out = (1 - mix) * table[np.maximum(a, 0)] + mix * table[np.maximum(b, 0)]
+    out[(a < 0) | (mx < -0.5) | (mx > w - 0.5) | (my < -0.5) | (my > h - 0.5)] = np.nan
+    return out
+
+
+def _s0(cube, pixels: np.ndarray) -> np.ndarray:
+    """S0 (half_sum, 6 channels) (6, n) of a fused cube at ``pixels`` (H, W) bool of the full
+    rectified-left grid (NaN where the cube does not reach)."""
+    r0, c0 = cube.attrs["crop_origin"]
+    h, w = cube.sizes["y"], cube.sizes["x"]
+    rows, cols = np.nonzero(pixels)
+    out = np.full((cube.sizes["channel"], len(rows)), np.nan, np.float32)
+    inside = (rows >= r0) & (rows < r0 + h) & (cols >= c0) & (cols < c0 + w)
+    vals = cube["intensity"].values[:, :, rows[inside] - r0, cols[inside] - c0]
+    out[:, inside] = vals.sum(axis=1) / 2
+    return out
+
+
+def oracle_matrix(truth, refl: np.ndarray, scored: np.ndarray) -> np.ndarray:
+    """M (36, 6): least squares of ``refl`` (n, 36, at the ``scored`` pixels) on the
+    true-disparity cube's S0 over ``scored`` (H, W) pixels (module doc)."""
+    x = _s0(truth, scored).astype(np.float64)
+    y = refl.T.astype(np.float64)
+    ok = np.isfinite(x).all(0) & np.isfinite(y).all(0)
+    return y[:, ok] @ np.linalg.pinv(x[:, ok])
+
+
+def product_metrics(
+    ds, truth, scored: np.ndarray, matrix: np.ndarray, refl=None, oracle=None
+) -> dict:
     """Completeness and reflectance error of fused dataset ``ds`` (module doc) against
     ``truth`` (the same cube fused with the true disparity), on ``scored`` (H, W) pixels of the
-    full rectified-left grid."""
+    full rectified-left grid; with ``refl`` (n, 36) true reflectance at the ``scored`` pixels
+    and ``oracle`` M, the RMSE of each cube against ``refl`` and their ratio."""
     labels = cube_labels(ds)
     inside = labels.defined
     intensity = ds["intensity"].values
@@ -204,6 +252,18 @@ def product_metrics(ds, truth, scored: np.ndarray, matrix: np.ndarray) -> dict:
     out["refl_rmse"] = rmse
     out["refl_rmse_rel_pct"] = float(100 * rmse / np.sqrt(np.mean(r_ref**2))) if use.any() else 0
     out["refl_pixels"] = int(use.sum())
+    if refl is not None:
+        full = np.zeros(scored.shape, bool)
+        full[y0:y1, x0:x1] = use
+        y_true = refl[full[scored]].T.astype(np.float64)
+        errs = [oracle @ _s0(c, full).astype(np.float64) - y_true for c in (ds, truth)]
+        ok = np.isfinite(errs[0]).all(0) & np.isfinite(errs[1]).all(0)
+        est_rmse, true_rmse = (float(np.sqrt(np.mean(e[:, ok] ** 2))) for e in errs)
+        out |= {
+            "refl_rmse_vs_truth": est_rmse,
+            "refl_rmse_true_disparity": true_rmse,
+            "refl_rmse_ratio": est_rmse / true_rmse if true_rmse > 0 else float("nan"),
+        }
     return out
 
 
@@ -246,6 +306,8 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026, methods: tuple
         truth_cube = fuse(cubes, params, depth_range_mm=DEPTH_RANGE_MM, disparity_map=d_true)
         diffuse = domain & diffuse_mask(rend[rig.left], params)
         matrix = product_matrix()
+        refl = true_reflectance(rend[rig.left], cap, params, diffuse)
+        oracle = oracle_matrix(truth_cube, refl, diffuse)
         scene = {
             "occluded_pct": float(100 * occ.mean()),
             "out_of_depth_range_pct": float(100 * (~occ & ~in_range).mean()),
@@ -261,7 +323,7 @@ def run(size: str, n_views: int, n_scenes: int, seed: int = 2026, methods: tuple
             )
             seconds = time.perf_counter() - t0
             scene[method] = dict(disparity_metrics(ds, d_true, domain), seconds=seconds)
-            scene[method] |= product_metrics(ds, truth_cube, diffuse, matrix)
+            scene[method] |= product_metrics(ds, truth_cube, diffuse, matrix, refl, oracle)
         result["scenes"][name] = scene
         print(
             f"  {name}: "
@@ -295,6 +357,7 @@ def product_table(result: dict) -> str:
     """Per scene and method: completeness and reflectance error (``product_metrics``)."""
     lines = [
         f"{'scene':<14}{'method':<8}{'complete %':>11}{'refl RMSE':>11}{'rel %':>8}{'pixels':>9}"
+        f"{'vs truth':>10}{'true d':>9}{'ratio':>7}"
     ]
     for name, scene in result["scenes"].items():
         for m in result["methods"]:
@@ -302,6 +365,8 @@ def product_table(result: dict) -> str:
             lines.append(
                 f"{name:<14}{m:<8}{r['complete_pct']:>11.2f}{r['refl_rmse']:>11.5f}"
                 f"{r['refl_rmse_rel_pct']:>8.2f}{r['refl_pixels']:>9d}"
+                f"{r['refl_rmse_vs_truth']:>10.5f}{r['refl_rmse_true_disparity']:>9.5f}"
+                f"{r['refl_rmse_ratio']:>7.3f}"
             )
     return "\n".join(lines)
 
@@ -320,6 +385,7 @@ def goals(result: dict) -> dict:
         "matched_bad2<=3": all(s[m]["matched_bad2_pct"] <= 3 for s in scenes.values()),
         "with_value>=99.5": all(s[m]["with_value_pct"] >= 99.5 for s in scenes.values()),
         "seconds<=6": max(s[m]["seconds"] for s in scenes.values()) <= 6.0,
+        "refl_ratio<=1.15": all(s[m]["refl_rmse_ratio"] <= 1.15 for s in scenes.values()),
     }
 
 

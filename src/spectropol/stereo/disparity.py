@@ -173,9 +173,37 @@ def _features(img: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def noise_sigma(img: np.ndarray) -> float:
-    """Robust noise estimate: MAD of the 3x3 Laplacian, scaled to one pixel's std."""
+    """Robust noise estimate: MAD of the 3x3 Laplacian, scaled to one pixel's std.
+
+    Underestimates demosaicked noise (interpolation removes most of its high frequencies):
+    prefer :func:`local_noise` of a zero-signal residual where the cube gives one.
+    """
     lap = cv2.Laplacian(img, cv2.CV_32F)
     return float(1.4826 * np.median(np.abs(lap)) / np.sqrt(20.0)) + 1e-12
+
+
+def polarization_residual(cube: np.ndarray, colour: int) -> np.ndarray:
+    """``(I0 + I90 - I45 - I135) / 2`` (H, W) of one colour of a cube (H, W, colours, 4 angles).
+
+    Zero for any light (I0 + I90 = I45 + I135 = S0), so it is pure noise with the variance of
+    one angle channel (independent, equal noise per angle) and the same spatial correlation
+    (the same demosaicking): a noise sample of e.g. the I0 image, signal-free.
+    """
+    c = cube[:, :, colour]
+    return (0.5 * (c[..., 0] + c[..., 2] - c[..., 1] - c[..., 3])).astype(np.float32)
+
+
+def local_std(img: np.ndarray, window: int = 7) -> np.ndarray:
+    """Standard deviation of ``img`` (H, W) over ``window`` x ``window`` boxes."""
+    k = (window, window)
+    mean = cv2.boxFilter(img, cv2.CV_32F, k)
+    return np.sqrt(np.maximum(cv2.boxFilter(img * img, cv2.CV_32F, k) - mean * mean, 0))
+
+
+def local_noise(residual: np.ndarray, s: int, window: int = 7) -> float:
+    """Median ``window``-box std of a noise-only ``residual`` after the matching reduction
+    ``s``: the level a flat region's local std reaches from noise alone (same units)."""
+    return float(np.median(local_std(downsample(residual, s), window))) + 1e-12
 
 
 BASE_SMOOTH = (8, 32)
@@ -282,6 +310,7 @@ def disparity(
     phases: int = 2,
     phase_tol: float = 1.0,
     adopt_zncc: float = 0.95,
+    noise: np.ndarray | None = None,
     **kw,
 ) -> np.ndarray:
     """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
@@ -307,7 +336,8 @@ def disparity(
     lr_tol_px : float
         Left-right agreement tolerance, matching px (``robust``).
     texture_snr : float
-        A match is kept only where the 7 x 7 local std exceeds this times the image noise.
+        A match is kept only where the 7 x 7 local std exceeds this times the noise level
+        (:func:`local_noise` of ``noise``, else :func:`noise_sigma`; module doc, step 3).
     max_fill_frac : float
         Longest fillable run of unknown pixels, fraction of the width.
     fill_tol_px : float
@@ -324,6 +354,9 @@ def disparity(
         Agreement of the phase estimates for averaging, matching px.
     adopt_zncc : float
         ZNCC the ``base`` estimate needs to replace a kept one.
+    noise : numpy.ndarray, optional
+        (H, W) signal-free residual with the noise of ``left``
+        (:func:`polarization_residual`; ``fuse`` passes it for ``robust``).
     **kw
         Options of the ``census`` method (``spectropol.stereo.dense``); other methods take none.
 
@@ -359,10 +392,8 @@ def disparity(
         px = k * s // phases
         moved = np.concatenate([np.repeat(right[:, :1], px, 1), right[:, :-px]], 1)
         shifted.append((k / phases, _features(downsample(moved, s))))
-    std = np.sqrt(
-        np.maximum(cv2.boxFilter(lo * lo, -1, (7, 7)) - cv2.boxFilter(lo, -1, (7, 7)) ** 2, 0)
-    )
-    textured = std > texture_snr * noise_sigma(lo)
+    level = noise_sigma(lo) if noise is None else local_noise(noise, s)
+    textured = local_std(lo) > texture_snr * level
     d = np.full(lo.shape, np.nan, np.float32)
     base_own = np.full(lo.shape, np.nan, np.float32)
     for k in passes:  # later passes fill what earlier ones reject

@@ -189,6 +189,43 @@ def background_fill(d: np.ndarray, holes: np.ndarray) -> np.ndarray:
     return np.where(holes, fill, d).astype(np.float32)
 
 
+FILL_GUIDE_STEP = 16.0
+"""Guide unit of :func:`fill_guide` (local noise levels): a colour step of this size weighs a
+neighbour ``1/e`` in the harmonic fill (measured at the small size: 4 / 16 / 64 gave depths
+57.2 / 59.5 / 57.0 % dense)."""
+
+
+def fill_guide(cube: np.ndarray, residual: np.ndarray) -> np.ndarray:
+    """Guide (H, W, colours) float32 for :func:`harmonic_fill`: each colour's mean over the
+    angles of a rectified cube (H, W, colours, angles), in units of ``FILL_GUIDE_STEP`` local
+    noise levels (the median 3 x 3 std of the signal-free ``residual`` (H, W),
+    :func:`spectropol.stereo.disparity.polarization_residual`); NaN -> 0."""
+    k = (3, 3)
+    r = np.nan_to_num(np.asarray(residual, np.float32))
+    mean = cv2.boxFilter(r, cv2.CV_32F, k)
+    noise = float(np.median(np.sqrt(np.maximum(cv2.boxFilter(r * r, cv2.CV_32F, k) - mean**2, 0))))
+    grey = np.nan_to_num(np.asarray(cube, np.float32).mean(-1))
+    return (grey / (FILL_GUIDE_STEP * (noise + 1e-12))).astype(np.float32)
+
+
+def epipolar_fill(d: np.ndarray, holes: np.ndarray, guide: np.ndarray) -> np.ndarray:
+    """Fill of a matcher's unknown pixels: :func:`background_fill` (the smaller of the nearest
+    known disparities left and right along the rectified row: an unknown run next to a depth
+    jump is background seen by one camera or a textureless region bounded by nearer objects
+    more often than it is foreground), then the edge-aware :func:`harmonic_fill` (``guide``,
+    :func:`fill_guide`) for rows with no known pixel.
+
+    Measured (``robust``, small size, one run): dense specular / depths / flip / texture
+    12.61 / 61.97 / 72.45 / 87.52 % against 11.65 / 59.46 / 70.08 / 87.41 with the harmonic fill
+    alone (same guide) and 11.64 / 55.42 / 69.62 / 87.06 without a guide.
+    """
+    out = background_fill(d, holes)
+    rest = ~np.isfinite(out)
+    if rest.any() and not rest.all():
+        out = harmonic_fill(out, rest, guide, 1.0)
+    return out.astype(np.float32)
+
+
 @nb.njit(cache=True)
 def _relax(u, fixed, wx, wy, iters):  # pragma: no cover - numba
     """Gauss-Seidel sweeps of the weighted Laplace equation on the free pixels of ``u``."""

@@ -3,8 +3,9 @@
 1. The left cube is rectified (R1/P1).  The ``census`` method matches the rectified pair of
    whole cubes (all 12 channels each, :mod:`spectropol.stereo.dense`) and returns a complete
    disparity with a label and a confidence; ``robust`` (default) / ``sgbm`` match the G 0 deg
-   images, their unknown pixels are filled (harmonic fill) and labelled
-   *interpolated* (``complete=False`` keeps them unknown, as the baseline bench does).
+   images, their unknown pixels are filled from the background side along the epipolar row
+   (:func:`spectropol.stereo.fill.epipolar_fill`) and labelled *interpolated*
+   (``complete=False`` keeps them unknown, as the baseline bench does).
 2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
    is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
    (x - d, y) <- raw right pixel), so no image is interpolated twice.
@@ -33,8 +34,15 @@ import xarray as xr
 
 from ..core.constants import ANGLES_DEG, CHANNELS, COLOURS, channel_labels
 from ..core.errors import InputError
-from .disparity import DEFAULT_METHOD, MULTICHANNEL, dense, disparity, fill_nan
-from .fill import harmonic_fill
+from .disparity import (
+    DEFAULT_METHOD,
+    MULTICHANNEL,
+    dense,
+    disparity,
+    fill_nan,
+    polarization_residual,
+)
+from .fill import epipolar_fill, fill_guide
 from .params import StereoParams, load_params
 from .rectify import rectify, rectify_maps, remap, search_range
 
@@ -244,6 +252,8 @@ def fuse(
         d, label, conf = res.disparity, res.label, res.confidence
     else:
         rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right")
+        if name == "robust" and "noise" not in disparity_kw:
+            disparity_kw = {**disparity_kw, "noise": polarization_residual(rect_l, g)}
         d = disparity(rect_l[:, :, g, 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
         del rect_g_r
     if conf is None:  # single-estimate methods: matched where known, the rest filled
@@ -251,7 +261,7 @@ def fuse(
         label = np.where(known, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
         conf = known.astype(np.float32)
         if complete and (~known & cov_l).any() and known.any():
-            d = harmonic_fill(d, ~known, np.zeros(d.shape, np.float32), 1.0)
+            d = epipolar_fill(d, ~known, fill_guide(rect_l, polarization_residual(rect_l, g)))
     d_ref = float(np.nanmedian(d)) if np.isfinite(d).any() else 0.5 * sum(search)
     cov_r = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "right"))
     shift = np.zeros_like(cov_r)

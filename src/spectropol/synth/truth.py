@@ -67,6 +67,12 @@ def _coarse(values: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(WAVELENGTHS_NM, FINE_NM, v) for v in np.atleast_2d(values)])
 
 
+def material_reflectance(capture: Capture) -> np.ndarray:
+    """Reflectances (n_materials, 36) of a capture's materials on WAVELENGTHS_NM (the table
+    that ``material_a`` / ``material_b`` index)."""
+    return _coarse(capture.reflectance())
+
+
 def visibility(
     rig: Rig, points: np.ndarray, capture: Capture
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
