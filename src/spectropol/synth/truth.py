@@ -70,7 +70,7 @@ def _coarse(values: np.ndarray) -> np.ndarray:
 def material_reflectance(capture: Capture) -> np.ndarray:
     """Reflectances (n_materials, 36) of a capture's materials on WAVELENGTHS_NM (the table
     that ``material_a`` / ``material_b`` index)."""
-    return _coarse(capture.reflectance())
+    return _coarse(capture.reflectance)
 
 
 def visibility(
