@@ -9,6 +9,8 @@ from spectropol.stereo.fill import (
     abs_zncc,
     adopt,
     background_fill,
+    epipolar_fill,
+    fill_guide,
     fill_holes,
     harmonic_fill,
     upsample_edges,
@@ -142,3 +144,33 @@ def test_harmonic_fill_is_exact_on_a_plane_and_stops_at_guide_edges():
     holes[20:60, 40:60] = True
     out = harmonic_fill(np.where(holes, np.nan, d), holes, guide, 1.0)
     assert np.abs(out[holes] - 10.0).max() < 1.5  # 60 sweeps: measured 1.1 px of a 30 px jump
+
+
+def test_epipolar_fill_takes_the_background_side_and_leaves_short_gaps_to_the_harmonic_fill():
+    h, w = 40, 120
+    d = np.full((h, w), 10.0, np.float32)
+    d[:, 60:] = 30.0  # a near surface from column 60 on
+    holes = np.zeros((h, w), bool)
+    holes[:, 40:60] = True  # 20 px unknown left of the jump (occluded / textureless background)
+    holes[5:35, 20] = True  # a one-px rejected match inside the far surface
+    d[holes] = np.nan
+    guide = np.zeros((h, w), np.float32)
+    out = epipolar_fill(d, holes, guide)
+    np.testing.assert_array_equal(out[:, 40:60], 10.0)  # far side, not a ramp to 30
+    np.testing.assert_allclose(out[5:35, 20], 10.0, atol=1e-4)  # harmonic between equal ends
+    assert np.isfinite(out).all()
+    run = background_fill(d, holes, min_run=3)
+    assert np.isnan(run[5:35, 20]).all() and (run[:, 40:60] == 10.0).all()
+
+
+def test_fill_guide_is_in_units_of_the_residual_noise():
+    rng = np.random.default_rng(3)
+    sigma = 0.01
+    cube = 0.5 + sigma * rng.standard_normal((64, 64, 3, 4)).astype(np.float32)
+    cube[:, 32:] += 0.4  # a step of 40 noise sigmas in every colour
+    residual = 0.5 * (cube[..., 1, 0] + cube[..., 1, 2] - cube[..., 1, 1] - cube[..., 1, 3])
+    g = fill_guide(cube, residual)
+    assert g.shape == (64, 64, 3)
+    # 3x3 std of noise ~ sigma * 0.94 (8 degrees of freedom); the step spans 40 sigma
+    step = float(np.median(g[:, 40:] - g[:, :24].mean()))
+    assert 40 / 16 * 0.9 < step < 40 / 16 / 0.85

@@ -30,8 +30,13 @@ confidence tests, photo-consistency arbitration and edge-anchored filling
    (errors up to ~1 px at full size for quarter-pixel fractions), and the half-pixel-shifted
    match has the opposite bias;
 3. a pixel of the ``raw``, ``eq`` and ``free`` passes is kept only if its 7 x 7 local std
-   exceeds ``texture_snr`` times the image noise (MAD of the Laplacian) - flat-region matches
-   are guesses;
+   exceeds ``texture_snr`` times the noise's 7 x 7 std (``noise``: the signal-free
+   polarization residual :func:`polarization_residual`, reduced like the image; ``fuse``
+   passes it) - flat-region matches are guesses.  Without ``noise`` the MAD of the Laplacian
+   stands in; it underestimates demosaicked noise (measured on the specular scene at the small
+   size: 1.7e-4 against a residual std of 4e-4..1.3e-3), so 76 % of that scene's textureless
+   backdrop passed as textured and was "matched" (wrongly: robust's matched bad-2px 79.9 % ->
+   61.7 % with the residual, depths 19.0 -> 15.4, flip 15.6 -> 11.4 %);
 4. at such textured pixels the confirmed ``base`` estimate replaces the kept one when they
    differ by > 1 px and ``base`` explains the pair better (``fill.adopt``: ZNCC over 7 x 7
    matching px >= ``adopt_zncc`` and above the kept value's ``|ZNCC|``) - the strong-smoothness

@@ -170,11 +170,12 @@ def upsample_edges(
     return np.where(near, out * s, np.nan).astype(np.float32)
 
 
-def background_fill(d: np.ndarray, holes: np.ndarray) -> np.ndarray:
+def background_fill(d: np.ndarray, holes: np.ndarray, min_run: int = 0) -> np.ndarray:
     """Occlusion fill: each ``holes`` pixel takes the smaller (background-side) of the nearest
     known disparities to its left and right along the row (the only known one at a border).
 
-    Known = finite and not ``holes``; rows with no known pixel stay NaN.
+    Known = finite and not ``holes``; rows with no known pixel stay NaN, and so do runs of
+    fewer than ``min_run`` hole pixels between two known ones.
     """
     h, w = d.shape
     known = np.isfinite(d) & ~holes
@@ -186,8 +187,16 @@ def background_fill(d: np.ndarray, holes: np.ndarray) -> np.ndarray:
     rv = np.where(right_idx < w, d[rows, np.clip(right_idx, 0, w - 1)], np.inf)
     fill = np.minimum(lv, rv)
     fill = np.where(np.isfinite(fill), fill, np.nan)
+    if min_run > 0:
+        short = (left_idx >= 0) & (right_idx < w) & (right_idx - left_idx - 1 < min_run)
+        fill = np.where(short, np.nan, fill)
     return np.where(holes, fill, d).astype(np.float32)
 
+
+MIN_RUN = 3
+"""Hole runs shorter than this (px, between two known pixels of a row) are left to the harmonic
+fill in :func:`epipolar_fill`: a gap of a pixel or two is a rejected match, not an occlusion
+(neutral on the bench scenes at the small size: dense within 0.05 of ``MIN_RUN`` = 0)."""
 
 FILL_GUIDE_STEP = 16.0
 """Guide unit of :func:`fill_guide` (local noise levels): a colour step of this size weighs a
@@ -215,11 +224,16 @@ def epipolar_fill(d: np.ndarray, holes: np.ndarray, guide: np.ndarray) -> np.nda
     more often than it is foreground), then the edge-aware :func:`harmonic_fill` (``guide``,
     :func:`fill_guide`) for rows with no known pixel.
 
-    Measured (``robust``, small size, one run): dense specular / depths / flip / texture
-    12.61 / 61.97 / 72.45 / 87.52 % against 11.65 / 59.46 / 70.08 / 87.41 with the harmonic fill
-    alone (same guide) and 11.64 / 55.42 / 69.62 / 87.06 without a guide.
+    Hole runs shorter than :data:`MIN_RUN` go to the harmonic fill too.  Measured (``robust``
+    with the residual-noise texture test, small size, /tmp scripts on the bench's scenes):
+    dense specular / depths / flip / texture 12.6 / 62.0 / 72.5 / 87.5 % against 11.7 / 59.5 /
+    70.1 / 87.4 with the harmonic fill alone (same guide), 11.6 / 55.4 / 69.6 / 87.1 with the
+    unguided harmonic fill (the landed one), and 12.2 / 60.3 / 69.2 / 87.4 taking the left
+    (background by occlusion geometry) side only where it is the smaller.  Tried: a plane per
+    flat guide segment fitted to the matches on its border (depths -4 dense at the small
+    size, -2 at full size).
     """
-    out = background_fill(d, holes)
+    out = background_fill(d, holes, MIN_RUN)
     rest = ~np.isfinite(out)
     if rest.any() and not rest.all():
         out = harmonic_fill(out, rest, guide, 1.0)

@@ -257,11 +257,17 @@ def fuse(
         d = disparity(rect_l[:, :, g, 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
         del rect_g_r
     if conf is None:  # single-estimate methods: matched where known, the rest filled
-        known = np.isfinite(d)
+        x_right = np.arange(w, dtype=np.float32)[None, :] - d
+        known = np.isfinite(d) & (x_right >= 0) & (x_right <= w - 1)  # no match beyond the frame
+        d = np.where(known, d, np.nan).astype(np.float32)
         label = np.where(known, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
         conf = known.astype(np.float32)
         if complete and (~known & cov_l).any() and known.any():
-            d = epipolar_fill(d, ~known, fill_guide(rect_l, polarization_residual(rect_l, g)))
+            # sources: not the left band that the right camera sees only at disparities
+            # below the median (frame-occluded there, so a match is a guess)
+            src = known & (np.arange(w)[None, :] >= np.median(d[known]))
+            guide = fill_guide(rect_l, polarization_residual(rect_l, g))
+            d = np.where(known, d, epipolar_fill(np.where(src, d, np.nan), ~known, guide))
     d_ref = float(np.nanmedian(d)) if np.isfinite(d).any() else 0.5 * sum(search)
     cov_r = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "right"))
     shift = np.zeros_like(cov_r)
