@@ -51,6 +51,19 @@ confidence tests, photo-consistency arbitration and edge-anchored filling
 7. upsampling to full resolution (``fill.upsample_edges``): bilinear on smooth surfaces, the
    neighbour of closest intensity across a depth jump (no ramp across an object's edge).
 
+Why every method scores a few % on ``specular`` (diagnosed at the small size, issue 12): the
+bench's truth is right - the true disparity warps the right view onto the left with the best
+ZNCC at offset 0 on the wood table and the shadow edges, the search range (69-222 px) holds the
+scene's 88-172 px, and no sign or crop offset is off.  64.5 % of the scored pixels are the
+backdrop, a fronto-parallel wall (d = 88.1 px) whose 7 x 7 std (0.7e-3..1.7e-3) is the noise
+level of the polarization residual (0.4e-3..1.3e-3): nothing to match, and its whole border
+below is nearer objects, so any fill from its neighbours is foreground; the five glossy
+uniform spheres (12 % more) show highlights matched at their virtual depth (ZNCC best at
+-12 px) around a textureless interior.  On ``depths`` the uniform box faces and the glossy
+sphere are the same case (textureless, bounded by depth edges).  The texture test's noise is
+therefore the residual's, and unknown pixels are filled from the background side
+(``fuse``, :func:`spectropol.stereo.fill.epipolar_fill`); the backdrop stays unsolved.
+
 Measured (benchmarks/bench_stereo.py --size full, one run each; dense = share of non-occluded
 pixels within 2 px, missing counted as bad). Without phases and steps 4, 6, 7 the default lost
 on two scenes: specular 6.14 % vs sgbm 6.52 %, texture 81.98 vs 82.33 (flip bad-2px 21.1 %).
