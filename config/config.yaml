@@ -43,6 +43,9 @@ spectral:
   intensity: half_sum      # half_sum = (I0+I45+I90+I135)/2 | i0_i90 = I0+I90
   window_px: 10
   patches: auto            # auto (patches.csv, else truth, else detect) | csv | truth | detect
+  exposure: report         # chart vs white exposure check: report | correct | off
+  exposure_tolerance: 0.05 # relative deviation of the chart/white exposure ratio that is a mismatch
+  white_reflectance: 0.92  # the white target's reflectance (the synthetic rig's white diffuser)
   train_chart: train
   test_chart: test
 

@@ -221,3 +221,56 @@ def test_fused_cube_crop_drops_patches_and_bad_csv_is_error(session, tmp_path):
     pd.DataFrame({"name": train["names"], "u": 9999.0, "v": 10.0}).to_csv(csv, index=False)
     with pytest.raises(InputError, match="outside the 480x360 left raw frame"):
         measure_chart(tmp_path / "train.zarr", ref, {"patches": "csv"}, csv, stereo)
+
+
+def _masters(root, level):
+    """Flat-field masters whose white reads ``level`` (6,) after the half_sum of 4 angles."""
+    paths = {}
+    for k, cam in enumerate(("bg", "y")):
+        net = np.repeat(np.asarray(level[3 * k : 3 * k + 3])[:, None] / 2, 4, axis=1)
+        ds = xr.Dataset(
+            {"white_mean": (("colour", "angle"), net.astype(np.float32) + 0.01),
+             "dark_mean": (("colour", "angle"), np.full((3, 4), 0.01, np.float32)),
+             "valid": (("y", "x"), np.ones((8, 8), bool))},
+            coords={"colour": np.array(["R", "G", "B"], dtype=object),
+                    "angle": [0, 45, 90, 135]},
+        )  # fmt: skip
+        paths[cam] = root / f"{cam}.zarr"
+        write_zarr(ds, paths[cam])
+    return paths
+
+
+@pytest.mark.parametrize("policy", ["report", "correct"])
+def test_known_exposure_mismatch_is_detected_and_corrected(session, tmp_path, policy):
+    root, charts = session
+    train, test = charts["train"], charts["test"]
+    flatfield = _masters(tmp_path, sm.responses(np.ones((36, 1)))[:, 0])
+    bright = tmp_path / "bright.zarr"  # the chart exposed 1.3x longer than the white frames
+    _fused(bright, 1.3 * sm.render_chart(train["values"], 4, 6, SHAPE, noise=0.0)[0])
+    settings = {"method": "pinv", "patches": "detect", "window_px": 10, "exposure": policy}
+    outs = [tmp_path / n for n in ("M.csv", "M.zarr", "p.csv")]
+    m = calibrate_chart(bright, root / "train" / "reference.csv", settings, *outs,
+                        flatfield=flatfield)  # fmt: skip
+    assert m.attrs["exposure_mismatch"] == 1
+    np.testing.assert_allclose(m.attrs["exposure_ratio"], 1.3, rtol=0.02)
+    assert read_zarr(outs[1], ("M",))["M"].attrs["exposure_policy"] == policy
+    truth = fit_matrix(train["values"], train["refl"], "pinv").values @ test["values"]
+    err = np.sqrt(np.mean((m.values @ test["values"] - truth) ** 2))
+    if policy == "correct":  # divided out: M as fitted on the consistent chart
+        np.testing.assert_allclose(m.attrs["exposure_gain"], 1.3, rtol=0.02)
+        assert err < 2e-3
+    else:  # reported only: every reflectance comes out 1/1.3 too low
+        assert m.attrs["exposure_gain"] == [1.0] * 6
+        np.testing.assert_allclose(m.values @ test["values"], truth / 1.3, atol=2e-3)
+
+
+def test_consistent_exposure_is_not_flagged(session, tmp_path):
+    root, charts = session
+    flatfield = _masters(tmp_path, sm.responses(np.ones((36, 1)))[:, 0])
+    settings = {"method": "pinv", "patches": "detect", "window_px": 10, "exposure": "correct"}
+    outs = [tmp_path / n for n in ("M.csv", "M.zarr", "p.csv")]
+    m = calibrate_chart(root / "train.zarr", root / "train" / "reference.csv", settings, *outs,
+                        flatfield=flatfield)  # fmt: skip
+    assert m.attrs["exposure_mismatch"] == 0
+    np.testing.assert_allclose(m.attrs["exposure_ratio"], 1.0, atol=0.03)
+    assert m.attrs["exposure_gain"] == [1.0] * 6

@@ -10,6 +10,8 @@ SPECTRAL_FUSED = rules.has("fuse_capture")
 rule spectral_calibration:
     input:
         **chart_inputs(PLAN, TRAIN_CHART, SPECTRAL_FUSED),
+        flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
+        frames=[p for cam in CAMERAS for p in PLAN.dark[cam] + PLAN.white[cam]],
     output:
         csv=f"{SPECTRAL}/M.csv",
         zarr=directory(f"{SPECTRAL}/M.zarr"),
@@ -27,6 +29,8 @@ rule spectral_calibration:
     params:
         settings=spectral_settings(config),
         truth=lambda wc, input: input.get("truth"),
+        flatfield={cam: str(RESULTS.flatfield(cam)) for cam in CAMERAS},
+        frames={cam: {"dark": PLAN.dark[cam], "white": PLAN.white[cam]} for cam in CAMERAS},
     script:
         "../scripts/spectral_calibration.py"
 

@@ -92,6 +92,20 @@ properties:
       intensity: {type: string, enum: [half_sum, i0_i90], default: half_sum}
       window_px: {type: integer, minimum: 1, maximum: 200, default: 10}
       patches: {type: string, enum: [auto, csv, truth, detect], default: auto}
+      exposure:
+        description: >-
+          chart / white-frame exposure check before M is fitted: report (log and M.zarr attrs),
+          correct (also divide each camera's chart intensities by its ratio), off
+        type: string
+        enum: [report, correct, "off"]
+        default: report
+      exposure_tolerance: {type: number, exclusiveMinimum: 0, default: 0.05}
+      white_reflectance:
+        description: reflectance of the flat-field white target (the exposure check's reference)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 1.0
       train_chart: {type: string, default: train}
       test_chart: {type: string, default: test}
     additionalProperties: false

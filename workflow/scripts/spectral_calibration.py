@@ -15,4 +15,6 @@ calibrate_chart(
     patches_csv=sm.input.get("patches"),
     stereo_json=sm.input.get("stereo"),
     truth_zarr=sm.params.truth,
+    flatfield=sm.params.flatfield,  # exposure check against the white frames
+    frames=sm.params.frames,  # the session noise model (reflectance_std's sensor term)
 )

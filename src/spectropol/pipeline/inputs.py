@@ -16,7 +16,10 @@ from ..io.paths import RESULTS, root_of
 from .plan import Plan
 
 STEREO_JSON = str(RESULTS.stereo_json)
-SETTINGS_KEYS: tuple[str, ...] = ("method", "intensity", "window_px", "patches")
+SETTINGS_KEYS: tuple[str, ...] = (
+    "method", "intensity", "window_px", "patches", "exposure", "exposure_tolerance",
+    "white_reflectance",
+)  # fmt: skip
 
 
 def chart_cubes(plan: Plan, chart: str, fused: bool) -> list[str]:

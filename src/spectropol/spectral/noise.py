@@ -5,15 +5,31 @@ combination) is modelled per channel as ``var(I) = read + shot * I``: ``read`` i
 variance of the dark frames, ``shot`` the slope from the dark to the white frames' variance
 (photon noise is linear in the signal).  Variances are taken over the frame stack per pixel
 (the stack's mean removed, so fixed patterns drop out) and averaged over valid pixels.
+
+``session_noise`` builds the model of a session from its raw dark and white frames and the
+flat-field masters, processed exactly as the captures (dark pattern removed, demosaicked,
+flat-fielded, angles combined), on a central crop of each camera.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
+from ..core.constants import CAMERAS, COLOURS
 from ..core.errors import InputError
+from ..io import read_raw_frame
+from ..preprocess.flatfield import correct, demosaic_frame
+from .patches import combine_angles
+
+NOISE_CROP_PX = 256
+"""Side of the central crop (raw pixels) the session noise model is measured on."""
+NOISE_MARGIN_PX = 8
+"""Border of the crop dropped after demosaicking (the interpolation's edge effects)."""
 
 
 @dataclass(frozen=True)
@@ -59,3 +75,59 @@ def noise_model(dark: np.ndarray, white: np.ndarray) -> NoiseModel:
         raise InputError("white frames are not brighter than the dark frames in every channel")
     shot = np.maximum(v_w - v_d, 0.0) / (m_w - m_d)
     return NoiseModel(read=np.maximum(v_d, 0.0), shot=shot)
+
+
+def _crop_frames(
+    paths: Sequence[str | Path], master: xr.Dataset, win: dict[str, slice], mode: str
+) -> np.ndarray:
+    """Flat-fielded, angle-combined crops (F, 3, h, w) of raw frames, processed as captures."""
+    sub = master.isel(win)
+    bit_depth = int(master.attrs["bit_depth"])
+    shape = master["valid"].shape
+    out = []
+    for p in paths:
+        raw = read_raw_frame(p, bit_depth, shape)[win["y"], win["x"]]
+        cube = correct(demosaic_frame(raw, sub), sub)["intensity"]
+        planes = cube.transpose("colour", "angle", "y", "x").sel(colour=list(COLOURS)).values
+        m = NOISE_MARGIN_PX
+        out.append(combine_angles(planes, mode, axis=1)[:, m:-m, m:-m])
+    return np.stack(out)
+
+
+def session_noise(
+    frames: Mapping[str, Mapping[str, Sequence[str | Path]]],
+    masters: Mapping[str, xr.Dataset],
+    mode: str = "half_sum",
+    crop: int = NOISE_CROP_PX,
+) -> NoiseModel:
+    """The six-channel noise model of a session from its own dark and white frames.
+
+    Parameters
+    ----------
+    frames
+        Camera -> ``{"dark": paths, "white": paths}`` raw frames (at least two of each).
+    masters
+        Camera -> flat-field master (``preprocess.flatfield.master_white``).
+    mode
+        Angle combination (``spectral.intensity``), as the chart and scene intensities.
+    crop
+        Side of the central crop in raw pixels (rounded down to the 8-pixel super-cell).
+
+    Returns
+    -------
+    NoiseModel
+        ``read`` and ``shot`` (6,) in the cube's intensity units, order ``CHANNELS``.
+    """
+    read, shot = [], []
+    for cam in CAMERAS:
+        if cam not in frames or cam not in masters:
+            raise InputError(f"dark/white frames or the flat-field master of {cam!r} missing")
+        h, w = masters[cam]["valid"].shape
+        side = min(crop, h, w) // 8 * 8
+        r0, c0 = (h - side) // 2 // 8 * 8, (w - side) // 2 // 8 * 8
+        win = {"y": slice(r0, r0 + side), "x": slice(c0, c0 + side)}
+        stacks = [_crop_frames(frames[cam][k], masters[cam], win, mode) for k in ("dark", "white")]
+        model = noise_model(*stacks)
+        read.append(model.read)
+        shot.append(model.shot)
+    return NoiseModel(np.concatenate(read), np.concatenate(shot))

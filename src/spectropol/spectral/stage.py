@@ -4,7 +4,10 @@
 project default), write ``M.csv`` (rows wavelength_nm, columns channels), ``M.zarr`` (labelled
 DataArray ``M``; attrs include ``uncertainty_bias_per_energy``, the per-pixel uncertainty model
 of ``calibrate_uncertainty`` that products turn into ``reflectance_std``) and
-``patches_<chart>.csv``.
+``patches_<chart>.csv``.  Given the flat-field masters it checks the chart's exposure against
+the white frames' (``spectral.exposure``: report / correct / off; ``exposure_*`` attrs and the
+log); given the session's dark and white frames too, it adds their noise model
+(``noise_read`` / ``noise_shot`` attrs: the sensor term of ``reflectance_std``).
 
 ``evaluate_charts``: measure the test chart, evaluate every estimator with 6 and 3 channels on
 it and by leave-one-out on the training patches, write ``metrics.csv``, ``patches_<chart>.csv``
@@ -27,7 +30,9 @@ from ..io import read_zarr, write_csv, write_zarr
 from .chart import measure_chart, read_patch_table, usable
 from .estimators import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, resolve_method
 from .evaluate import evaluate, summary
+from .exposure import EXPOSURE_TOLERANCE, check_exposure, white_level
 from .figures import channels_figure, metrics_figure, spectra_figure
+from .noise import session_noise
 from .reference import read_reference
 
 LOG = logging.getLogger(__name__)
@@ -145,6 +150,8 @@ def calibrate_chart(
     patches_csv: str | Path | None = None,
     stereo_json: str | Path | None = None,
     truth_zarr: str | Path | None = None,
+    flatfield: Mapping[str, str | Path] | None = None,
+    frames: Mapping[str, Mapping[str, list[str | Path]]] | None = None,
 ) -> xr.DataArray:
     """Measure the training chart, fit M, write M.csv, M.zarr and the patch table.
 
@@ -155,39 +162,80 @@ def calibrate_chart(
     reference_csv : str or pathlib.Path
         The chart's ``reference.csv``.
     settings : mapping or None
-        Config ``spectral`` (``method``, ``intensity``, ``window_px``, ``patches``).
+        Config ``spectral`` (``method``, ``intensity``, ``window_px``, ``patches``,
+        ``exposure``, ``exposure_tolerance``, ``white_reflectance``).
     out_csv, out_zarr : str or pathlib.Path
         Targets of M (``write_matrix``).
     out_patches : str or pathlib.Path
         Target of the patch table (CSV).
     patches_csv, stereo_json, truth_zarr : str or pathlib.Path, optional
         Patch-centre sources (``locate_patches``).
+    flatfield : mapping, optional
+        Camera -> flat-field master zarr: enables the chart / white exposure check
+        (``spectral.exposure.check_exposure``).
+    frames : mapping, optional
+        Camera -> ``{"dark": paths, "white": paths}`` raw frames (with ``flatfield``): the
+        session noise model (``spectral.noise.session_noise``) in M's attrs.
 
     Returns
     -------
     xarray.DataArray
         M (wavelength: 36, channel: 6), attrs as ``fit_matrix`` plus ``n_patches``,
-        ``default_method``, ``intensity``, ``window_px``, ``patch_source`` and
-        ``uncertainty_bias_per_energy``.
+        ``default_method``, ``intensity``, ``window_px``, ``patch_source``,
+        ``uncertainty_bias_per_energy`` and, when checked / measured, ``exposure_*``
+        (``ExposureCheck.to_attrs``) and ``noise_read`` / ``noise_shot``.
 
     Raises
     ------
     InputError
-        As ``read_reference``, ``measure_chart`` and ``fit_matrix``, or too few usable patches.
+        As ``read_reference``, ``measure_chart`` and ``fit_matrix``, or too few usable patches,
+        or a bad ``spectral.exposure``.
     """
     settings = dict(settings or {})
     method = resolve_method(settings.get("method"))
+    mode = str(settings.get("intensity", "half_sum"))
     reference = read_reference(reference_csv)
     table = measure_chart(captures, reference, settings, patches_csv, stereo_json, truth_zarr)
     intens, refl, names = usable(table, reference)
-    matrix = fit_matrix(intens, refl, method)
+    extra: dict[str, object] = {}
+    policy = str(settings.get("exposure", "report"))
+    masters = None
+    if flatfield is not None:
+        # lazily: the noise model reads only a crop of the (5-MP) masters
+        masters = {cam: read_zarr(p, ("white_mean", "dark_mean", "valid"), load=False)
+                   for cam, p in flatfield.items()}  # fmt: skip
+    if masters is not None and policy != "off":
+        check, intens = check_exposure(
+            intens, refl, white_level(masters, mode),
+            float(settings.get("white_reflectance", 1.0)), policy,
+            float(settings.get("exposure_tolerance", EXPOSURE_TOLERANCE)),
+        )  # fmt: skip
+        extra.update(check.to_attrs())
+        ratios = ", ".join(f"{cam} {k:.3f}" for cam, k in check.camera_ratio.items())
+        if check.mismatch:
+            action = (
+                "corrected (chart intensities divided by it)"
+                if policy == "correct"
+                else ("NOT corrected (set spectral.exposure: correct to divide it out)")
+            )
+            LOG.warning("chart / white exposure mismatch: ratio %s (tolerance %.2f); %s",
+                        ratios, check.tolerance, action)  # fmt: skip
+        else:
+            LOG.info("chart / white exposure consistent: ratio %s", ratios)
+    noise = None
+    if masters is not None and frames is not None:
+        noise = session_noise(frames, masters, mode)
+        extra.update(noise.to_attrs())
+        LOG.info("session noise model: %s", noise.to_attrs())
+    matrix = fit_matrix(intens, refl, method, noise_model=noise)
     matrix.attrs.update(
         n_patches=len(names),
         default_method=DEFAULT_METHOD,
-        intensity=str(settings.get("intensity", "half_sum")),
+        intensity=mode,
         window_px=int(settings.get("window_px", 10)),
         patch_source=str(table["source"].iloc[0]),
         uncertainty_bias_per_energy=calibrate_uncertainty(intens, refl, method),
+        **extra,
     )
     LOG.info("fitted M with %s on %d patches: %s", method, len(names), dict(matrix.attrs))
     write_csv(out_patches, table, index=False, float_format="%.7g")
