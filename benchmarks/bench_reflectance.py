@@ -55,7 +55,7 @@ from spectropol.preprocess.demosaic import demosaic
 from spectropol.preprocess.flatfield import correct
 from spectropol.spectral import DEFAULT_METHOD, calibrate_uncertainty, fit_matrix, posterior_std
 from spectropol.spectral.metrics import de2000
-from spectropol.spectral.noise import NoiseModel, noise_model
+from spectropol.spectral.noise import NoiseModel, session_noise
 from spectropol.stereo import fuse
 from spectropol.stereo.params import from_rig
 from spectropol.stereo.rectify import rectify_maps
@@ -82,30 +82,18 @@ RMSE_OK = 0.05
 DE_PIXELS = 3000
 
 
-def session_noise(rig, masters, n: int = 4, crop: int = 256) -> NoiseModel:
-    """Noise model (6 channels) from the session's own dark and white frames (central crop),
-    demosaicked and flat-fielded like the captures (``spectral.noise``)."""
-    read, shot = [], []
-    for camera in CAMERAS:
-        h, w = rig.cameras[camera].shape
-        r0, c0 = (h // 2 - crop // 2) // 8 * 8, (w // 2 - crop // 2) // 8 * 8
-        win = {"y": slice(r0, r0 + crop), "x": slice(c0, c0 + crop)}
-        master = masters[camera].isel(win)
-        stacks = {}
-        for kind, prefix in (("dark", "d"), ("white", "w")):
-            frames = []
-            for i in range(n):
-                cap = make_capture(kind, f"{prefix}{i:02d}", rig, 0)
-                raw = render_capture(rig, cap, camera, True, 100 + i).raw
-                raw = raw[r0 : r0 + crop, c0 : c0 + crop]
-                cube = correct(demosaic(raw, None, rig.layout, rig.bit_depth), master)
-                planes = cube["intensity"].transpose("colour", "angle", "y", "x").values
-                frames.append(_half_sum(planes))
-            stacks[kind] = np.stack(frames)[..., 8:-8, 8:-8]
-        model = noise_model(stacks["dark"], stacks["white"])
-        read.append(model.read)
-        shot.append(model.shot)
-    return NoiseModel(np.concatenate(read), np.concatenate(shot))
+def bench_noise(rig, masters, n: int = 4) -> NoiseModel:
+    """The workflow's noise model (``spectral.noise.session_noise``) from ``n`` dark and ``n``
+    white frames per camera rendered independently of the masters' (seeds 100 + i)."""
+    frames = {
+        camera: {
+            kind: [render_capture(rig, make_capture(kind, f"{prefix}{i:02d}", rig, 0), camera,
+                                  True, 100 + i).raw for i in range(n)]
+            for kind, prefix in (("dark", "d"), ("white", "w"))
+        }
+        for camera in CAMERAS
+    }  # fmt: skip
+    return session_noise(frames, masters)
 
 
 def _half_sum(per_angle: np.ndarray) -> np.ndarray:
@@ -263,7 +251,7 @@ def main() -> None:
     train, r_train, _ = measure(rig, "train", 0, masters, args.window)
     i_train = train[list(CHANNELS)].to_numpy().T
     methods = list(dict.fromkeys(("pinv", OLD_DEFAULT, DEFAULT_METHOD, "bayes")))
-    noise = session_noise(rig, masters)
+    noise = bench_noise(rig, masters)
     print("noise model (6 channels): read " + " ".join(f"{v:.2e}" for v in noise.read)
           + ", shot " + " ".join(f"{v:.2e}" for v in noise.shot))  # fmt: skip
     fitted = {m: fit_matrix(i_train, r_train, m, noise_model=noise) for m in methods}

@@ -78,15 +78,17 @@ def noise_model(dark: np.ndarray, white: np.ndarray) -> NoiseModel:
 
 
 def _crop_frames(
-    paths: Sequence[str | Path], master: xr.Dataset, win: dict[str, slice], mode: str
+    frames: Sequence[str | Path | np.ndarray], master: xr.Dataset, win: dict[str, slice], mode: str
 ) -> np.ndarray:
-    """Flat-fielded, angle-combined crops (F, 3, h, w) of raw frames, processed as captures."""
+    """Flat-fielded, angle-combined crops (F, 3, h, w) of raw frames (paths or (H, W) DN
+    arrays), processed as captures."""
     sub = master.isel(win)
     bit_depth = int(master.attrs["bit_depth"])
     shape = master["valid"].shape
     out = []
-    for p in paths:
-        raw = read_raw_frame(p, bit_depth, shape)[win["y"], win["x"]]
+    for frame in frames:
+        raw = frame if isinstance(frame, np.ndarray) else read_raw_frame(frame, bit_depth, shape)
+        raw = raw[win["y"], win["x"]]
         cube = correct(demosaic_frame(raw, sub), sub)["intensity"]
         planes = cube.transpose("colour", "angle", "y", "x").sel(colour=list(COLOURS)).values
         m = NOISE_MARGIN_PX
@@ -95,7 +97,7 @@ def _crop_frames(
 
 
 def session_noise(
-    frames: Mapping[str, Mapping[str, Sequence[str | Path]]],
+    frames: Mapping[str, Mapping[str, Sequence[str | Path | np.ndarray]]],
     masters: Mapping[str, xr.Dataset],
     mode: str = "half_sum",
     crop: int = NOISE_CROP_PX,
@@ -105,7 +107,8 @@ def session_noise(
     Parameters
     ----------
     frames
-        Camera -> ``{"dark": paths, "white": paths}`` raw frames (at least two of each).
+        Camera -> ``{"dark": frames, "white": frames}`` raw frames (at least two of each):
+        paths, or (H, W) arrays in DN.
     masters
         Camera -> flat-field master (``preprocess.flatfield.master_white``).
     mode
