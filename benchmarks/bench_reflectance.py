@@ -269,6 +269,11 @@ def main() -> None:
     gain = np.median(i_b / i_id, axis=1)
     for s in scenes.values():
         s["c"] = s["ideal"] * gain[:, None]
+    # is b - c sensor noise? its per-channel variance against the session noise model's
+    resid_var = np.var(i_b - i_id * gain[:, None], axis=1)
+    model_var = noise.variance(np.median(i_b, axis=1))
+    print("b - c per-pixel intensity variance / noise-model variance (median level): "
+          + " ".join(f"{v:.1f}" for v in resid_var / model_var))  # fmt: skip
     # d: the pooled least-squares oracle on b's intensities
     target_all = np.concatenate([s["target"] for s in scenes.values()], axis=1)
     oracle = fit_matrix(i_b, target_all, "pinv").values  # R pinv(I), on the scene pixels
@@ -339,7 +344,9 @@ def main() -> None:
         "size": args.size, "scenes": list(scenes), "pixels_per_scene_max": args.pixels,
         "elapsed_s": elapsed, "loadavg": load, "methods": methods,
         "default_method": DEFAULT_METHOD, "old_default": OLD_DEFAULT,
-        "channel_gain_c": gain.tolist(), "stage_shares_rmse": shares, "goals": goals,
+        "channel_gain_c": gain.tolist(),
+        "b_minus_c_variance": resid_var.tolist(), "noise_model_variance": model_var.tolist(),
+        "stage_shares_rmse": shares, "goals": goals,
         "transfer_ratio_per_scene": ratio, "uncertainty_bias_per_energy": bias,
         "noise_model": noise.to_attrs(),
         "coverage": json.loads(pooled.reset_index().to_json(orient="records")),
