@@ -105,3 +105,40 @@ def test_bayes_estimator_with_noise_kwargs():
     )
     prior = natural_reflectances()
     assert prior.shape == (36, 190) and prior.min() >= 0 and prior.max() <= 1
+
+
+def test_session_noise_predicts_an_independent_grey_level():
+    """Raw frames with Gaussian read noise (3 DN) and shot noise (variance = signal in DN):
+    the model fitted on dark and white frames predicts the variance of flat-fielded grey
+    frames (half the white's signal) processed the same way.  Bilinear demosaicking (linear in
+    the raw): the edge-aware default is not, and there the linear model is only approximate
+    (it over-predicts the mid-level variance by up to ~25 % in this flat case)."""
+    from spectropol.preprocess.flatfield import master_dark, master_white
+    from spectropol.spectral.noise import _crop_frames, _stack_stats, session_noise
+
+    rng = np.random.default_rng(3)
+    shape, pedestal = (128, 128), 64.0
+
+    def frames(signal_dn, n):
+        sd = np.sqrt(9.0 + signal_dn)
+        raw = pedestal + signal_dn + sd * rng.standard_normal((n, *shape))
+        return [f for f in np.clip(np.rint(raw), 0, 4095).astype(np.uint16)]
+
+    masters, stacks = {}, {}
+    for cam in ("bg", "y"):
+        dark = master_dark(np.stack(frames(0.0, 8)), method="bilinear")
+        masters[cam] = master_white(np.stack(frames(2000.0, 8)), dark)
+        stacks[cam] = {"dark": frames(0.0, 6), "white": frames(2000.0, 6)}
+    model = session_noise(stacks, masters, crop=128)
+    assert model.read.shape == model.shot.shape == (6,)
+    win = {"y": slice(0, 128), "x": slice(0, 128)}
+    level, var = [], []
+    for cam in ("bg", "y"):  # the grey frames' measured mean and temporal variance
+        m, v = _stack_stats(_crop_frames(frames(1000.0, 6), masters[cam], win, "half_sum"))
+        level.append(m)
+        var.append(v)
+    level, var = np.concatenate(level), np.concatenate(var)
+    np.testing.assert_allclose(level, 2 * 1000.0 / 4095, rtol=0.02)  # half_sum of 4 angles
+    predicted = model.variance(level[:, None])[:, 0]
+    np.testing.assert_allclose(predicted, var, rtol=0.1)
+    assert np.all(model.shot > 0) and np.all(predicted > 2 * model.read)
