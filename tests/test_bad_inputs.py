@@ -34,6 +34,7 @@ RIG_YAML = (
     "left: y\nbit_depth: 12\nlayout: IMX250MYR\n"
     "checkerboard: {columns: 9, rows: 6, square_mm: 25.0}\n"
 )
+REFERENCE_CSV = "wavelength_nm,p1,p2\n380,0.5,0.2\n730,0.5,0.3\n"
 
 
 def _check(exc: BaseException, names: str | Path, fix: str) -> str:
@@ -75,7 +76,7 @@ def _session(root: Path) -> Path:
             _frame(root / "charts" / c / f"{cam}.tif")
         _frame(root / "scenes" / "s1" / f"{cam}.tif")
     for c in ("train", "test"):
-        (root / "charts" / c / "reference.csv").write_text("wavelength_nm,p1\n380,0.5\n")
+        (root / "charts" / c / "reference.csv").write_text(REFERENCE_CSV)
     return root
 
 
@@ -142,14 +143,91 @@ def test_all_problems_are_listed_at_once(session):
     _frame(session / "checkerboard" / "bg" / "v1.tif", pages=2)
     (session / "rig.yaml").write_text("left: z\n")
     err = _plan_error(session)
-    assert len(err.problems) == 4
+    assert len(err.problems) == 5
     msg = _check(err, session / "dark" / "bg", "fix each listed file or folder")
     for part in (
         "white/y/w1.tif: raw frame has dtype uint8",
         "checkerboard/bg/v1.tif: raw frame has 2 pages",
         "rig.yaml: rig facts missing",
+        "rig.yaml: rig 'left' is 'z' -> use one of ('bg', 'y')",
     ):
         assert part in msg
+
+
+@pytest.mark.parametrize(
+    ("rig_yaml", "expected", "fix"),
+    [
+        ("bit_depth: 20", "rig 'bit_depth' is 20", "use an integer 8..16"),
+        ("bit_depth: 12.5", "rig 'bit_depth' is 12.5", "use an integer 8..16"),
+        ("left: cam1", "rig 'left' is 'cam1'", "use one of ('bg', 'y')"),
+        ("layout: IMX999", "rig 'layout': unknown mosaic layout 'IMX999'", "use one of"),
+        (
+            "checkerboard: {columns: 8, rows: 6, square_mm: 25.0}",
+            "checkerboard 8x6 inner corners, square 25.0 mm cannot be oriented",
+            "one odd and one even",
+        ),
+        (
+            "checkerboard: {columns: 9, rows: 6, square_mm: -1}",
+            "checkerboard 9x6 inner corners, square -1 mm cannot be oriented",
+            "square_mm > 0",
+        ),
+    ],
+)
+def test_bad_rig_values_are_found_before_work(session, rig_yaml, expected, fix):
+    key = rig_yaml.split(":")[0]
+    lines = [ln for ln in RIG_YAML.splitlines() if not ln.startswith(key)]
+    (session / "rig.yaml").write_text("\n".join([*lines, rig_yaml]) + "\n")
+    msg = _check(_plan_error(session), session / "rig.yaml", fix)
+    assert expected in msg
+
+
+def test_every_rig_problem_is_listed_at_once(session):
+    (session / "rig.yaml").write_text("left: z\nbit_depth: 4\nlayout: X\ncheckerboard: 3\n")
+    err = _plan_error(session)
+    assert [str(p).split(": ", 1)[1].split(" -> ")[0] for p in err.problems] == [
+        "rig 'left' is 'z'",
+        "rig 'bit_depth' is 4",
+        "rig 'layout': unknown mosaic layout 'X'",
+        "rig 'checkerboard' is 3",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("table", "expected", "fix"),
+    [
+        ("wavelength_nm,p1\n400,0.5\n730,0.5\n", "wavelengths 400..730 nm do not cover 380..730 nm",
+         "full 380..730 nm range"),
+        ("wavelength_nm,p1\n380,0.5\n380,0.4\n730,0.5\n", "must be strictly increasing",
+         "sort the rows"),
+        ("wavelength_nm,p1\n380,50\n730,60\n", "reflectances reach 60: looks like percent",
+         "0..1 scale"),
+        ("wavelength_nm,p1\n380,-0.2\n730,0.5\n", "reflectances go down to -0.2, below 0",
+         "0..1 scale"),
+        ("wavelength_nm,p1\n380,0.5\n730,\n", "reference holds empty or non-finite values",
+         "a number for every patch"),
+        ("nm,p1\n380,0.5\n730,0.5\n", "header is ['nm', 'p1']", "first column wavelength_nm"),
+    ],
+)  # fmt: skip
+def test_bad_reference_table_is_found_before_work(session, table, expected, fix):
+    path = session / "charts" / "test" / "reference.csv"
+    path.write_text(table)
+    msg = _check(_plan_error(session), path, fix)
+    assert expected in msg
+
+
+def test_chart_patch_centre_outside_the_frame_is_found_before_work(session):
+    path = session / "charts" / "train" / "patches.csv"
+    path.write_text("name,u,v\np1,4,4\np2,16.2,3\n")  # frames are 16x16: u=16.2 is outside
+    msg = _check(_plan_error(session), path, "(u=column, v=row) in left-camera raw pixels")
+    assert "1 patch centres lie outside the 16x16 left raw frame" in msg
+    path.write_text("name,u,v\np1,4,4\n")
+    msg = _check(_plan_error(session), path, "give one row per reference column")
+    assert "patches ['p2'] of the reference have no centre" in msg
+    path.write_text("name,u,v\np1,4,4\np2,15.4,0\n")  # inside: no problem
+    assert resolve_plan({"source": "raw", "raw_dir": str(session)}).charts == ["test", "train"]
+    path.write_text("name,u,v\np1,4,4\np2,99,0\n")  # not used when patches come from truth
+    config = {"source": "raw", "raw_dir": str(session), "spectral": {"patches": "detect"}}
+    assert resolve_plan(config).charts == ["test", "train"]
 
 
 def test_frame_size_differs_within_a_set(session):

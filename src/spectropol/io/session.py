@@ -21,6 +21,96 @@ from .paths import FRAME_SUFFIXES, RawLayout
 RIG_KEYS = ("left", "bit_depth", "layout", "checkerboard")
 
 
+def rig_problems(rig: Mapping[str, Any], path: str | Path | None = None) -> list[InputError]:
+    """Every problem of the rig facts ``rig`` (merged rig.yaml and config ``rig:``).
+
+    Checked without pixels: the keys of ``RIG_KEYS`` are present, ``left`` is a camera,
+    ``bit_depth`` an integer 8..16, ``layout`` a known mosaic layout (or a mapping declaring
+    one, ``spectropol.core.layouts.get_layout``) and ``checkerboard`` a board whose corner
+    order is unambiguous (``spectropol.stereo.board.board_from_rig``: integer inner-corner
+    counts, one odd and one even, each >= 3, ``square_mm`` > 0).
+    """
+    from ..core.layouts import get_layout  # noqa: PLC0415 - numpy only
+
+    missing = [k for k in RIG_KEYS if k not in rig]
+    problems = []
+    if missing:
+        problems.append(
+            InputError(
+                f"rig facts missing: {missing}",
+                path=path,
+                fix="write them in rig.yaml or give them under config 'rig:'",
+            )
+        )
+    if "left" in rig and rig["left"] not in CAMERAS:
+        problems.append(
+            InputError(f"rig 'left' is {rig['left']!r}", path=path, fix=f"use one of {CAMERAS}")
+        )
+    depth = rig.get("bit_depth")
+    if "bit_depth" in rig and (
+        not isinstance(depth, int) or isinstance(depth, bool) or not 8 <= depth <= 16
+    ):
+        problems.append(
+            InputError(f"rig 'bit_depth' is {depth!r}", path=path, fix="use an integer 8..16")
+        )
+    if "layout" in rig:
+        try:
+            get_layout(rig["layout"])
+        except InputError as exc:
+            problems.append(InputError(f"rig 'layout': {exc.what}", path=path, fix=exc.fix))
+    if "checkerboard" in rig:
+        problems += board_problems(rig["checkerboard"], path)
+    return problems
+
+
+def board_problems(board: Any, path: str | Path | None = None) -> list[InputError]:
+    """Problems of a rig's ``checkerboard`` entry (see ``rig_problems``)."""
+    fix = "give {columns: <inner corners>, rows: <inner corners>, square_mm: <size>}"
+    if not isinstance(board, Mapping) or not {"columns", "rows", "square_mm"} <= set(board):
+        return [InputError(f"rig 'checkerboard' is {board!r}", path=path, fix=fix)]
+    columns, rows, square = board["columns"], board["rows"], board["square_mm"]
+    counts_ok = all(isinstance(n, int) and not isinstance(n, bool) for n in (columns, rows))
+    if not counts_ok or not isinstance(square, int | float) or isinstance(square, bool):
+        return [InputError(f"rig 'checkerboard' is {dict(board)!r}", path=path, fix=fix)]
+    if (columns + rows) % 2 == 0 or min(columns, rows) < 3 or square <= 0:
+        return [
+            InputError(
+                f"checkerboard {columns}x{rows} inner corners, square {square} mm cannot be "
+                "oriented",
+                path=path,
+                fix="use a board with one odd and one even inner-corner count >= 3 (e.g. 9 x 6) "
+                "and square_mm > 0",
+            )
+        ]
+    return []
+
+
+def read_rig(
+    raw_dir: str | Path, overrides: Mapping[str, Any] | None = None
+) -> tuple[dict[str, Any], list[InputError]]:
+    """Rig facts from ``<raw_dir>/rig.yaml`` with non-null ``overrides`` (config ``rig:``), and
+    every problem of them (``rig_problems``); ``right`` is set when ``left`` is valid."""
+    path = RawLayout(raw_dir).rig
+    rig: dict[str, Any] = {}
+    if path.is_file():
+        try:
+            loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except yaml.YAMLError as exc:
+            return rig, [InputError(f"rig.yaml is not valid YAML ({exc})", path=path)]
+        if not isinstance(loaded, dict):
+            return rig, [
+                InputError("rig.yaml must be a mapping", path=path, fix="see config/README.md")
+            ]
+        rig.update(loaded)
+    for key, value in (overrides or {}).items():
+        if value is not None:
+            rig[key] = value
+    problems = rig_problems(rig, path)
+    if rig.get("left") in CAMERAS:
+        rig["right"] = next(c for c in CAMERAS if c != rig["left"])
+    return rig, problems
+
+
 def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Rig facts from ``<raw_dir>/rig.yaml``; non-null ``overrides`` (config ``rig:``) win.
 
@@ -43,8 +133,7 @@ def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) ->
     Raises
     ------
     InputError
-        If ``rig.yaml`` is not a YAML mapping, a fact of ``RIG_KEYS`` is missing, ``left`` is
-        not a camera, ``bit_depth`` is not an integer 8..16 or ``checkerboard`` lacks a key.
+        Every problem of the rig facts (``rig_problems``) in one error.
 
     Examples
     --------
@@ -53,66 +142,14 @@ def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) ->
     >>> rig["left"], rig["right"], rig["bit_depth"]
     ('bg', 'y', 12)
     """
-    path = RawLayout(raw_dir).rig
-    rig: dict[str, Any] = {}
-    if path.is_file():
-        try:
-            loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except yaml.YAMLError as exc:
-            raise InputError(f"rig.yaml is not valid YAML ({exc})", path=path) from None
-        if not isinstance(loaded, dict):
-            raise InputError("rig.yaml must be a mapping", path=path, fix="see config/README.md")
-        rig.update(loaded)
-    for key, value in (overrides or {}).items():
-        if value is not None:
-            rig[key] = value
-    missing = [k for k in RIG_KEYS if k not in rig]
-    if missing:
-        raise InputError(
-            f"rig facts missing: {missing}",
-            path=path,
-            fix="write them in rig.yaml or give them under config 'rig:'",
-        )
-    if rig["left"] not in CAMERAS:
-        raise InputError(f"rig 'left' is {rig['left']!r}", path=path, fix=f"use one of {CAMERAS}")
-    if not isinstance(rig["bit_depth"], int) or not 8 <= rig["bit_depth"] <= 16:
-        raise InputError(
-            f"rig 'bit_depth' is {rig['bit_depth']!r}", path=path, fix="use an integer 8..16"
-        )
-    board = rig["checkerboard"]
-    if not isinstance(board, Mapping) or not {"columns", "rows", "square_mm"} <= set(board):
-        raise InputError(
-            f"rig 'checkerboard' is {board!r}",
-            path=path,
-            fix="give {columns: <inner corners>, rows: <inner corners>, square_mm: <size>}",
-        )
-    rig["right"] = next(c for c in CAMERAS if c != rig["left"])
+    rig, problems = read_rig(raw_dir, overrides)
+    raise_problems(problems, RawLayout(raw_dir).rig, "problems in the rig facts")
     return rig
 
 
 @dataclass
 class Session:
-    """What a raw session folder holds: frame paths per set and camera.
-
-    Made by ``scan_session`` (or ``collect_session``); names, not frames, for the captures.
-
-    Parameters
-    ----------
-    root : pathlib.Path
-        The session root.
-    dark, white : dict of str to list of pathlib.Path
-        Dark and white frame paths keyed by camera.
-    checkerboard : list of str
-        Checkerboard view names present for both cameras.
-    charts, scenes : list of str
-        Chart and scene names (sub-folder names).
-
-    Examples
-    --------
-    >>> session = Session(Path("raw"), charts=["train", "test"], scenes=["s1"])
-    >>> session.frame("scenes", "s1", "y").as_posix()
-    'raw/scenes/s1/y.tif'
-    """
+    """What a raw session folder holds: frame paths per set and camera."""
 
     root: Path
     dark: dict[str, list[Path]] = field(default_factory=dict)
@@ -237,43 +274,7 @@ def collect_session(
 
 
 def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> Session:
-    """Discover a raw session; one InputError lists every missing or inconsistent part.
-
-    Folders only (``collect_session``): the dark, white and checkerboard folders of both
-    cameras hold ``.tif`` frames, the checkerboard view names agree between cameras, every
-    chart and scene folder has a frame per camera, and each required chart exists with its
-    ``reference.csv``.  No frame is opened (``spectropol.io.validate`` checks headers).
-
-    Parameters
-    ----------
-    raw_dir : str or pathlib.Path
-        The session root (layout ``RawLayout``).
-    required_charts : tuple of str
-        Charts that must exist (the training and test charts).
-
-    Returns
-    -------
-    Session
-        What the folder holds.
-
-    Raises
-    ------
-    InputError
-        One error naming every problem found (``raise_problems``).
-
-    Examples
-    --------
-    An empty folder: both cameras' dark, white and checkerboard folders and the charts and
-    scenes folders are missing, all in one error:
-
-    >>> import tempfile
-    >>> with tempfile.TemporaryDirectory() as folder:
-    ...     try:
-    ...         scan_session(folder)
-    ...     except InputError as err:
-    ...         print(len(err.problems), err.problems[0].what)
-    8 dark folder is missing
-    """
+    """Discover a raw session; one InputError lists every missing or inconsistent part."""
     session, problems = collect_session(raw_dir, required_charts)
     raise_problems(problems, raw_dir)
     return session

@@ -6,11 +6,14 @@ ends before it).  Frame sizes are compared within each camera (frames differing 
 camera's most common size are listed) and between the two cameras.  Pixel values (at most
 2^bit_depth - 1) need the pixels and stay in ``spectropol.io.read_raw_frame``.
 
-``validate_session`` is the one entry point (the workflow plan calls it): folders
-(``io.session.collect_session``), rig facts (``load_rig``) and every frame's header, all problems
-in one InputError.  Problems are collected, not raised one by one: ``raise_problems`` turns the
-list into one InputError naming every file, what is wrong with it and what to do.  Cost: one
-header read per frame (~0.5 ms), so a 140-frame session is checked in well under a second.
+``validate_session`` is the one entry point (the workflow plan calls it): folders and both
+cameras' frames of every capture (``io.session.collect_session``), rig facts and their values
+(``io.session.read_rig``: bit depth, left camera, mosaic layout, checkerboard), every frame's
+header, and each chart's ``reference.csv`` (wavelengths, values) and ``patches.csv`` (centres
+inside the left camera's frame) (``chart_problems``), all problems in one InputError. Problems
+are collected, not raised one by one: ``raise_problems`` turns the list into one InputError
+naming every file, what is wrong with it and what to do. Cost: one header read per frame (~0.5
+ms), so a 140-frame session is checked in well under a second.
 """
 
 from __future__ import annotations
@@ -25,7 +28,9 @@ import tifffile
 
 from ..core.constants import CAMERAS
 from ..core.errors import InputError, raise_problems
-from .session import Session, collect_session, load_rig
+from .chart_tables import read_patch_centres, read_reference
+from .paths import RawLayout
+from .session import Session, collect_session, read_rig
 
 CORRUPT_FIX = "the file is truncated or corrupt; copy it again from the camera"
 
@@ -165,6 +170,13 @@ def frame_problems(
     []
     the cameras' frames differ in size: bg (8, 8) (e.g. .../a.tif), y (8, 12) (e.g. .../b.tif)
     """
+    return frame_sizes(frames, root)[0]
+
+
+def frame_sizes(
+    frames: dict[str, Iterable[str | Path]], root: str | Path | None = None
+) -> tuple[list[InputError], dict[str, tuple[int, ...]]]:
+    """``frame_problems`` and each camera's most common frame shape (rows, columns)."""
     problems: list[InputError] = []
     shapes: dict[str, dict[Path, tuple[int, ...]]] = {}
     for cam, paths in frames.items():
@@ -202,6 +214,65 @@ def frame_problems(
                 fix="both cameras must deliver full frames of the same sensor size",
             )
         )
+    return problems, common
+
+
+def centres_outside(
+    uv: np.ndarray, width: int, height: int, path: str | Path | None = None
+) -> InputError | None:
+    """The error for patch centres (N, 2) (u = column, v = row) outside a left raw frame of
+    ``width`` x ``height`` px (pixel centres at integers), or None when all lie inside.
+
+    The one test of this fact: at parse time on ``patches.csv`` (``chart_problems``) and when
+    the spectral stage maps the centres (``spectropol.spectral.positions``).
+    """
+    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+    bad = (
+        (uv[:, 0] < -0.5) | (uv[:, 1] < -0.5) | (uv[:, 0] > width - 0.5) | (uv[:, 1] > height - 0.5)
+    )
+    if not bad.any():
+        return None
+    return InputError(
+        f"{int(bad.sum())} patch centres lie outside the {width}x{height} left raw frame",
+        path=path,
+        fix="patch centres are (u=column, v=row) in left-camera raw pixels",
+    )
+
+
+def chart_problems(
+    session: Session, left_shape: tuple[int, ...] | None, patch_source: str = "auto"
+) -> list[InputError]:
+    """Problems of every chart's tables, found without pixels.
+
+    ``reference.csv`` is parsed and resampled as the spectral stage does
+    (``spectropol.spectral.reference.read_reference``: header, numbers, wavelengths increasing
+    and covering 380..730 nm, reflectance 0..1).  ``patches.csv``, when it exists and
+    ``patch_source`` (config ``spectral.patches``) may use it (``auto``, ``csv``), is read with
+    the reference's patch names and its centres must lie inside the left camera's frame
+    (``left_shape``, rows x columns; skipped when the frame size is unknown).
+    """
+    problems: list[InputError] = []
+    layout = RawLayout(session.root)
+    for chart in session.charts:
+        names = None
+        ref_path = layout.reference(chart)
+        if ref_path.is_file():
+            try:
+                names = [str(n) for n in read_reference(ref_path)["patch"].values]
+            except InputError as exc:
+                problems.append(exc)
+        patches = layout.patches(chart)
+        if patch_source not in ("auto", "csv") or not patches.is_file():
+            continue
+        try:
+            uv = read_patch_centres(patches, names)[["u", "v"]].to_numpy()
+        except InputError as exc:
+            problems.append(exc)
+            continue
+        if left_shape is not None:
+            outside = centres_outside(uv, int(left_shape[1]), int(left_shape[0]), patches)
+            if outside is not None:
+                problems.append(outside)
     return problems
 
 
@@ -221,8 +292,10 @@ def validate_session(
     raw_dir: str | Path,
     rig_overrides: Mapping[str, Any] | None = None,
     required_charts: tuple[str, ...] = (),
+    patch_source: str = "auto",
 ) -> tuple[Session, dict[str, Any]]:
-    """Check a raw session before any work: folders, rig facts and every frame's TIFF header.
+    """Check a raw session before any work: folders, rig facts, every frame's TIFF header and
+    the charts' tables (``chart_problems``).
 
     Parameters
     ----------
@@ -232,6 +305,8 @@ def validate_session(
         Config ``rig:``; its non-null values win over ``rig.yaml``.
     required_charts
         Chart names that must exist with a ``reference.csv`` (train and test chart).
+    patch_source
+        Config ``spectral.patches``: ``patches.csv`` is checked when it may be used.
 
     Returns
     -------
@@ -256,11 +331,12 @@ def validate_session(
     9 rig facts missing: ['left', 'bit_depth', 'layout', 'checkerboard']
     """
     session, problems = collect_session(raw_dir, required_charts=required_charts)
-    rig: dict[str, Any] = {}
-    try:
-        rig = load_rig(raw_dir, rig_overrides)
-    except InputError as exc:
-        problems.append(exc)
-    problems += frame_problems(session_frames(session), root=raw_dir)
+    if not session.root.is_dir():
+        raise_problems(problems, raw_dir)
+    rig, rig_found = read_rig(raw_dir, rig_overrides)
+    problems += rig_found
+    found, shapes = frame_sizes(session_frames(session), root=raw_dir)
+    problems += found
+    problems += chart_problems(session, shapes.get(rig.get("left")), patch_source)
     raise_problems(problems, raw_dir)
     return session, rig

@@ -150,7 +150,12 @@ def _raw_plan(config: Mapping[str, Any]) -> Plan:
         )
     spectral = config.get("spectral", {})
     charts = (spectral.get("train_chart", "train"), spectral.get("test_chart", "test"))
-    session, rig = validate_session(raw_dir, config.get("rig"), required_charts=charts)
+    session, rig = validate_session(
+        raw_dir,
+        config.get("rig"),
+        required_charts=charts,
+        patch_source=str(spectral.get("patches", "auto")),
+    )
     plan = Plan(
         "raw",
         Path(raw_dir),

@@ -92,18 +92,13 @@ def _left_raw_to_capture(
             path=path,
             fix="pass results/calibration/stereo.json",
         )
+    from ..io.validate import centres_outside  # noqa: PLC0415 - the parse-time test too
     from ..stereo import load_params  # noqa: PLC0415 - fused input only
 
     width, height = load_params(stereo_json).image_size
-    bad = (
-        (uv[:, 0] < -0.5) | (uv[:, 1] < -0.5) | (uv[:, 0] > width - 0.5) | (uv[:, 1] > height - 0.5)
-    )
-    if bad.any():
-        raise InputError(
-            f"{int(bad.sum())} patch centres lie outside the {width}x{height} left raw frame",
-            path=path,
-            fix="patch centres are (u=column, v=row) in left-camera raw pixels",
-        )
+    outside = centres_outside(uv, width, height, path)
+    if outside is not None:
+        raise outside
     return raw_to_fused(uv, stereo_json, capture.crop_origin)
 
 
