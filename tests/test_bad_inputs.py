@@ -20,7 +20,7 @@ from spectropol.core.errors import InputError
 from spectropol.io import read_raw_stack
 from spectropol.io.published import PublishedScene, read_published_tiff, to_unit
 from spectropol.pipeline.config import load_config
-from spectropol.pipeline.plan import resolve_plan
+from spectropol.pipeline.plan import command_line_targets, resolve_plan, target_capture
 from spectropol.pipeline.runtime import report_failure
 from spectropol.preprocess.flatfield import correct, demosaic_frame, master_dark, master_white
 from spectropol.spectral.patches import measure_patches
@@ -289,14 +289,50 @@ def test_unknown_scene_name(session):
     assert "scene 'nope' is not in the raw session (it has scenes: s1)" in msg
 
 
-def test_unknown_scene_target_in_snakemake(tmp_path):
-    """What the user sees: Snakemake's dry run stops with the plan's message."""
+def _parse_only(tmp_path: Path, *args: str) -> str:
+    """What the terminal shows when Snakemake's dry run stops while parsing the workflow."""
     cmd = [sys.executable, "-m", "snakemake", "-n", "-s", str(REPO / "Snakefile")]
     cmd += ["--directory", str(tmp_path), f"--configfile={REPO / 'config' / 'small.yaml'}"]
-    cmd += ["--", "results/products/nope/srgb.png"]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert run.returncode != 0
-    assert "InputError: scene 'nope' is not in the synthetic session" in run.stdout + run.stderr
+    run = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stdout + run.stderr
+    out = run.stdout + run.stderr
+    assert "Traceback" not in out and 'File "' not in out, out
+    return out
+
+
+def test_unknown_scene_target_in_snakemake(tmp_path):
+    """What the user sees: one line, found while the workflow is parsed (before the DAG)."""
+    out = _parse_only(tmp_path, "--", "results/products/nope/srgb.png")
+    lines = [ln for ln in out.splitlines() if ln.startswith("InputError")]
+    assert lines == [
+        "InputError: scene 'nope' is not in the synthetic session (it has scenes: specular_00, "
+        "depths_01, flip_02, texture_03) -> ask for one of those, or add the capture 'nope' "
+        "(synthetic.scene_names)"
+    ]
+    out = _parse_only(tmp_path, "--", "results/cubes/charts/nochart.zarr")
+    assert "InputError: chart 'nochart' is not in the synthetic session" in out
+
+
+def test_bad_raw_session_in_snakemake_prints_one_error_without_traceback(tmp_path, session):
+    _remove(session / "dark" / "bg")
+    out = _parse_only(tmp_path, "--config", "source=raw", f"raw_dir={session}")
+    assert f"InputError: {session / 'dark' / 'bg'}: dark folder is missing -> " in out
+
+
+def test_target_capture_reads_the_results_layout(tmp_path):
+    assert target_capture("results/products/s1/srgb.png") == ("scenes", "s1")
+    assert target_capture("results/cubes/charts/train.zarr") == ("charts", "train")
+    assert target_capture("results/cubes/scenes/s2_disparity.png") == ("scenes", "s2")
+    assert target_capture("results/cubes/checkerboard/v3/bg.zarr") == ("checkerboard", "v3")
+    assert target_capture(str(tmp_path / "results/products/s4/x.zarr"), tmp_path) == (
+        "scenes",
+        "s4",
+    )
+    for other in ("all", "results/calibration/stereo.json", "results/products", "/elsewhere/x"):
+        assert target_capture(other) is None
+    argv = ["/venv/lib/snakemake/__main__.py", "-n", "--configfile=a.yaml", "--", "t1", "t2"]
+    assert command_line_targets(argv) == ["t1", "t2"]
+    assert command_line_targets(["pytest", "t1"]) == []
 
 
 def test_config_schema_errors_name_every_key_path():

@@ -16,26 +16,76 @@ import spectral
 import tifffile
 
 from spectropol.core.errors import InputError
-from spectropol.io import read_raw_stack, read_zarr
+from spectropol.io import read_raw_stack, read_zarr, write_zarr
 from spectropol.io.published import PublishedScene
 from spectropol.pipeline.config import load_config
 from spectropol.pipeline.plan import resolve_plan
 from spectropol.preprocess.flatfield import master_dark, master_white
 from spectropol.publish import cmf_table
+from spectropol.stereo import Board
+from spectropol.stereo.stage import calibrate_session
+from spectropol.synth.stereo_toy import board_poses, render_board
+from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 from spectropol.tools.cli import main
 
 from .product_helpers import make_products
-from .test_bad_inputs import _empty, _frame, _remove, _session
+from .test_bad_inputs import RIG_YAML, _empty, _remove, _session
+from .test_bad_inputs import _frame as _small_frame
 
 REPO = Path(__file__).resolve().parents[1]
 ERRORS_MD = REPO / "docs" / "errors.md"
 
 STAGE_ONLY = {
-    "chart patch outside the image": "spectral_calibration: needs the fused chart cube",
-    "checkerboard not found in some views": "stereo_calibration: needs board detection",
-    "stereo RMS above `stereo.max_rms_px`": "stereo_calibration: needs the calibration",
+    "chart patch window leaves the fused chart cube": "spectral_calibration: needs the fused cube",
+    "stereo RMS above `stereo.max_rms_px`": "stereo_calibration: needs the calibration "
+    "(test_info_flags_the_stereo_rms)",
 }
-"""Rows of docs/errors.md that need calibration results: the rules find them, not check."""
+"""Rows of docs/errors.md that need calibration results: the rules find them (their tests are
+in test_bad_inputs.py), ``spectropol info`` shows the RMS after a build."""
+
+SHAPE = (120, 160)
+"""Frame size of the sessions checked here: large enough for a detectable checkerboard."""
+BOARD = Board(5, 4, 25.0)
+N_VIEWS = 8  # stereo.min_views' default
+
+
+def _frame(path: Path, value: int = 100, shape=SHAPE, **kw) -> Path:
+    return _small_frame(path, value, shape=shape, **kw)
+
+
+@pytest.fixture(scope="module")
+def board_images() -> dict[str, list[np.ndarray]]:
+    """Grey renderings (0..1) of the board in N_VIEWS poses seen whole by both cameras."""
+    rig = make_rig(SHAPE, pixel_um=55.2)
+    poses = board_poses(N_VIEWS, rig, SHAPE, BOARD, seed=1)
+    rng = np.random.default_rng(0)
+    return {
+        cam: [render_board(rig[i], *pose, BOARD, SHAPE, rng=rng) for pose in poses]
+        for i, cam in enumerate(("y", "bg"))  # rig.yaml: left y
+    }
+
+
+def _write_board(path: Path, grey: np.ndarray) -> None:
+    """A raw frame of the board: dark level 60 plus the grey image times the white's 2940 DN."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    raw = np.rint(60 + 2940 * np.clip(grey, 0, 1)).astype(np.uint16)
+    tifffile.imwrite(path, raw, photometric="minisblack")
+
+
+def _good_session(root: Path, boards: dict[str, list[np.ndarray]]) -> Path:
+    """``_session`` at SHAPE with a rendered checkerboard in N_VIEWS views (5 x 4 corners)."""
+    _session(root)
+    for path in root.rglob("*.tif"):
+        _frame(path, int(tifffile.imread(path).flat[0]))
+    (root / "rig.yaml").write_text(
+        RIG_YAML.replace("columns: 9, rows: 6", f"columns: {BOARD.columns}, rows: {BOARD.rows}")
+    )
+    for cam in ("bg", "y"):
+        for old in (root / "checkerboard" / cam).glob("*.tif"):
+            old.unlink()
+        for i, grey in enumerate(boards[cam]):
+            _write_board(root / "checkerboard" / cam / f"v{i}.tif", grey)
+    return root
 
 
 def _rows() -> list[str]:
@@ -96,13 +146,13 @@ def _several(s: Path, db: Path):
 
 
 def _size_within(s: Path, db: Path):
-    _frame(s / "white" / "bg" / "w1.tif", shape=(16, 24))
+    _frame(s / "white" / "bg" / "w1.tif", shape=(SHAPE[0], SHAPE[1] + 8))
     return s, [], _raw(s)
 
 
 def _size_between(s: Path, db: Path):
     for path in sorted(s.rglob("y.tif")) + sorted(s.glob("*/y/*.tif")):
-        _frame(path, shape=(24, 24))
+        _frame(path, shape=(SHAPE[0] + 8, SHAPE[1]))
     return s, [], _raw(s)
 
 
@@ -164,6 +214,40 @@ def _white_level(level: int):
     return case
 
 
+def _patch_outside(s: Path, db: Path):
+    table = f"name,u,v\np1,4,4\np2,{SHAPE[1] + 2},3\n"
+    (s / "charts" / "train" / "patches.csv").write_text(table)
+    return s, [], _raw(s)
+
+
+def _bad_rig_value(s: Path, db: Path):
+    rig = (s / "rig.yaml").read_text().replace("bit_depth: 12", "bit_depth: 20")
+    (s / "rig.yaml").write_text(rig.replace("layout: IMX250MYR", "layout: IMX999"))
+    return s, [], _raw(s)
+
+
+def _bad_reference(s: Path, db: Path):
+    (s / "charts" / "test" / "reference.csv").write_text("wavelength_nm,p1\n400,0.5\n730,0.5\n")
+    return s, [], _raw(s)
+
+
+def _boards_missing(s: Path, db: Path):
+    for i in range(N_VIEWS - 2):  # the board found in 2 views only
+        _frame(s / "checkerboard" / "bg" / f"v{i}.tif", 1500)
+    plan = _raw(s)()
+    masters = {}
+    for cam in ("bg", "y"):
+        dark = master_dark(read_raw_stack(plan.dark[cam], 12), "eari", "IMX250MYR", 12)
+        white = master_white(read_raw_stack(plan.white[cam], 12), dark, 0.98)
+        masters[cam] = s.parent / f"master_{cam}.zarr"
+        write_zarr(white, masters[cam])
+    frames = {
+        cam: {v: plan.frame("checkerboard", v, cam) for v in plan.checkerboard}
+        for cam in ("bg", "y")
+    }
+    return s, [], lambda: calibrate_session(frames, masters, plan.rig, {})
+
+
 def _single_page(s: Path, db: Path):
     path = db / "Data" / "bg_s1.tif"
     tifffile.imwrite(path, np.zeros((8, 8, 3), np.uint16), photometric="rgb")
@@ -172,7 +256,7 @@ def _single_page(s: Path, db: Path):
 
 def _no_error_masked(s: Path, db: Path):
     for path in (s / "white" / "y").glob("*.tif"):
-        data = np.full((16, 16), 3000, np.uint16)
+        data = np.full(SHAPE, 3000, np.uint16)
         data[4:8, 8:12] = 20  # below the dark: masked and counted, no error
         tifffile.imwrite(path, data, photometric="minisblack")
     return s, [], None
@@ -213,6 +297,10 @@ CASES = {
     "white <= dark in some pixels": _no_error_masked,
     "single page where 4 are expected (published)": _single_page,
     "+inf / NaN in published pages": _no_error_inf_nan,
+    "chart patch centre outside the left frame (patches.csv)": _patch_outside,
+    "bad rig.yaml values (bit depth, left camera, layout, board)": _bad_rig_value,
+    "bad reference.csv (wavelengths, values)": _bad_reference,
+    "checkerboard not found in some views": _boards_missing,
 }
 
 
@@ -223,8 +311,8 @@ def test_every_row_of_errors_md_has_a_case():
 
 
 @pytest.fixture
-def inputs(tmp_path):
-    session = _session(tmp_path / "session")
+def inputs(tmp_path, board_images):
+    session = _good_session(tmp_path / "session", board_images)
     database = _database(tmp_path / "database")
     return session, database
 

@@ -6,14 +6,18 @@ from spectropol.core.constants import CAMERAS
 from spectropol.core.layouts import DEFAULT_LAYOUT
 from spectropol.io.paths import CUBE_KINDS, RESULTS
 from spectropol.pipeline.config import validate_config
-from spectropol.pipeline.plan import resolve_plan
+from spectropol.pipeline.plan import command_line_targets, resolve_plan
 from spectropol.pipeline.resources import ResourceModel
+from spectropol.pipeline.runtime import parse_guard
 
-# a misspelt key or value fails here, naming its key path and the nearest valid key
-validate_config(config, source="config")
-validate(config, "../schemas/config.schema.yaml", set_default=True)
-
-PLAN = resolve_plan(config)
+# Bad input found here prints one line (InputError: file: what -> fix) and exits 1: a misspelt
+# config key or value (naming its key path and the nearest valid key), the raw session (folders,
+# rig.yaml, frame headers, chart tables), a target of an unknown scene or capture.
+with parse_guard():
+    validate_config(config, source="config")
+    validate(config, "../schemas/config.schema.yaml", set_default=True)
+    PLAN = resolve_plan(config)
+    PLAN.check_targets(command_line_targets())
 CAMERAS = list(CAMERAS)
 
 

@@ -5,7 +5,10 @@ Kept in the package so that it is tested and so that notebooks can ask the same 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+import io
+import sys
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -81,6 +84,18 @@ class Plan:
                 + ("(synthetic.scene_names)" if self.source == "synthetic" else "to the session"),
             )
 
+    def check_targets(self, targets: Iterable[str], workdir: str | Path = ".") -> None:
+        """InputError for a requested target of a capture not in the plan (``target_capture``).
+
+        Called when the workflow is parsed (common.smk, with Snakemake's targets), so that
+        ``snakemake results/products/nope/srgb.png`` stops with one line naming the scenes
+        that exist, before Snakemake builds the DAG.
+        """
+        for target in targets:
+            found = target_capture(target, workdir)
+            if found is not None:
+                self.check_name(*found)
+
     @property
     def raw(self) -> RawLayout:
         """The raw session's layout (raw and synthetic sources)."""
@@ -111,6 +126,58 @@ class Plan:
             out += [self.frame("charts", c, cam) for c in self.charts]
             out += [self.frame("scenes", s, cam) for s in self.scenes]
         return out
+
+
+def command_line_targets(argv: Sequence[str] | None = None) -> list[str]:
+    """The targets of the ``snakemake`` command line this process runs (``sys.argv``), parsed
+    by Snakemake's own argument parser; empty when the process is not the snakemake command
+    (e.g. the API) or the line does not parse.
+
+    Snakemake gives the workflow its targets only after parsing it (``workflow.dag_settings``
+    is None while common.smk runs), so this is how the targets can be checked before the DAG.
+    """
+    argv = list(sys.argv if argv is None else argv)
+    if not argv or "snakemake" not in Path(argv[0]).as_posix():
+        return []
+    try:
+        from snakemake.cli import get_argument_parser  # noqa: PLC0415 - inside snakemake only
+
+        with contextlib.redirect_stderr(io.StringIO()):
+            args = get_argument_parser().parse_args(argv[1:])
+    except (SystemExit, Exception):  # noqa: BLE001 - an unparsable line checks nothing
+        return []
+    return [str(t) for t in (getattr(args, "targets", None) or [])]
+
+
+def target_capture(target: str, workdir: str | Path = ".") -> tuple[str, str] | None:
+    """(kind, name) of the capture a target path belongs to, or None (a rule name, or a file
+    of no single capture).
+
+    Recognised: ``results/products/<scene>/...`` (kind ``scenes``) and
+    ``results/cubes/<kind>/<name>.zarr``, ``<name>_disparity.png``, ``<name>/<camera>.zarr``;
+    relative to ``workdir`` (absolute paths inside it too).
+    """
+    path = Path(target)
+    if path.is_absolute():
+        try:
+            path = path.relative_to(Path(workdir).resolve())
+        except ValueError:
+            return None
+    parts = path.parts
+    products = RESULTS.products.parts
+    if len(parts) > len(products) + 1 and parts[: len(products)] == products:
+        return "scenes", parts[len(products)]
+    cubes = RESULTS.fused("k", "n").parent.parent.parts
+    if len(parts) >= len(cubes) + 2 and parts[: len(cubes)] == cubes:
+        kind, rest = parts[len(cubes)], parts[len(cubes) + 1 :]
+        if kind not in ("checkerboard", "charts", "scenes"):
+            return None
+        if len(rest) > 1:
+            return kind, rest[0]
+        for suffix in (".zarr", "_disparity.png"):
+            if rest[0].endswith(suffix):
+                return kind, rest[0][: -len(suffix)]
+    return None
 
 
 def _synthetic_plan(config: Mapping[str, Any]) -> Plan:

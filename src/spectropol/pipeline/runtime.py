@@ -10,10 +10,12 @@ other exception keeps its traceback, on stderr and in the log.  Python warnings 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
 import traceback
+from collections.abc import Iterator
 from types import TracebackType
 from typing import Any
 
@@ -100,3 +102,19 @@ def job_setup(smk: Any) -> logging.Logger:
     logger = logging.getLogger(f"spectropol.rule.{smk.rule}")
     logger.info("rule %s, threads %s, wildcards %s", smk.rule, smk.threads, dict(smk.wildcards))
     return logger
+
+
+@contextlib.contextmanager
+def parse_guard(stream: Any = None) -> Iterator[None]:
+    """Bad input found while Snakemake parses the workflow: one line, no traceback.
+
+    Wraps the parse-time checks in common.smk (config, session, targets).  An InputError
+    inside prints ``InputError: <message>`` on ``stream`` (default stderr) and exits with
+    status 1 (SystemExit, which Snakemake does not decorate with the Snakefile's frames);
+    other exceptions pass unchanged.
+    """
+    try:
+        yield
+    except InputError as exc:
+        print(f"InputError: {exc}", file=stream or sys.stderr, flush=True)
+        raise SystemExit(1) from None

@@ -92,12 +92,9 @@ def calibrate_corners(
         the right camera: set ``rig.left``).
     """
     views = sorted(set(corners_left) & set(corners_right))
-    if len(views) < min_views:
-        raise InputError(
-            f"only {len(views)} checkerboard views usable in both cameras ({views}), "
-            f"need stereo.min_views = {min_views}",
-            fix="capture more views with the whole board visible in both cameras",
-        )
+    too_few = too_few_views(views, min_views)
+    if too_few is not None:
+        raise too_few
     objp = board.object_points()
     obj = [objp] * len(views)
     pl = [np.asarray(corners_left[v], np.float32).reshape(-1, 1, 2) for v in views]
@@ -159,6 +156,24 @@ def calibrate_corners(
     )
 
 
+def too_few_views(
+    views: Sequence[str], min_views: int, skipped: Mapping[str, str] | None = None
+) -> InputError | None:
+    """The error for fewer than ``min_views`` usable views (None when there are enough).
+
+    ``skipped``: views dropped and why (``detect_views``), appended to the message.
+    """
+    if len(views) >= min_views:
+        return None
+    what = (
+        f"only {len(views)} checkerboard views usable in both cameras ({sorted(views)}), "
+        f"need stereo.min_views = {min_views}"
+    )
+    if skipped:
+        what += f"; skipped views: {dict(skipped)}"
+    return InputError(what, fix="capture more views with the whole board visible in both cameras")
+
+
 def calibrate(
     left_images: Mapping[str, np.ndarray],
     right_images: Mapping[str, np.ndarray],
@@ -217,7 +232,10 @@ def calibrate(
             fix="all frames of both cameras must have the same size",
         )
     h, w = next(iter(shapes))[:2]
-    found_l, found_r, skipped = _detect_all(names, left_images, right_images, board, left, right)
+    found_l, found_r, skipped = detect_views(names, left_images, right_images, board, left, right)
+    too_few = too_few_views(sorted(found_l), min_views, skipped)
+    if too_few is not None:
+        raise too_few
     try:
         params = calibrate_corners(
             found_l, found_r, board, (w, h), left=left, right=right, min_views=min_views
@@ -243,7 +261,7 @@ def calibrate(
     return params
 
 
-def _detect_all(
+def detect_views(
     names: Sequence[str],
     left_images: Mapping[str, np.ndarray],
     right_images: Mapping[str, np.ndarray],
@@ -251,6 +269,9 @@ def _detect_all(
     left: str,
     right: str,
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, str]]:
+    """Board corners of each view in both cameras (``find_corners``), as the calibration finds
+    them: corners of the left and right camera by view, and the skipped views with the reason
+    (``board not found in <cameras>``)."""
     found_l: dict[str, np.ndarray] = {}
     found_r: dict[str, np.ndarray] = {}
     skipped: dict[str, str] = {}

@@ -12,10 +12,15 @@ The same functions, so the same messages:
    published - each scene's pair (``PublishedScene``: pages, layouts, sizes) and the Misc files
    (``read_misc``).
 
+4. raw, when step 3 passes: the checkerboard in every view as ``stereo_calibration`` detects
+   it (``_boards``): views where either camera misses the board are listed, and fewer usable
+   views than ``stereo.min_views`` is a problem with the rule's message.
+
 Problems of step 3 are collected per frame set, scene and Misc file, so every one is listed.
 Step 3 runs only when step 2 passes, as in the workflow (which reads no pixel before).
-Checks that need calibration results (chart patches inside the fused chart, checkerboard
-detection, stereo RMS) are made by the calibration rules and are not repeated here.
+Checks that need calibration results (the stereo RMS; chart patch windows leaving the fused,
+rectified chart cube) are made by the calibration rules; ``spectropol info`` prints the RMS
+against ``stereo.max_rms_px`` after a build.
 """
 
 from __future__ import annotations
@@ -83,6 +88,7 @@ def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> N
     method = config.get("demosaic", {}).get("method", "eari")
     saturation = config.get("flatfield", {}).get("white_saturation", 0.98)
     problems = report.problems
+    masters: dict[str, Any] = {}
     for cam in CAMERAS:
         darks = _collect(problems, lambda cam=cam: read_raw_stack(plan.dark[cam], bit_depth))
         dark = None
@@ -94,10 +100,13 @@ def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> N
         )
         if whites is not None and dark is not None:
             first = str(plan.white[cam][0])
-            _collect(
+            master = _collect(
                 problems,
                 lambda w=whites, d=dark, f=first: master_white(w, d, saturation, path=f),
             )
+            if master is not None:
+                masters[cam] = master
+        del darks, whites
         report.checked.append(f"{cam}: {len(plan.dark[cam])} dark, {len(plan.white[cam])} white")
         frames = [plan.frame("checkerboard", v, cam) for v in plan.checkerboard]
         frames += [plan.frame("charts", c, cam) for c in plan.charts]
@@ -105,6 +114,46 @@ def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> N
         for path in frames:
             _collect(problems, lambda p=path, s=shape: read_raw_frame(p, bit_depth, s))
         report.checked.append(f"{cam}: {len(frames)} capture frames")
+    if not problems:
+        _boards(plan, config, masters, report)
+
+
+def _boards(
+    plan: Plan, config: Mapping[str, Any], masters: Mapping[str, Any], report: CheckReport
+) -> None:
+    """The checkerboard in every view, as ``stereo_calibration`` finds it: each frame
+    flat-fielded with its camera's master (``board_image``), corners by ``detect_views`` (the
+    calibration's detector, at full resolution as the calibration runs it), and fewer usable
+    views than ``stereo.min_views`` reported with the rule's message.  One view at a time, so
+    memory stays at two grey frames."""
+    from ..stereo.board import board_from_rig
+    from ..stereo.calibrate import detect_views, too_few_views
+    from ..stereo.stage import board_image
+
+    left, right = plan.rig["left"], plan.rig["right"]
+    board = _collect(report.problems, lambda: board_from_rig(plan.rig))
+    if board is None or not plan.checkerboard:
+        return
+    usable: list[str] = []
+    skipped: dict[str, str] = {}
+    for view in plan.checkerboard:
+        grey = {
+            cam: {view: board_image(plan.frame("checkerboard", view, cam), masters[cam])}
+            for cam in (left, right)
+        }
+        found, _, why = detect_views([view], grey[left], grey[right], board, left, right)
+        usable += list(found)
+        skipped.update(why)
+    min_views = int(config.get("stereo", {}).get("min_views", 8))
+    too_few = too_few_views(usable, min_views, skipped)
+    if too_few is not None:  # the rule names the checkerboard folder (calibrate_session)
+        folder = Path(plan.frame("checkerboard", plan.checkerboard[0], left)).parents[1]
+        report.problems.append(InputError(too_few.what, path=folder, fix=too_few.fix))
+    note = f"; skipped (as the calibration will): {skipped}" if skipped else ""
+    report.checked.append(
+        f"checkerboard: board found in both cameras in {len(usable)} of "
+        f"{len(plan.checkerboard)} views{note}"
+    )
 
 
 def _published_pixels(plan: Plan, scenes: Sequence[str], report: CheckReport) -> None:
