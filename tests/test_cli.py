@@ -14,6 +14,7 @@ import pytest
 import scipy.io
 import spectral
 import tifffile
+import zarr
 
 from spectropol.core.errors import InputError
 from spectropol.io import read_raw_stack, read_zarr, write_zarr
@@ -397,3 +398,48 @@ def test_help_and_usage_exit_codes(command):
     assert run.returncode == 0 and "exit codes: 0" in run.stdout
     run = subprocess.run([*exe, command, "--bogus"], capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and f"spectropol {command}: error:" in run.stderr
+
+
+ABOVE = "ABOVE the threshold: stereo.max_rms_px"
+
+
+@pytest.mark.parametrize(
+    ("record", "flag"),
+    [
+        ({"rms": 0.8, "max_rms_px": 0.5}, f"RMS 0.8 px ({ABOVE} = 0.5 px)"),
+        ({"rms": 0.2, "max_rms_px": 0.25}, "RMS 0.2 px (ok: stereo.max_rms_px = 0.25 px)"),
+        ({"rms": 0.6}, f"RMS 0.6 px ({ABOVE} = 0.5 px)"),  # the default threshold
+    ],
+)  # fmt: skip
+def test_info_flags_the_stereo_rms(tmp_path, capsys, record, flag):
+    """The docs/errors.md row 'stereo RMS above' after a build: info prints it and flags it."""
+    import json
+
+    make_products(tmp_path / "results", "tiny")
+    (tmp_path / "results" / "calibration").mkdir(parents=True)
+    stereo = dict(record, baseline_mm=60.0, views_used=["v0", "v1"], views_skipped={})
+    (tmp_path / "results" / "calibration" / "stereo.json").write_text(json.dumps(stereo))
+    code, out = _run(["info", tmp_path / "results"], capsys)
+    assert code == 0 and f"stereo: {flag}, baseline_mm 60" in out, out
+
+
+def test_info_coverage_is_the_share_of_pixels_seen_by_both_with_values(tmp_path):
+    from spectropol.tools.inventory import scene_coverage
+
+    folder = make_products(tmp_path / "results", "tiny")
+    store = folder / "stokes.zarr"
+    ds = read_zarr(store)
+    fusion = ds["fusion"].values
+    outside = ds["fusion"].attrs["flag_meanings"].split().index("outside")
+    inside = fusion != outside
+    rows, cols = np.nonzero(inside)
+    s0 = zarr.open_group(store, mode="r+")["S0"]
+    axis = ds["S0"].dims.index("channel")
+    for k, (r, c) in enumerate(zip(rows[:7], cols[:7], strict=True)):  # 7 pixels lose a channel
+        index = [r, c]
+        index.insert(axis, k % 6)
+        s0[tuple(index)] = np.nan
+    cov = scene_coverage(store)
+    assert inside.sum() > 7 and (~inside).sum() > 0 and cov["shape"] == list(fusion.shape)
+    assert cov["coverage"] == pytest.approx(1 - 7 / inside.sum())
+    assert cov["fusion_fraction"]["outside"] == pytest.approx((~inside).mean())

@@ -252,3 +252,67 @@ def test_each_scene_viewer_shows_a_clicked_pixel(built):
         run = run_page(page.as_uri() + f"?click={row},{col}")
         assert run.console == [], (folder.name, run.console)
         check_pixel(selection(run.stdout)["A"], folder, row, col, ["I", "U", "D"])  # r, r', r_d
+
+
+def test_every_store_shows_its_provenance(built):
+    """xr.open_zarr on every calibration, cube and product store of the build (and the
+    release's copies): version, git revision, the run's config hash (the release's
+    provenance.json), Conventions, checksums of the M.csv / stereo.json actually used, CF
+    flags on masks, units or a long_name on every coordinate."""
+    import hashlib
+    import json
+
+    import xarray as xr
+
+    results = built / "results"
+    release = json.loads((results / "release" / "provenance.json").read_text())
+    assert {"numpy", "xarray", "zarr", "snakemake"} <= set(release["dependencies"])
+
+    def sha(path: Path) -> str:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+
+    expected = {
+        "sha256_M.csv": sha(results / "calibration" / "spectral" / "M.csv"),
+        "sha256_stereo.json": sha(results / "calibration" / "stereo.json"),
+    }
+    stores = [
+        p
+        for p in sorted(results.rglob("*.zarr"))
+        if "synthetic" not in p.parts and ".zarr" not in p.parent.as_posix()
+    ]
+    kinds = {p.relative_to(results).parts[0] for p in stores}
+    assert kinds == {"calibration", "cubes", "products", "release"}, kinds
+    assert len(stores) >= 2 + 2 + 1 + 2 * 6 + 6 + 3 * 4, len(stores)  # masters, M, cubes, ...
+    for path in stores:
+        with xr.open_zarr(path) as ds:
+            attrs, name = ds.attrs, path.relative_to(results).as_posix()
+            assert attrs["Conventions"] == "CF-1.10", name
+            assert attrs["spectropol_version"] == spectropol_version(), name
+            assert re.fullmatch(r"[0-9a-f]{40}|unknown", attrs["git_revision"]), name
+            assert attrs["config_sha256"] == release["config_sha256"], name
+            for key, value in expected.items():
+                if key in attrs:
+                    assert attrs[key] == value, (name, key)
+            for coord_name, coord in ds.coords.items():
+                assert "units" in coord.attrs or "long_name" in coord.attrs, (name, coord_name)
+            for var_name, var in ds.data_vars.items():
+                if var.dtype == bool:
+                    assert list(var.attrs["flag_values"]) == [0, 1], (name, var_name)
+                    assert var.attrs["flag_meanings"].split()[1] == var_name, (name, var_name)
+        parts = path.relative_to(results).parts
+        if (
+            parts[0] == "products"
+            or path.name == "M.zarr"
+            or (parts[0] == "cubes" and len(parts) == 3)
+        ):
+            assert attrs["sha256_stereo.json"] == expected["sha256_stereo.json"], name
+        if parts[0] == "products" and path.name != "depth.zarr":
+            assert attrs["sha256_M.csv"] == expected["sha256_M.csv"], name
+    stereo = json.loads((results / "calibration" / "stereo.json").read_text())
+    assert stereo["provenance"]["config_sha256"] == release["config_sha256"]
+
+
+def spectropol_version() -> str:
+    import spectropol
+
+    return spectropol.__version__

@@ -2,6 +2,7 @@
 
 import logging
 
+from spectropol.io.provenance import annotate_store
 from spectropol.pipeline.runtime import job_setup
 from spectropol.products import build_scene_products
 
@@ -16,4 +17,6 @@ summary = build_scene_products(
     sm.params.spectral_intensity,
     sm.threads,
 )
+for store in (sm.output.stokes, sm.output.reflectance):
+    annotate_store(store)
 logging.info("scene %s: %s", sm.wildcards.scene, summary)

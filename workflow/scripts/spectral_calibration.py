@@ -1,5 +1,8 @@
 """Rule spectral_calibration: measure the training chart and fit M (36 x 6)."""
 
+import os
+
+from spectropol.io.provenance import annotate_store
 from spectropol.pipeline.runtime import job_setup
 from spectropol.spectral import calibrate_chart
 
@@ -18,3 +21,7 @@ calibrate_chart(
     flatfield=sm.params.flatfield,  # exposure check against the white frames
     frames=sm.params.frames,  # the session noise model (reflectance_std's sensor term)
 )
+inputs = {"reference.csv": sm.input.reference, "stereo.json": sm.input.get("stereo")}
+if sm.input.get("patches") and os.path.isfile(sm.input.patches):
+    inputs["patches.csv"] = sm.input.patches
+annotate_store(sm.output.zarr, inputs)

@@ -98,6 +98,9 @@ def job_setup(smk: Any) -> logging.Logger:
         )
     logging.captureWarnings(True)
     sys.excepthook = report_failure
+    from spectropol.io.provenance import set_run_config  # noqa: PLC0415
+
+    set_run_config(getattr(smk, "config", None))  # config_sha256 of every store the job writes
     limit_threads(getattr(smk, "threads", 1))
     logger = logging.getLogger(f"spectropol.rule.{smk.rule}")
     logger.info("rule %s, threads %s, wildcards %s", smk.rule, smk.threads, dict(smk.wildcards))

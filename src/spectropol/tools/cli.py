@@ -75,6 +75,8 @@ def _print_info(summary: dict[str, Any]) -> None:
             line += f"; {scene['shape'][1]} x {scene['shape'][0]} px"
         if "valid_fraction" in scene:
             line += f"; valid {100 * scene['valid_fraction']:.1f} %"
+        if "coverage" in scene:
+            line += f"; coverage {100 * scene['coverage']:.1f} % of the pixels seen by both"
         if "fusion_fraction" in scene:
             parts = ", ".join(f"{k} {100 * v:.1f} %" for k, v in scene["fusion_fraction"].items())
             line += f"; fusion {parts}"
@@ -84,7 +86,18 @@ def _print_info(summary: dict[str, Any]) -> None:
     cal = summary["calibration"]
     print("calibration:" + ("" if cal else " none"))
     for key, value in cal.items():
-        if key == "spectral_metrics":
+        if key == "stereo":
+            flag = "ok" if value["status"] == "ok" else "ABOVE the threshold"
+            print(
+                f"  stereo: RMS {_fmt(value['rms_px'])} px ({flag}: stereo.max_rms_px = "
+                f"{_fmt(value['max_rms_px'])} px), "
+                + ", ".join(
+                    f"{k} {_fmt(v)}"
+                    for k, v in value.items()
+                    if k not in ("rms_px", "max_rms_px", "status")
+                )
+            )
+        elif key == "spectral_metrics":
             print("  spectral metrics:")
             for row in value:
                 print("    " + ", ".join(f"{k} {_fmt(v)}" for k, v in row.items()))

@@ -45,15 +45,49 @@ def scene_summary(folder: Path) -> dict[str, Any]:
         out["shape"] = [int(ds.sizes["y"]), int(ds.sizes["x"])]
         if "valid" in ds:
             out["valid_fraction"] = round(float(np.asarray(ds["valid"].values).mean()), 4)
-        if "fusion" in ds:
-            flags = np.asarray(ds["fusion"].values).ravel()
-            meanings = str(ds["fusion"].attrs.get("flag_meanings", "")).split()
-            counts = np.bincount(flags, minlength=len(meanings)) / max(flags.size, 1)
-            names = meanings or [str(i) for i in range(len(counts))]
-            out["fusion_fraction"] = {
-                n: round(float(c), 4) for n, c in zip(names, counts, strict=False)
-            }
+        cov = scene_coverage(stokes)
+        out["coverage"] = round(cov["coverage"], 4)
+        if cov["fusion_fraction"]:
+            out["fusion_fraction"] = {n: round(c, 4) for n, c in cov["fusion_fraction"].items()}
     return out
+
+
+DEFAULT_MAX_RMS_PX = 0.5
+"""``stereo.max_rms_px``'s default (workflow/schemas/config.schema.yaml): the threshold a
+``stereo.json`` written before it recorded its own is compared with."""
+
+
+def scene_coverage(stokes: str | Path) -> dict[str, Any]:
+    """Coverage of one scene's products (``stokes.zarr``).
+
+    Returns
+    -------
+    dict
+        ``shape`` [rows, columns]; ``coverage``: share (0..1) of the pixels not labelled
+        ``outside`` by the fusion (seen by both cameras) where S0 is finite in every channel;
+        ``fusion_fraction``: share of all pixels per fusion label; ``labels``: label names.
+    """
+    ds = read_zarr(stokes, load=False)
+    shape = [int(ds.sizes["y"]), int(ds.sizes["x"])]
+    has_values = np.ones(shape, bool)
+    for channel in ds["S0"]["channel"].values:
+        has_values &= np.isfinite(ds["S0"].sel(channel=channel).values)
+    if "fusion" in ds:
+        flags = np.asarray(ds["fusion"].values)
+        labels = str(ds["fusion"].attrs.get("flag_meanings", "")).split()
+        labels = labels or [str(i) for i in range(int(flags.max()) + 1)]
+        inside = flags != labels.index("outside") if "outside" in labels else np.ones(shape, bool)
+        counts = np.bincount(flags.ravel(), minlength=len(labels)) / max(flags.size, 1)
+        fractions = {n: float(c) for n, c in zip(labels, counts, strict=False)}
+    else:
+        labels, inside, fractions = [], np.ones(shape, bool), {}
+    coverage = float((has_values & inside).sum() / max(int(inside.sum()), 1))
+    return {"shape": shape, "coverage": coverage, "fusion_fraction": fractions, "labels": labels}
+
+
+def rms_status(rms_px: float, max_rms_px: float) -> str:
+    """``ok`` when the stereo RMS is within ``stereo.max_rms_px``, else ``above``."""
+    return "ok" if rms_px <= max_rms_px else "above"
 
 
 def calibration_summary(results: Path) -> dict[str, Any]:
@@ -62,8 +96,12 @@ def calibration_summary(results: Path) -> dict[str, Any]:
     stereo = results / "calibration" / "stereo.json"
     if stereo.is_file():
         data = json.loads(stereo.read_text(encoding="utf-8"))
+        rms = float(data.get("rms", float("nan")))
+        limit = float(data.get("max_rms_px", DEFAULT_MAX_RMS_PX))
         out["stereo"] = {
-            "rms_px": round(float(data.get("rms", float("nan"))), 4),
+            "rms_px": round(rms, 4),
+            "max_rms_px": limit,
+            "status": rms_status(rms, limit),
             "baseline_mm": round(float(data.get("baseline_mm", float("nan"))), 2),
             "views_used": len(data.get("views_used", [])),
             "views_skipped": len(data.get("views_skipped", {})),
