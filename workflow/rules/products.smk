@@ -13,31 +13,11 @@ rule scene_products:
     output:
         stokes=directory(SCENE_FILES["stokes"]),
         reflectance=directory(SCENE_FILES["reflectance"]),
-        srgb=report(
-            SCENE_FILES["srgb"],
-            caption="../report/scene.rst",
-            category="Scenes",
-            subcategory="{scene}",
-        ),
+        srgb=SCENE_FILES["srgb"],
         srgb_unpolarized=SCENE_FILES["srgb_unpolarized"],
-        dolp=report(
-            SCENE_FILES["dolp"],
-            caption="../report/scene.rst",
-            category="Scenes",
-            subcategory="{scene}",
-        ),
-        aolp=report(
-            SCENE_FILES["aolp"],
-            caption="../report/scene.rst",
-            category="Scenes",
-            subcategory="{scene}",
-        ),
-        preview=report(
-            SCENE_FILES["preview"],
-            caption="../report/scene.rst",
-            category="Scenes",
-            subcategory="{scene}",
-        ),
+        dolp=SCENE_FILES["dolp"],
+        aolp=SCENE_FILES["aolp"],
+        preview=SCENE_FILES["preview"],
         srgb_diffuse=SCENE_FILES["srgb_diffuse"],
         specular=SCENE_FILES["specular"],
     log:

@@ -43,31 +43,11 @@ rule spectral_evaluation:
     output:
         metrics=f"{SPECTRAL}/metrics.csv",
         patches=f"{SPECTRAL}/patches_{TEST_CHART}.csv",
-        spectra_train=report(
-            f"{SPECTRAL}/spectra_train.png",
-            caption="../report/spectral.rst",
-            category="Spectral calibration",
-        ),
-        spectra_test=report(
-            f"{SPECTRAL}/spectra_test.png",
-            caption="../report/spectral.rst",
-            category="Spectral calibration",
-        ),
-        metrics_train=report(
-            f"{SPECTRAL}/metrics_train.png",
-            caption="../report/spectral.rst",
-            category="Spectral calibration",
-        ),
-        metrics_test=report(
-            f"{SPECTRAL}/metrics_test.png",
-            caption="../report/spectral.rst",
-            category="Spectral calibration",
-        ),
-        channels=report(
-            f"{SPECTRAL}/channels.png",
-            caption="../report/spectral.rst",
-            category="Spectral calibration",
-        ),
+        spectra_train=f"{SPECTRAL}/spectra_train.png",
+        spectra_test=f"{SPECTRAL}/spectra_test.png",
+        metrics_train=f"{SPECTRAL}/metrics_train.png",
+        metrics_test=f"{SPECTRAL}/metrics_test.png",
+        channels=f"{SPECTRAL}/channels.png",
     log:
         "results/logs/spectral_evaluation.log",
     benchmark:

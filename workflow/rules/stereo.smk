@@ -12,11 +12,7 @@ rule stereo_calibration:
         flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
     output:
         json=STEREO_JSON,
-        figure=report(
-            str(RESULTS.stereo_errors),
-            caption="../report/stereo_errors.rst",
-            category="Stereo calibration",
-        ),
+        figure=str(RESULTS.stereo_errors),
     log:
         "results/logs/stereo_calibration.log",
     benchmark:
@@ -46,12 +42,7 @@ rule fuse_capture:
         stereo=STEREO_JSON,
     output:
         cube=directory(str(RESULTS.fused("{kind}", "{name}"))),
-        preview=report(
-            str(RESULTS.disparity_preview("{kind}", "{name}")),
-            caption="../report/disparity.rst",
-            category="Disparity maps",
-            subcategory="{kind}",
-        ),
+        preview=str(RESULTS.disparity_preview("{kind}", "{name}")),
     log:
         "results/logs/fuse_capture/{kind}/{name}.log",
     benchmark:

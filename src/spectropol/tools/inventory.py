@@ -91,7 +91,9 @@ def rms_status(rms_px: float, max_rms_px: float) -> str:
 
 
 def calibration_summary(results: Path) -> dict[str, Any]:
-    """Stereo RMS and baseline, spectral metrics (mean per column), flat-field masks."""
+    """Stereo RMS (with ``stereo.max_rms_px`` and ``status``), baseline and views; the
+    spectral metrics' aggregate rows (mean, median, p95 per evaluation, method and channel
+    set); flat-field masked pixels."""
     out: dict[str, Any] = {}
     stereo = results / "calibration" / "stereo.json"
     if stereo.is_file():
@@ -113,6 +115,9 @@ def calibration_summary(results: Path) -> dict[str, Any]:
         import pandas as pd
 
         table = pd.read_csv(metrics)
+        if "kind" in table.columns:  # the aggregates (mean, median, p95), not every patch
+            table = table[table["kind"] == "aggregate"].drop(columns="kind")
+            table = table.rename(columns={"patch": "statistic"})
         out["spectral_metrics"] = table.to_dict(orient="records")
     for cam in ("bg", "y"):
         master = results / "calibration" / "flatfield" / f"{cam}.zarr"

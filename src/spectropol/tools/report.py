@@ -131,7 +131,7 @@ STAGE_NOTES = {
     "stereo": "status 'above' means the RMS exceeds stereo.max_rms_px (config; default 0.5 px).",
     "spectral": "RMSE of reflectance (0..1) and CIEDE2000 under D65, per chart and estimator.",
     "scenes": "coverage: share of the pixels not labelled 'outside' (seen by both cameras) "
-    "where the products have values (Stokes S0 of every channel finite and 'defined'); the "
+    "where the products have values (Stokes S0 finite in every channel); the "
     "label shares are of all pixels.",
 }
 
