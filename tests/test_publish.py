@@ -92,3 +92,32 @@ def test_provenance(repo):
     deps = prov["dependencies"]  # every runtime dependency, at its installed version
     assert deps["numpy"] == numpy.__version__ and deps["xarray"] == xarray.__version__
     assert {"snakemake", "zarr", "colour-science", "pygments"} <= set(deps)
+
+
+def test_catalog_lists_envi_files_and_other_files_when_present(tmp_path):
+    import hashlib
+
+    from spectropol.io.envi import export_reflectance
+
+    from .product_helpers import make_products
+
+    folder = make_products(tmp_path, "tiny", shape=(20, 24))
+    (folder / "viewer.html").write_text("<html></html>\n")
+    without = write_catalog(tmp_path, ["tiny"])
+    assert not without["product"].str.startswith("envi").any()
+    assert without.set_index("product").loc["viewer", "path"] == "products/tiny/viewer.html"
+    export_reflectance(folder / "reflectance.zarr", tmp_path / "envi", "tiny")
+    table = write_catalog(tmp_path, ["tiny"]).set_index("product")
+    labels = ("r", "r_prime", "r_d")
+    for label in labels:
+        row = table.loc[f"envi_{label}"]
+        img = tmp_path / "envi" / f"tiny_{label}.img"
+        assert row["path"] == f"envi/tiny_{label}.img"
+        assert row["shape"] == "36x20x24" and row["dtype"] == "float32"
+        assert row["sha256"] == hashlib.sha256(img.read_bytes()).hexdigest()
+        header = tmp_path / "envi" / f"tiny_{label}.hdr"
+        assert (
+            table.loc[f"envi_{label}_header", "sha256"]
+            == hashlib.sha256(header.read_bytes()).hexdigest()
+        )
+    assert len(table) == len(without) + 2 * len(labels)

@@ -40,10 +40,12 @@ def sha256_array(values: np.ndarray) -> str:
 
 
 def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
-    """One row per product (zarr variables and image files) of each scene in a release.
+    """One row per product of each scene in a release: every zarr variable, image and other
+    file of ``products/<scene>/`` (viewer.html, points.ply) and the scene's ENVI files under
+    ``envi/`` when the release has them (:func:`envi_rows`).
 
     Columns: scene, product, path (relative to the release), shape, dtype, sha256 (of the
-    decoded values for zarr variables, of the file bytes for images).
+    decoded values for zarr variables, of the file bytes for every other file).
     """
     import cv2
 
@@ -79,7 +81,54 @@ def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
                         sha256=sha256_file(item),
                     )
                 )
+            elif item.is_file():  # viewer.html, points.ply: the file's bytes
+                rows.append(
+                    dict(scene=scene, product=item.stem, path=rel, shape="", dtype="",
+                         sha256=sha256_file(item))
+                )  # fmt: skip
+        rows += envi_rows(root, scene)
     return pd.DataFrame(rows, columns=["scene", "product", "path", "shape", "dtype", "sha256"])
+
+
+def envi_rows(release_dir: str | Path, scene: str) -> list[dict[str, Any]]:
+    """Catalog rows of a scene's ENVI files in ``<release>/envi/`` (none when the release has
+    no ENVI export, ``products.envi_release: false``).
+
+    One row per file: the image ``envi_<label>`` (shape bands x lines x samples and dtype from
+    its header) and its header ``envi_<label>_header``; sha256 of the file bytes.
+    """
+    from ..io.envi import SOURCE_LABELS
+
+    root = Path(release_dir)
+    rows: list[dict[str, Any]] = []
+    for label in SOURCE_LABELS.values():
+        header = root / "envi" / f"{scene}_{label}.hdr"
+        image = header.with_suffix(".img")
+        if not header.is_file():
+            continue
+        fields = _envi_fields(header)
+        shape = "x".join(fields.get(k, "?") for k in ("bands", "lines", "samples"))
+        dtype = {"4": "float32"}.get(fields.get("data type", ""), f"ENVI {fields.get('data type')}")
+        for path, product, shp, typ in (
+            (image, f"envi_{label}", shape, dtype),
+            (header, f"envi_{label}_header", "", "text"),
+        ):
+            if path.is_file():
+                rows.append(
+                    dict(scene=scene, product=product, path=path.relative_to(root).as_posix(),
+                         shape=shp, dtype=typ, sha256=sha256_file(path))
+                )  # fmt: skip
+    return rows
+
+
+def _envi_fields(header: Path) -> dict[str, str]:
+    """``key = value`` fields of an ENVI header (single-line values; braces kept)."""
+    fields = {}
+    for line in header.read_text(encoding="ascii", errors="replace").splitlines():
+        key, sep, value = line.partition("=")
+        if sep:
+            fields[key.strip().lower()] = value.strip()
+    return fields
 
 
 def dependency_versions() -> dict[str, str]:
