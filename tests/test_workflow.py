@@ -67,7 +67,13 @@ def test_build_has_every_product_and_nothing_left_to_do(built):
             assert (release / "envi" / f"{scene}_{label}.img").stat().st_size > 0
 
 
-def test_report_has_every_category(built, tmp_path):
+def test_report_command_of_the_readme(built, tmp_path):
+    """The README's report commands on the build: `snakemake report` (nothing left to do after
+    `all`), then `snakemake --report report.html` and `--report report.zip`.  The report embeds
+    JPEG thumbnails (no full-size PNG), the metrics page, and every category."""
+    import zipfile
+
+    assert planned_jobs(built, "report", CONFIG) == {}
     report = tmp_path / "report.html"
     snakemake(built, CONFIG, "--report", str(report))
     text = report.read_text(encoding="utf-8", errors="replace")
@@ -77,8 +83,21 @@ def test_report_has_every_category(built, tmp_path):
         "Disparity maps",
         "Spectral calibration",
         "Scenes",
+        "Metrics",
     ):
         assert category in text, category
+    mimes = re.findall(r'"mime_type": "([a-z/+]+)"', text)
+    assert sorted(set(mimes)) == ["image/jpeg", "text/html"], set(mimes)  # no full-size PNG
+    assert mimes.count("image/jpeg") == 4 * 5 + 10 and mimes.count("text/html") == 1
+    size_mb = report.stat().st_size / 2**20
+    assert size_mb < 10, size_mb  # 4 small scenes; 15.4 MB with the full-size figures
+    zipped = tmp_path / "report.zip"
+    snakemake(built, CONFIG, "--report", str(zipped))
+    with zipfile.ZipFile(zipped) as archive:
+        names = archive.namelist()
+    assert any(n.endswith("metrics.html") for n in names), names[:20]
+    assert sum(n.endswith(".jpg") for n in names) == 4 * 5 + 10  # scenes x 5, calibration 10
+    assert not any(n.endswith(".png") and "/results/" in n for n in names)
 
 
 def test_touching_one_scene_reruns_only_its_chain(built):
