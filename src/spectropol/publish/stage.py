@@ -184,7 +184,7 @@ def provenance(config: Mapping[str, Any], repo: str | Path) -> dict[str, Any]:
     return {
         "package": "spectropol",
         "version": __version__,
-        "git_revision": git_revision(repo),
+        "git_revision": git_revision(repo) or "unknown",
         "config_sha256": config_hash(config),
         "date_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "python": platform.python_version(),
