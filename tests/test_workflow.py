@@ -161,7 +161,9 @@ def test_adding_a_synthetic_scene_simulates_and_builds_only_it(built, tmp_path):
     path = tmp_path / "one_more_scene.yaml"
     path.write_text(yaml.safe_dump(more))
     jobs = planned_jobs(built, "all", f"--configfile={path}")  # replaces small.yaml: has its keys
-    assert set(jobs) - AGGREGATES == SCENE_CHAIN | {"simulate_scene"}, jobs
+    report = {"report_thumbnails_scene", "report_metrics"}  # target all: its report figures
+    assert set(jobs) - AGGREGATES == SCENE_CHAIN | {"simulate_scene"} | report, jobs
+    assert jobs["report_thumbnails_scene"] == 1, jobs
     assert jobs["simulate_scene"] == 1 and jobs["preprocess_capture"] == 2, jobs
     assert jobs["fuse_capture"] == 1 and jobs["scene_products"] == 1, jobs
     assert planned_jobs(built, "simulate", f"--configfile={path}") == {

@@ -25,7 +25,13 @@ rule flatfield_figure:
 # the figures; the full-size PNGs stay in results/.  One job per scene and one for calibration
 # (few jobs: each costs a Python start), each output with its report category and caption.
 THUMBS = str(RESULTS.root / "report" / "thumbnails")
-SPECTRAL_FIGURES = ("spectra_train", "spectra_test", "metrics_train", "metrics_test", "channels")
+SPECTRAL_FIGURES = (
+    "spectra_train",
+    "spectra_test",
+    "metrics_train",
+    "metrics_test",
+    "channels",
+)
 # Requests: the small build's benchmark files (max_rss < 200 MB, seconds per job).
 THUMB_RESOURCES = {"mem_mb": 500, "runtime": 2}
 
@@ -36,9 +42,11 @@ rule report_thumbnails_scene:
         dolp=SCENE_FILES["dolp"],
         aolp=SCENE_FILES["aolp"],
         preview=SCENE_FILES["preview"],
-        disparity=[]
-        if PLAN.source == "published"
-        else str(RESULTS.disparity_preview("scenes", "{scene}")),
+        disparity=(
+            []
+            if PLAN.source == "published"
+            else str(RESULTS.disparity_preview("scenes", "{scene}"))
+        ),
     output:
         srgb=report(
             f"{THUMBS}/products/{{scene}}/srgb.jpg",
@@ -64,13 +72,15 @@ rule report_thumbnails_scene:
             category="Scenes",
             subcategory="{scene}",
         ),
-        disparity=[]
-        if PLAN.source == "published"
-        else report(
-            f"{THUMBS}/cubes/scenes/{{scene}}_disparity.jpg",
-            caption="../report/disparity.rst",
-            category="Disparity maps",
-            subcategory="scenes",
+        disparity=(
+            []
+            if PLAN.source == "published"
+            else report(
+                f"{THUMBS}/cubes/scenes/{{scene}}_disparity.jpg",
+                caption="../report/disparity.rst",
+                category="Disparity maps",
+                subcategory="scenes",
+            )
         ),
     log:
         "results/logs/report_thumbnails_scene/{scene}.log",
