@@ -37,7 +37,7 @@ MODULES = (
     "spectropol.spectral.evaluate",
     "spectropol.spectral.metrics",
     "spectropol.spectral.patches",
-    "spectropol.spectral.reference",
+    "spectropol.io.chart_tables",
     "spectropol.spectral.stage",
     "spectropol.stereo.board",
     "spectropol.stereo.params",

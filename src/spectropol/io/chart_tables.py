@@ -28,7 +28,33 @@ NEGATIVE_TOLERANCE = -0.05
 def resample_reflectance(
     wavelengths_nm: np.ndarray, values: np.ndarray, path: str | Path | None = None
 ) -> np.ndarray:
-    """Linearly resample reflectances ``values`` (L, N) on ``wavelengths_nm`` (L,) to (36, N)."""
+    """Linearly resample reflectances ``values`` (L, N) on ``wavelengths_nm`` (L,) to (36, N).
+
+    Parameters
+    ----------
+    wavelengths_nm : array_like
+        (L,) strictly increasing wavelengths, nm, covering 380..730 nm.
+    values : array_like
+        (L, N) reflectances, 0..1.
+    path : str or pathlib.Path, optional
+        Named by errors.
+
+    Returns
+    -------
+    numpy.ndarray
+        (36, N) float64 on ``WAVELENGTHS_NM`` (380..730 nm step 10).
+
+    Raises
+    ------
+    InputError
+        Row count mismatch, wavelengths not increasing, or not covering 380..730 nm.
+
+    Examples
+    --------
+    >>> out = resample_reflectance([300.0, 800.0], [[0.0], [1.0]])
+    >>> out.shape, out[[0, -1], 0].round(3).tolist()
+    ((36, 1), [0.16, 0.86])
+    """
     wl = np.asarray(wavelengths_nm, dtype=np.float64)
     vals = np.asarray(values, dtype=np.float64)
     if wl.ndim != 1 or vals.shape[0] != wl.size:
@@ -57,7 +83,38 @@ def resample_reflectance(
 
 
 def read_reference(path: str | Path) -> xr.DataArray:
-    """Reference reflectances, DataArray (wavelength: 36, patch: N), 0..1, float64."""
+    """Reference reflectances, DataArray (wavelength: 36, patch: N), 0..1, float64.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``reference.csv`` (module docstring), resampled by ``resample_reflectance``.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``reflectance`` (wavelength nm, patch names in column order); attrs ``units`` "1",
+        ``long_name``, ``source``.
+
+    Raises
+    ------
+    InputError
+        Missing or unparsable file, no ``wavelength_nm`` column or no patch, duplicate names,
+        non-numeric or non-finite values, values above 2 (percent), or a grid not covering
+        380..730 nm.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "reference.csv"
+    ...     _ = path.write_text("wavelength_nm,white,grey\\n380,0.9,0.2\\n730,0.9,0.4\\n")
+    ...     ref = read_reference(path)
+    >>> ref.dims, ref.shape, ref.patch.values.tolist()
+    (('wavelength', 'patch'), (36, 2), ['white', 'grey'])
+    >>> ref.sel(patch="grey").values[[0, -1]].round(3).tolist()
+    [0.2, 0.4]
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(
@@ -120,6 +177,34 @@ def read_patch_centres(path: str | Path, names: list[str] | None = None) -> pd.D
 
     With ``names`` (the reference's patches), rows are returned in that order and every name
     must be present.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``patches.csv`` (``name,u,v``; u = column, v = row, left-camera raw px).
+    names : list of str, optional
+        Patch names to return, in order.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``name``; float64 columns ``u``, ``v`` (px).
+
+    Raises
+    ------
+    InputError
+        Missing or unparsable file, another header, a non-finite centre, or a name of
+        ``names`` without a row.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "patches.csv"
+    ...     _ = path.write_text("name,u,v\\nwhite,10,20.5\\ngrey,30,20.5\\n")
+    ...     centres = read_patch_centres(path, ["grey", "white"])
+    >>> centres.index.tolist(), centres["u"].tolist(), centres["v"].tolist()
+    (['grey', 'white'], [30.0, 10.0], [20.5, 20.5])
     """
     path = Path(path)
     if not path.is_file():

@@ -149,7 +149,27 @@ def load_rig(raw_dir: str | Path, overrides: Mapping[str, Any] | None = None) ->
 
 @dataclass
 class Session:
-    """What a raw session folder holds: frame paths per set and camera."""
+    """What a raw session folder holds: frame paths per set and camera.
+
+    Made by ``scan_session`` (or ``collect_session``); names, not frames, for the captures.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The session root.
+    dark, white : dict of str to list of pathlib.Path
+        Dark and white frame paths keyed by camera.
+    checkerboard : list of str
+        Checkerboard view names present for both cameras.
+    charts, scenes : list of str
+        Chart and scene names (sub-folder names).
+
+    Examples
+    --------
+    >>> session = Session(Path("raw"), charts=["train", "test"], scenes=["s1"])
+    >>> session.frame("scenes", "s1", "y").as_posix()
+    'raw/scenes/s1/y.tif'
+    """
 
     root: Path
     dark: dict[str, list[Path]] = field(default_factory=dict)
@@ -274,7 +294,43 @@ def collect_session(
 
 
 def scan_session(raw_dir: str | Path, required_charts: tuple[str, ...] = ()) -> Session:
-    """Discover a raw session; one InputError lists every missing or inconsistent part."""
+    """Discover a raw session; one InputError lists every missing or inconsistent part.
+
+    Folders only (``collect_session``): the dark, white and checkerboard folders of both
+    cameras hold ``.tif`` frames, the checkerboard view names agree between cameras, every
+    chart and scene folder has a frame per camera, and each required chart exists with its
+    ``reference.csv``.  No frame is opened (``spectropol.io.validate`` checks headers).
+
+    Parameters
+    ----------
+    raw_dir : str or pathlib.Path
+        The session root (layout ``RawLayout``).
+    required_charts : tuple of str
+        Charts that must exist (the training and test charts).
+
+    Returns
+    -------
+    Session
+        What the folder holds.
+
+    Raises
+    ------
+    InputError
+        One error naming every problem found (``raise_problems``).
+
+    Examples
+    --------
+    An empty folder: both cameras' dark, white and checkerboard folders and the charts and
+    scenes folders are missing, all in one error:
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     try:
+    ...         scan_session(folder)
+    ...     except InputError as err:
+    ...         print(len(err.problems), err.problems[0].what)
+    8 dark folder is missing
+    """
     session, problems = collect_session(raw_dir, required_charts)
     raise_problems(problems, raw_dir)
     return session
