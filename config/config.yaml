@@ -45,7 +45,7 @@ spectral:
   patches: auto            # auto (patches.csv, else truth, else detect) | csv | truth | detect
   exposure: report         # chart vs white exposure check: report | correct | off
   exposure_tolerance: 0.05 # relative deviation of the chart/white exposure ratio that is a mismatch
-  white_reflectance: 0.92  # the white target's reflectance (the synthetic rig's white diffuser)
+  white_reflectance: null  # the white target's reflectance; null: rig.yaml's, else 1.0
   train_chart: train
   test_chart: test
 

@@ -27,10 +27,12 @@ rule spectral_calibration:
         mem_mb=lambda wc: mem_mb("spectral_calibration"),
         runtime=lambda wc: runtime_min("spectral_calibration"),
     params:
-        settings=spectral_settings(config),
+        settings=spectral_settings(config, PLAN.rig),
         truth=lambda wc, input: input.get("truth"),
         flatfield={cam: str(RESULTS.flatfield(cam)) for cam in CAMERAS},
-        frames={cam: {"dark": PLAN.dark[cam], "white": PLAN.white[cam]} for cam in CAMERAS},
+        frames={
+            cam: {"dark": PLAN.dark[cam], "white": PLAN.white[cam]} for cam in CAMERAS
+        },
     script:
         "../scripts/spectral_calibration.py"
 
@@ -59,7 +61,7 @@ rule spectral_evaluation:
         mem_mb=lambda wc: mem_mb("spectral_evaluation"),
         runtime=lambda wc: runtime_min("spectral_evaluation"),
     params:
-        settings=spectral_settings(config),
+        settings=spectral_settings(config, PLAN.rig),
         truth=lambda wc, input: input.get("truth"),
     script:
         "../scripts/spectral_evaluation.py"

@@ -101,11 +101,13 @@ properties:
         default: report
       exposure_tolerance: {type: number, exclusiveMinimum: 0, default: 0.05}
       white_reflectance:
-        description: reflectance of the flat-field white target (the exposure check's reference)
-        type: number
+        description: >-
+          reflectance of the flat-field white target (the exposure check's reference); null: the
+          session's rig.yaml `white_reflectance` (the synthetic rig writes its diffuser's), else 1.0
+        type: [number, "null"]
         exclusiveMinimum: 0
         maximum: 1
-        default: 1.0
+        default: null
       train_chart: {type: string, default: train}
       test_chart: {type: string, default: test}
     additionalProperties: false

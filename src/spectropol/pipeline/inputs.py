@@ -81,26 +81,43 @@ def chart_truth(plan: Plan, chart: str) -> str | None:
     return str(RESULTS.synthetic_truth.capture("charts", chart))
 
 
-def spectral_settings(config: Mapping[str, Any]) -> dict[str, Any]:
+def spectral_settings(
+    config: Mapping[str, Any], rig: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """The ``spectral`` config keys the measurement and the estimators read.
+
+    ``white_reflectance`` left null (the default) is the rig's (``rig.yaml``
+    ``white_reflectance``; the synthetic rig's white diffuser), else absent (the stage's 1.0).
 
     Parameters
     ----------
     config : mapping
         The workflow config.
+    rig : mapping, optional
+        The run's rig facts (``Plan.rig``).
 
     Returns
     -------
     dict
-        The keys of ``SETTINGS_KEYS`` that ``spectral:`` gives.
+        The keys of ``SETTINGS_KEYS`` that ``spectral:`` gives (a null ``white_reflectance``
+        resolved from ``rig`` or left out).
 
     Examples
     --------
     >>> spectral_settings({"spectral": {"method": "pinv", "train_chart": "cc24"}})
     {'method': 'pinv'}
+    >>> spectral_settings({"spectral": {"white_reflectance": None}}, {"white_reflectance": 0.92})
+    {'white_reflectance': 0.92}
+    >>> spectral_settings({"spectral": {"white_reflectance": 0.99}}, {"white_reflectance": 0.92})
+    {'white_reflectance': 0.99}
     """
     cfg = config.get("spectral", {}) or {}
-    return {k: cfg[k] for k in SETTINGS_KEYS if k in cfg}
+    settings = {k: cfg[k] for k in SETTINGS_KEYS if k in cfg}
+    if settings.get("white_reflectance") is None:
+        settings.pop("white_reflectance", None)
+        if (rig or {}).get("white_reflectance") is not None:
+            settings["white_reflectance"] = float(rig["white_reflectance"])
+    return settings
 
 
 def scene_inputs(plan: Plan, scene: str) -> dict[str, str]:

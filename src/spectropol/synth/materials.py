@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .plan import WHITE_REFLECTANCE
 from .spectra import FINE_NM
 
 BLUES: tuple[str, ...] = (
@@ -69,7 +70,7 @@ def library() -> dict[str, np.ndarray]:
         for key, sd in sds.items():
             out[f"{prefix}/{key}"] = _resample(sd.wavelengths, sd.values)
     flat = np.ones_like(FINE_NM)
-    out["lab/white diffuser"] = 0.92 * flat
+    out["lab/white diffuser"] = WHITE_REFLECTANCE * flat
     # board print: a slightly warm paper white and a carbon black
     out["lab/paper white"] = np.clip(0.80 + 0.06 * (FINE_NM - 380) / 350, 0, 1) * (
         1 - 0.25 * np.exp(-0.5 * ((FINE_NM - 385) / 15) ** 2)

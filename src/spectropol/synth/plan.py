@@ -22,7 +22,12 @@ BIT_DEPTH: int = 12
 LAYOUT: str = DEFAULT_LAYOUT
 """Mosaic layout of the synthetic cameras (``spectropol.core.layouts``)."""
 
+WHITE_REFLECTANCE = 0.92
+"""Reflectance of the synthetic rig's white diffuser (flat over 380-730 nm), the white frames'
+target; written to ``rig.yaml`` as ``white_reflectance``."""
+
 RIG_FACTS: dict[str, Any] = {
+    "white_reflectance": WHITE_REFLECTANCE,
     "bit_depth": BIT_DEPTH,
     "layout": LAYOUT,
     "checkerboard": {k: BOARD[k] for k in ("columns", "rows", "square_mm")},

@@ -24,7 +24,7 @@ from ..core.constants import CAMERA_FILTERS, CAMERAS, COLOURS, WAVELENGTHS_NM
 from ..core.errors import InputError
 from ..core.illuminants import illuminant_spd
 from .geometry import rotation
-from .plan import BIT_DEPTH, LAYOUT, SIZES
+from .plan import BIT_DEPTH, LAYOUT, SIZES, WHITE_REFLECTANCE
 from .spectra import (
     FINE_NM,
     ILLUMINANT_UNIT_NM,
@@ -365,8 +365,8 @@ def make_rig(cfg: Mapping[str, Any] | None = None) -> Rig:
             r_world = r_cam.T
             t_world = -r_world @ np.array([baseline, rng.normal(0, 0.5), rng.normal(0, 0.5)])
         raw = camera_response(CAMERA_FILTERS[name], illuminant)
-        # exposure: the white target (reflectance ~0.92) at irradiance 1 -> WHITE_TARGET_LEVEL
-        white_s0 = (raw * 0.92).sum(axis=1).max()
+        # exposure: the white target at irradiance 1 -> WHITE_TARGET_LEVEL
+        white_s0 = (raw * WHITE_REFLECTANCE).sum(axis=1).max()
         exposure = 2.0 * WHITE_TARGET_LEVEL / white_s0
         fine = raw * exposure
         cameras[name] = Camera(

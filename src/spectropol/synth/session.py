@@ -98,6 +98,7 @@ def _rig_yaml(rig: Rig) -> str:
         "bit_depth": rig.bit_depth,
         "layout": rig.layout,
         "checkerboard": dict(RIG_FACTS["checkerboard"]),
+        "white_reflectance": RIG_FACTS["white_reflectance"],
         "source": "spectropol.synth (simulated)",
         "size": rig.size,
         "seed": rig.seed,
