@@ -55,4 +55,7 @@ products:
   illuminant: D65
   tile_rows: 64            # rows per tile and per zarr chunk row
   min_s0: auto             # auto (published: 0, else 0.0015 = 4 read-noise sigmas of S1) | number
-  envi_release: true       # the release holds each scene's reflectance as ENVI (envi/)
+  envi_release: false      # true: the release also holds each scene's reflectance as ENVI (envi/)
+
+storage:
+  keep_camera_cubes: false # true: keep the per-camera cubes (default: temporary, deleted after fusion)

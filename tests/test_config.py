@@ -85,7 +85,7 @@ def test_load_config_fills_missing_keys_from_the_schema(tmp_path):
     validate_config(partial, set_default=True)
     assert partial["products"] == {"tile_rows": 32, "intensity": "auto", "recipe": "auto",
                                    "illuminant": "D65", "min_s0": "auto",
-                                   "envi_release": True}  # fmt: skip
+                                   "envi_release": False}  # fmt: skip
     assert partial["spectral"]["train_chart"] == "train"
     assert partial["stereo"]["depth_range_mm"] == [350.0, 1000.0]
     assert partial["raw_dir"] is None

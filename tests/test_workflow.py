@@ -22,6 +22,7 @@ import yaml
 
 from spectropol.io import read_zarr
 from spectropol.io.paths import PRODUCT_FILES
+from spectropol.io.zarrio import INTENSITY, REFLECTANCE
 from spectropol.products.settings import load_matrix
 
 from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tree_digest
@@ -63,8 +64,10 @@ def test_build_has_every_product_and_nothing_left_to_do(built):
         for name in ("viewer.html", "points.ply"):  # also in the release
             assert (release / "products" / scene / name).stat().st_size > 0
         assert "Z" in read_zarr(release / "products" / scene / "depth.zarr")
-        for label in ("r", "r_prime", "r_d"):
-            assert (release / "envi" / f"{scene}_{label}.img").stat().st_size > 0
+    # ENVI is off by default (products.envi_release; `spectropol export` writes it: test_cli)
+    assert not (release / "envi").exists()
+    # per-camera cubes are temporary by default (storage.keep_camera_cubes)
+    assert not list((built / "results" / "cubes").glob("*/*/*.zarr"))
 
 
 def test_report_command_of_the_readme(built, tmp_path):
@@ -118,7 +121,9 @@ def test_touching_one_scene_reruns_only_its_chain(built):
         frame.write_bytes(original)
         os.utime(frame, ns=(before.st_atime_ns, before.st_mtime_ns))
     assert set(jobs) - AGGREGATES == SCENE_CHAIN, jobs
-    assert all(jobs[r] == 1 for r in SCENE_CHAIN), jobs
+    # the other camera's cube is temporary (storage.keep_camera_cubes): rebuilt for the fusion
+    assert jobs["preprocess_capture"] == 2, jobs
+    assert all(jobs[r] == 1 for r in SCENE_CHAIN - {"preprocess_capture"}), jobs
 
 
 def test_spectral_setting_reruns_matrix_and_products_only(built, tmp_path):
@@ -199,12 +204,12 @@ def test_published_round_trip(built, tmp_path):
         direct = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
         again = read_zarr(workdir / "results" / "products" / scene / "stokes.zarr")
         valid = np.isfinite(direct["S0"].values)
-        for var in ("S0", "S1", "S2", "U"):
+        for var in ("S0", "S1", "S2", "U"):  # direct: stored at INTENSITY's precision
             np.testing.assert_allclose(
                 again[var].values[valid],
                 direct[var].values[valid],
                 rtol=1e-5,
-                atol=1e-6,
+                atol=1e-6 + INTENSITY.step / 2,
                 err_msg=f"{scene} {var}",
             )
         r_direct = read_zarr(built / "results" / "products" / scene / "reflectance.zarr")
@@ -214,15 +219,18 @@ def test_published_round_trip(built, tmp_path):
         a = r_direct["reflectance"].sel(source=["I", "U"]).values
         b = r_again["reflectance"].sel(source=["I", "U"]).values
         both = np.isfinite(a)
-        np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=1e-5, err_msg=scene)
+        atol = 1e-5 + REFLECTANCE.step / 2  # the direct build's stored precision
+        np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=atol, err_msg=scene)
         px = valid.all(axis=0)
         for st, refl in ((direct, r_direct), (again, r_again)):
             s0, dif = st["S0"].values[:, px], st["diffuse"].values[:, px]
             assert np.isfinite(dif).all(), scene
-            tol = 1e-6 + 1e-5 * np.abs(s0)  # specular >= 0 (survives the fusion's linear warp)
+            # specular >= 0 (survives the fusion's linear warp); both stored rounded
+            tol = 1e-6 + 1e-5 * np.abs(s0) + INTENSITY.step
             assert (dif <= s0 + tol).all(), scene
             r_d = refl["reflectance"].sel(source="D").values[:, px]
-            np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=1e-5, err_msg=scene)
+            atol = 1e-5 + REFLECTANCE.step / 2 + np.abs(m).sum(axis=1).max() * INTENSITY.step / 2
+            np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=atol, err_msg=scene)
 
 
 def test_killed_build_resumes_to_identical_outputs(built, tmp_path):

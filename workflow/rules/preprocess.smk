@@ -45,12 +45,19 @@ rule master_white:
         "../scripts/master_white.py"
 
 
+def camera_cube(path):
+    """The per-camera cube output: a directory, temp() unless storage.keep_camera_cubes."""
+    out = directory(path)
+    return out if config.get("storage", {}).get("keep_camera_cubes", False) else temp(out)
+
+
 rule preprocess_capture:
     input:
         raw=raw_frame,
         master=str(RESULTS.flatfield("{camera}")),
     output:
-        directory(str(RESULTS.cube("{kind}", "{name}", "{camera}"))),
+        # temporary unless storage.keep_camera_cubes: rebuilt from raw in seconds when needed
+        camera_cube(str(RESULTS.cube("{kind}", "{name}", "{camera}"))),
     log:
         "results/logs/preprocess_capture/{kind}/{name}/{camera}.log",
     benchmark:

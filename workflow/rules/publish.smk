@@ -26,7 +26,7 @@ rule publish_release:
         fused=release_fused(),
         left=PLAN.rig["left"],
         # ENVI copies of the reflectance cubes in the release (products.envi_release)
-        envi=config.get("products", {}).get("envi_release", True),
+        envi=config.get("products", {}).get("envi_release", False),
         repo=workflow.basedir,
     script:
         "../scripts/publish_release.py"

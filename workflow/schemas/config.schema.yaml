@@ -133,9 +133,22 @@ properties:
           - {type: string, enum: [auto]}
           - {type: number, minimum: 0}
       envi_release:
-        description: the release holds each scene's reflectance as ENVI files (envi/)
+        description: >-
+          the release holds each scene's reflectance as ENVI files (envi/; 722 MB per source
+          of a full-size scene, float32); off by default: `spectropol export` writes them
         type: boolean
-        default: true
+        default: false
+    additionalProperties: false
+  storage:
+    type: object
+    default: {}
+    properties:
+      keep_camera_cubes:
+        description: >-
+          keep the per-camera cubes (cubes/<kind>/<name>/<camera>.zarr); false: temporary,
+          deleted once their fused cube (and spectral stage) no longer needs them
+        type: boolean
+        default: false
     additionalProperties: false
 required: [source]
 additionalProperties: false

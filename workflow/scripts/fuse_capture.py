@@ -4,6 +4,7 @@ import logging
 
 from spectropol.io import write_zarr
 from spectropol.io.provenance import annotate_store
+from spectropol.io.zarrio import FUSED_PRECISION
 from spectropol.pipeline.runtime import job_setup
 from spectropol.products.fusion import cube_labels, label_attrs
 from spectropol.stereo.figures import disparity_figure
@@ -13,7 +14,7 @@ job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 cubes = dict(zip(sm.params.cameras, sm.input.cubes, strict=True))
 fused = fuse_files(cubes, sm.input.stereo, sm.params.stereo)
-write_zarr(fused, sm.output.cube, chunks={"y": 256})
+write_zarr(fused, sm.output.cube, chunks={"y": 256}, precision=FUSED_PRECISION)
 annotate_store(sm.output.cube, {"stereo.json": sm.input.stereo})
 check_fused(fused, sm.output.cube)
 labels = cube_labels(fused)  # fusion / confidence, or their rule for cubes without them

@@ -1,10 +1,22 @@
-"""Labelled zarr stores: atomic writes, validated reads."""
+"""Labelled zarr stores: atomic writes, validated reads, storage at the data's precision.
+
+Every store is zarr 3 with one fast compressor (``compressors``: Blosc zstd level 1 with bit
+shuffle, which keeps up with two cores and packs the zero low bits of rounded floats).
+A variable can be stored at a stated precision (:class:`Precision`): rounded to multiples of
+a power of two (an absolute error bound) and / or in a narrower dtype (``float16``); its attrs
+then say so (``stored_precision``).  Which variable of which store gets which precision is
+stated where the store is written (``FUSED_PRECISION`` below, ``products.stores``) and
+documented in config/README.md.
+"""
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from ..core.errors import InputError
@@ -13,19 +25,115 @@ from .atomic import atomic_path
 COMPLETE_ATTR = "spectropol_complete"
 
 
+def compressors() -> tuple:
+    """The zarr 3 compressors of every store: Blosc zstd level 1, bit shuffle."""
+    from zarr.codecs import BloscCodec
+
+    return (BloscCodec(cname="zstd", clevel=1, shuffle="bitshuffle"),)
+
+
+@dataclass(frozen=True)
+class Precision:
+    """How one variable is stored: rounded to multiples of 2^-``bits`` and / or cast to ``dtype``.
+
+    The rounding is numcodecs ``Quantize``'s (values rounded to a power-of-two grid, an absolute
+    error bound; NaN stays NaN), done with numpy before writing so the stores stay plain zarr 3
+    (no numcodecs filter in the metadata: every zarr implementation reads them); the zero low
+    mantissa bits it leaves are what the bit-shuffling compressor packs.
+
+    Parameters
+    ----------
+    bits
+        Fraction bits kept: the stored value is within 2^-(bits+1) of the computed one
+        (units of the variable). None = not rounded.
+    dtype
+        Stored dtype (e.g. ``"float16"``: relative error <= 2^-11, read back in that dtype);
+        None = the computed dtype.
+    """
+
+    bits: int | None = None
+    dtype: str | None = None
+
+    @property
+    def step(self) -> float | None:
+        """Spacing of the stored values (units of the variable), None when not rounded."""
+        return None if self.bits is None else 2.0**-self.bits
+
+    @property
+    def lossless(self) -> bool:
+        """True when the stored values are the computed ones."""
+        return self.bits is None and self.dtype is None
+
+    def round(self, values: np.ndarray) -> np.ndarray:
+        """``values`` as stored: rounded to the grid (floats only), in the stored dtype."""
+        values = np.asarray(values)
+        if self.bits is not None and values.dtype.kind == "f":
+            scale = values.dtype.type(2.0**self.bits)  # a power of two: exact in any float
+            values = np.round(values * scale) / scale
+        return values if self.dtype is None else values.astype(self.dtype)
+
+    def describe(self, units: str = "") -> str:
+        """The kept precision in words, for the ``stored_precision`` attr."""
+        unit = f" {units}" if units and units != "1" else ""
+        parts = []
+        if self.step is not None:
+            parts.append(
+                f"rounded to multiples of 2^-{self.bits} (abs error <= {self.step / 2:.3g}{unit})"
+            )
+        if self.dtype is not None:
+            eps = float(np.finfo(self.dtype).eps) / 2 if self.dtype.startswith("float") else 0
+            parts.append(f"stored as {self.dtype}" + (f" (rel error <= {eps:.3g})" if eps else ""))
+        return "; ".join(parts) or "lossless (as computed)"
+
+    def apply(self, var: xr.DataArray) -> xr.DataArray:
+        """``var`` as stored, with the ``stored_precision`` attr (unchanged when lossless or
+        not floating point)."""
+        if self.lossless or var.dtype.kind != "f":
+            return var
+        out = var.copy(data=self.round(var.values))
+        out.attrs["stored_precision"] = self.describe(var.attrs.get("units", ""))
+        return out
+
+
+LOSSLESS = Precision()
+INTENSITY = Precision(bits=14)
+"""Intensities (flat-fielded, Stokes; white ~ 1): step 2^-14 = 6.1e-5, error <= 3.1e-5 = 1/8
+of a 12-bit DN; the rounding noise (std 1.8e-5) adds 0.5 % to the variance of the read noise
+(1.05 DN)."""
+REFLECTANCE = Precision(bits=10)
+"""Reflectance factor: step 2^-10, error <= 4.9e-4 (the issue's goal: 1e-3; the per-pixel
+reflectance error of the chain is ~0.04)."""
+FRACTION = Precision(bits=14)
+"""Dimensionless 0..1 quantities (DoLP): error <= 3.1e-5."""
+ANGLE_DEG = Precision(bits=7)
+"""Angles in degrees (AoLP): step 2^-7 deg, error <= 0.0039 deg."""
+HALF = Precision(dtype="float16")
+"""float16: 11 significant bits (relative error <= 4.9e-4): confidence, standard deviations."""
+LENGTH_MM = Precision(bits=8)
+"""Lengths in mm (depth X, Y, Z): step 2^-8 mm, error <= 0.002 mm."""
+
+FUSED_PRECISION: dict[str, Precision] = {
+    "intensity": INTENSITY,
+    "diffuse": INTENSITY,
+    "specular": INTENSITY,
+}
+"""Fused cube (``cubes/<kind>/<name>.zarr``); ``disparity``, ``confidence`` and labels
+lossless (the fusion's own outputs, read back by the products as computed)."""
+
+
 def write_zarr(
     obj: xr.Dataset | xr.DataArray,
     path: str | Path,
     chunks: dict[str, int] | None = None,
     name: str = "data",
+    precision: Mapping[str, Precision] | None = None,
 ) -> None:
-    """Write a Dataset (or named DataArray) to a zarr store atomically, zstd-compressed.
+    """Write a Dataset (or named DataArray) to a zarr store atomically.
 
-    ``chunks`` maps dim names to chunk sizes (default: whole array). The store is marked
-    complete in its attrs only after every variable is written.  Zarr format 3, consolidated
-    metadata, Blosc zstd level 3 with byte shuffle; string coordinates are stored as object
-    (variable-length) strings.  The store is written through ``atomic_path``, replacing any
-    earlier one.
+    The store is marked complete in its attrs only after every variable is written.  Zarr
+    format 3, consolidated metadata, ``compressors()`` (Blosc zstd level 1, bit shuffle);
+    string coordinates are stored as object (variable-length) strings.  The store is written
+    through ``atomic_path``, replacing any earlier one.
 
     Parameters
     ----------
@@ -38,6 +146,9 @@ def write_zarr(
         named are one chunk.
     name : str
         Variable name of an unnamed DataArray.
+    precision : dict of str to Precision, optional
+        :class:`Precision` by variable name (default: every variable lossless); a variable
+        stored lossy gets a ``stored_precision`` attr.
 
     Examples
     --------
@@ -54,11 +165,10 @@ def write_zarr(
     for coord in ds.coords:
         if ds[coord].dtype.kind == "U":  # store labels as object/str, not fixed width
             ds[coord] = ds[coord].astype(object)
-    from zarr.codecs import BloscCodec
-
     encoding = {}
     for var in ds.data_vars:
-        enc: dict = {"compressors": (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)}
+        enc: dict = {"compressors": compressors()}
+        ds[var] = (precision or {}).get(str(var), LOSSLESS).apply(ds[var])
         if chunks:
             enc["chunks"] = tuple(
                 min(chunks.get(d, ds[var].sizes[d]), ds[var].sizes[d]) for d in ds[var].dims

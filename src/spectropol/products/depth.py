@@ -28,7 +28,7 @@ import xarray as xr
 
 from ..core.errors import InputError
 from ..io.atomic import atomic_path
-from ..io.zarrio import read_zarr, write_zarr
+from ..io.zarrio import LENGTH_MM, read_zarr, write_zarr
 from ..stereo.params import StereoParams, load_params
 
 MAX_POINTS: int = 1_500_000
@@ -162,6 +162,7 @@ def scene_depth(
     keep = ["disparity", *[v for v in LABEL_VARIABLES if v in cube]]
     cube = cube[keep].load()
     ds = depth_dataset(cube, stereo_json)
+    ds = ds.assign({v: LENGTH_MM.apply(ds[v]) for v in "XYZ"})  # as stored: PLY = zarr
     write_zarr(ds, depth_zarr, chunks={"y": 256})
     srgb = cv2.imread(str(srgb_png), cv2.IMREAD_COLOR)
     if srgb is None:

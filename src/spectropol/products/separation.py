@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..core.constants import ANGLES_DEG, CAMERAS, CHANNELS
+from ..io.zarrio import LOSSLESS, Precision
 from ..preprocess.separation import separate
 from .fusion import OUTSIDE
 
@@ -84,8 +85,13 @@ def add_to_stores(
     parts: SceneParts,
     matrix: np.ndarray,
     block_rows: int = 256,
+    precision: Mapping[str, Mapping[str, Precision]] | None = None,
 ) -> None:
     """Add the separation to a scene's open (not yet consolidated) product stores.
+
+    ``precision``: by store (``stokes``, ``reflectance``) and variable, the stored
+    :class:`~spectropol.io.zarrio.Precision` (default lossless): ``diffuse`` / ``specular``
+    and r_d take their store's entries for ``diffuse``, ``specular`` and ``reflectance``.
 
     stokes.zarr gets ``diffuse`` (channel, y, x) and ``specular`` (camera, y, x);
     reflectance.zarr's ``reflectance`` gets a third source ``D``: r_d = M D, in row blocks.
@@ -103,6 +109,7 @@ def add_to_stores(
         diffuse = np.where(defined, diffuse, np.float32(np.nan))
         specular = np.where(defined, specular, np.float32(np.nan))
     comp = group["S0"].compressors
+    kept = {k: dict((precision or {}).get(k, {})) for k in ("stokes", "reflectance")}
     for name, dims, values, chunks, attrs in (
         ("diffuse", ("channel", "y", "x"), diffuse, group["S0"].chunks, DIFFUSE_ATTRS),
         ("specular", ("camera", "y", "x"), specular, (1, *group["S0"].chunks[1:]), SPECULAR_ATTRS),
@@ -111,8 +118,11 @@ def add_to_stores(
             name, shape=values.shape, dtype="float32", chunks=chunks, compressors=comp,
             dimension_names=dims, fill_value=np.nan,
         )  # fmt: skip
-        arr[...] = values
+        stored = kept["stokes"].get(name, LOSSLESS)
+        arr[...] = stored.round(values)
         arr.attrs.update(attrs)
+        if not stored.lossless:
+            arr.attrs["stored_precision"] = stored.describe(attrs.get("units", ""))
     cams = group.create_array(
         "camera", shape=(len(parts.cameras),), dtype=str, dimension_names=("camera",)
     )
@@ -129,10 +139,11 @@ def add_to_stores(
     )
     m = np.asarray(matrix, np.float32)
     arr = refl.with_config({"write_empty_chunks": True})
+    r_kept = kept["reflectance"].get("reflectance", LOSSLESS)
     for r0 in range(0, h, block_rows):
         r1 = min(h, r0 + block_rows)
         block = m @ diffuse[:, r0:r1].reshape(6, -1)
-        arr[n, :, r0:r1, :] = block.reshape(len(m), r1 - r0, w)
+        arr[n, :, r0:r1, :] = r_kept.round(block.reshape(len(m), r1 - r0, w))
 
 
 DIFFUSE_ATTRS = {

@@ -38,7 +38,7 @@ from .polarimetry import dolp_aolp
 from .separation import SceneParts, add_to_stores, fused_parts, published_parts, separation_images
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
-from .stores import TiledZarr, reflectance_dataset, stokes_dataset, store_chunks
+from .stores import TiledZarr, reflectance_dataset, stokes_dataset, store_chunks, store_precision
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +53,12 @@ def scene_products(
     threads: int | None = None,
     uncertainty: ReflectanceUncertainty | None = None,
     separated: SceneParts | None = None,
+    source_mode: str = "raw",
 ) -> dict[str, Any]:
     """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
+
+    ``source_mode`` (``synthetic``, ``raw``, ``published``) chooses the stores' precision
+    (``stores.store_precision``: published mode keeps the compared values lossless).
 
     ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.  ``separated``
     (``products.separation.SceneParts`` on the source's grid): also the diffuse/specular
@@ -116,8 +120,10 @@ def scene_products(
     with contextlib.ExitStack() as stack:
         st_path = stack.enter_context(atomic_path(outputs["stokes"]))
         rf_path = stack.enter_context(atomic_path(outputs["reflectance"]))
-        st_store = TiledZarr(st_path, store_chunks("stokes", tr, w), h)
-        rf_store = TiledZarr(rf_path, store_chunks("reflectance", tr, w), h)
+        st_store, rf_store = (
+            TiledZarr(p, store_chunks(k, tr, w), h, store_precision(k, source_mode))
+            for p, k in ((st_path, "stokes"), (rf_path, "reflectance"))
+        )
 
         labels = getattr(source, "label_attrs", None)
         complete = [0, 0]  # non-outside pixels, and those with every product value
@@ -139,7 +145,8 @@ def scene_products(
         if pending is not None:
             pending.result()
         if separated is not None:
-            add_to_stores(st_path, rf_path, separated, matrix)
+            kept = {k: store_precision(k, source_mode) for k in ("stokes", "reflectance")}
+            add_to_stores(st_path, rf_path, separated, matrix, precision=kept)
         st_store.finish()
         rf_store.finish()
     spectra = keep.mean_spectra(matrix)
@@ -306,5 +313,5 @@ def build_scene_products(
         parts = fused_parts(inputs["cube"])
     attrs.update(scene=scene, source=source)
     return scene_products(
-        scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty, parts
+        scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty, parts, source
     )

@@ -16,7 +16,17 @@ import xarray as xr
 
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..io.provenance import flag_attrs
-from ..io.zarrio import COMPLETE_ATTR
+from ..io.zarrio import (
+    ANGLE_DEG,
+    COMPLETE_ATTR,
+    FRACTION,
+    HALF,
+    INTENSITY,
+    LOSSLESS,
+    REFLECTANCE,
+    Precision,
+    compressors,
+)
 from .compute import Tile
 from .fusion import CONFIDENCE_ATTRS, FUSION_ATTRS
 from .polarimetry import AOLP_RANGE_DEG
@@ -26,10 +36,29 @@ SOURCES: tuple[str, ...] = ("I", "U")
 """Reflectance sources: ``I`` = r from S0, ``U`` = r' from the unpolarized part."""
 
 
-def _compressor() -> tuple:
-    from zarr.codecs import BloscCodec
+STORE_PRECISION: dict[str, dict[str, Precision]] = {
+    "stokes": {
+        **{v: INTENSITY for v in ("S0", "S1", "S2", "U", "diffuse", "specular")},
+        "DoLP": FRACTION,
+        "AoLP": ANGLE_DEG,
+        "confidence": HALF,
+    },
+    "reflectance": {"reflectance": REFLECTANCE, "reflectance_std": HALF, "confidence": HALF},
+}
+"""Stored precision by store and variable (raw and synthetic sessions; labels and flags are
+lossless uint8 / bool).  Published mode stores S0 S1 S2 U DoLP AoLP and the reflectance
+lossless (``store_precision``): users compare them with the published recipe in float32."""
 
-    return (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
+PUBLISHED_LOSSLESS: tuple[str, ...] = ("S0", "S1", "S2", "U", "DoLP", "AoLP", "reflectance")
+
+
+def store_precision(kind: str, source: str) -> dict[str, Precision]:
+    """The :class:`~spectropol.io.zarrio.Precision` by variable of store ``kind`` (stokes,
+    reflectance) in ``source`` mode (``published``: the compared values lossless)."""
+    table = dict(STORE_PRECISION[kind])
+    if source == "published":
+        table |= {v: LOSSLESS for v in PUBLISHED_LOSSLESS if v in table}
+    return table
 
 
 CHUNK_PIXELS: dict[str, int] = {"stokes": 1 << 17, "reflectance": 1 << 16}
@@ -49,6 +78,9 @@ def store_chunks(kind: str, tile_rows: int, width: int) -> dict[str, int]:
 class TiledZarr:
     """A zarr store of ``height`` rows written tile by tile (one chunk row per tile).
 
+    ``precision``: :class:`~spectropol.io.zarrio.Precision` by variable (default lossless),
+    applied to every tile.
+
     xarray writes the first tile (labels, attrs, encodings) and the arrays are then resized to
     the full height; later tiles go straight into the zarr arrays' row ranges. Every chunk is
     written (``write_empty_chunks``: no test for all-NaN chunks, a quarter of the write time).
@@ -63,10 +95,17 @@ class TiledZarr:
         Rows of the full image.
     """
 
-    def __init__(self, path: Path, chunks: dict[str, int], height: int):
+    def __init__(
+        self,
+        path: Path,
+        chunks: dict[str, int],
+        height: int,
+        precision: dict[str, Precision] | None = None,
+    ):
         self.path = path
         self.chunks = chunks
         self.height = height
+        self.precision = precision or {}
         self._group: Any = None
         self._arrays: dict[str, Any] = {}
 
@@ -78,18 +117,22 @@ class TiledZarr:
         rows = slice(y0, y0 + ds.sizes["y"])
         for name, var in ds.data_vars.items():
             index = tuple(rows if d == "y" else slice(None) for d in var.dims)
-            self._arrays[name][index] = var.values
+            self._arrays[name][index] = self.precision.get(name, LOSSLESS).round(var.values)
 
     def _create(self, ds: xr.Dataset) -> None:
         import zarr
 
-        enc = {
-            v: {
-                "compressors": _compressor(),
+        ds = ds.copy()
+        enc = {}
+        for v in ds.data_vars:
+            enc[v] = {
+                "compressors": compressors(),
                 "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
             }
-            for v in ds.data_vars
-        }
+            kept = self.precision.get(str(v), LOSSLESS)
+            ds[v] = kept.apply(ds[v])
+            if kept.dtype is not None:
+                enc[v]["dtype"] = kept.dtype
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=UserWarning)
             ds.to_zarr(self.path, mode="w", encoding=enc, consolidated=False, zarr_format=3)
