@@ -15,6 +15,7 @@ from spectropol.core.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
 from spectropol.core.errors import InputError
 from spectropol.io import read_zarr, write_zarr
 from spectropol.products.colour import OBSERVER
+from spectropol.products.stores import STORE_PRECISION as STORED
 
 
 def _write_cube(path: Path, intensity: np.ndarray, valid: np.ndarray, order=None) -> None:
@@ -78,9 +79,11 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
     for var, want in (("S0", s0), ("S1", s1), ("S2", s2), ("U", s0 - pol), ("DoLP", dolp)):
         got = st[var].values
         assert np.isnan(got[:, ~valid]).all(), var  # outside valid: NaN in every float product
-        np.testing.assert_allclose(got[:, valid], want[:, valid], rtol=2e-6, atol=1e-6)
+        step = STORED["stokes"][var].step  # stored rounded: within half a step (+ float32)
+        np.testing.assert_allclose(got[:, valid], want[:, valid], rtol=2e-6, atol=1e-6 + step / 2)
     aolp = np.degrees(0.5 * np.arctan2(s2, s1))
-    np.testing.assert_allclose(st["AoLP"].values[:, valid], aolp[:, valid], atol=1e-4)
+    atol = 1e-4 + STORED["stokes"]["AoLP"].step / 2
+    np.testing.assert_allclose(st["AoLP"].values[:, valid], aolp[:, valid], atol=atol)
     np.testing.assert_array_equal(st["valid"].values, valid)
     np.testing.assert_array_equal(st["defined"].values, np.broadcast_to(ok, s0.shape))
     assert st["AoLP"].attrs["units"] == "deg" and st["DoLP"].attrs["units"] == "1"
@@ -91,13 +94,18 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
     assert refl["wavelength"].attrs["units"] == "nm"
     r = np.einsum("lc,cyx->lyx", m, s0)
     rp = np.einsum("lc,cyx->lyx", m, s0 - pol)
-    np.testing.assert_allclose(refl.sel(source="I").values[:, valid], r[:, valid], rtol=1e-5)
-    np.testing.assert_allclose(refl.sel(source="U").values[:, valid], rp[:, valid], rtol=1e-5)
+    half = STORED["reflectance"]["reflectance"].step / 2  # stored within 4.9e-4 (REFLECTANCE)
+    for source, want in (("I", r), ("U", rp)):
+        got = refl.sel(source=source).values[:, valid]
+        np.testing.assert_allclose(got, want[:, valid], rtol=1e-5, atol=half)
+        assert np.abs(got - want[:, valid]).max() > half / 4  # stored rounded, as documented
     diffuse = st["diffuse"].values  # separated here from the cube's halves (no diffuse in it)
-    assert (diffuse[:, valid] <= s0[:, valid] * (1 + 1e-6) + 1e-7).all()  # no negative specular
+    tol = 1e-7 + STORED["stokes"]["diffuse"].step  # both stored rounded
+    assert (diffuse[:, valid] <= s0[:, valid] * (1 + 1e-6) + tol).all()  # no negative specular
     r_d = np.einsum("lc,cyx->lyx", m, diffuse)
+    atol = 1e-6 + half + np.abs(m).sum(axis=1).max() * STORED["stokes"]["diffuse"].step / 2
     np.testing.assert_allclose(
-        refl.sel(source="D").values[:, valid], r_d[:, valid], rtol=1e-4, atol=1e-6
+        refl.sel(source="D").values[:, valid], r_d[:, valid], rtol=1e-4, atol=atol
     )
 
     # standard recipe, independently: colour-science weights under D65, XYZ_to_sRGB (Bradford)

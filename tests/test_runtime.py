@@ -85,3 +85,21 @@ def test_bad_white_frame_in_snakemake_prints_one_line(tmp_path):
         if p.is_file() and "master_white" in p.as_posix() and "bg" in p.name
     ]
     assert len(logs) == 1 and message in logs[0].read_text(), logs
+
+
+def test_job_setup_limits_opencv_threads_without_importing_it(tmp_path):
+    """limit_threads sets OpenCV's pool whether cv2 is loaded before or after (no import)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from spectropol.pipeline.runtime import limit_threads\n"
+        "limit_threads(1)\n"
+        "assert 'cv2' not in sys.modules\n"
+        "import cv2\n"
+        "assert cv2.getNumThreads() == 1, cv2.getNumThreads()\n"
+        "limit_threads(2)\n"
+        "assert cv2.getNumThreads() == 2, cv2.getNumThreads()\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)

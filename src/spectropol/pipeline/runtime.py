@@ -25,14 +25,18 @@ _limits: Any = None  # keeps the threadpoolctl limit alive for the job's lifetim
 
 
 def limit_threads(n: int) -> None:
-    """Limit OpenCV and BLAS/OpenMP pools to ``n`` threads (n >= 1)."""
+    """Limit OpenCV and BLAS/OpenMP pools to ``n`` threads (n >= 1).
+
+    OpenCV is not imported for this (1 s of a job's start-up): a loaded cv2 is set directly,
+    otherwise ``OPENCV_FOR_THREADS_NUM`` is what OpenCV reads when a later import loads it.
+    """
     global _limits
     n = max(1, int(n))
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(n)
-    import cv2
-
-    cv2.setNumThreads(n)
+    os.environ["OPENCV_FOR_THREADS_NUM"] = str(n)
+    if "cv2" in sys.modules:
+        sys.modules["cv2"].setNumThreads(n)
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - threadpoolctl is a dependency
