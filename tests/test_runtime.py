@@ -89,9 +89,6 @@ def test_bad_white_frame_in_snakemake_prints_one_line(tmp_path):
 
 def test_job_setup_limits_opencv_threads_without_importing_it(tmp_path):
     """limit_threads sets OpenCV's pool whether cv2 is loaded before or after (no import)."""
-    import subprocess
-    import sys
-
     code = (
         "import sys\n"
         "from spectropol.pipeline.runtime import limit_threads\n"
