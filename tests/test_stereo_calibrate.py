@@ -147,3 +147,29 @@ def test_board_from_rig_rejects_symmetric_board():
     with pytest.raises(InputError, match="cannot be oriented"):
         board_from_rig({"checkerboard": {"columns": 7, "rows": 5, "square_mm": 20}})
     assert board_from_rig({"checkerboard": {"columns": 9, "rows": 6, "square_mm": 25}}) == BOARD
+
+
+def test_per_view_records_solve_to_the_one_process_calibration(views, params):
+    """The workflow's split (one detect_view job per view, JSON, then one solve) gives the
+    calibration of calibrate() exactly; a view without the board is listed as skipped."""
+    import json
+
+    from spectropol.stereo.calibrate import detect_view, solve
+
+    li, ri = views
+    records = {}
+    for v in sorted(li):
+        found = detect_view(li[v], ri[v], BOARD)
+        corners = {c: None if a is None else a.tolist() for c, a in found["corners"].items()}
+        records[v] = json.loads(json.dumps({**found, "corners": corners}))  # as on disk
+    split = solve(records, BOARD, min_views=8)
+    np.testing.assert_allclose(split.K1, params.K1, rtol=1e-6)
+    np.testing.assert_allclose(split.T, params.T, rtol=1e-6)
+    assert split.rms == pytest.approx(params.rms, rel=1e-6)
+    blank = np.full(SHAPE, 0.5, np.float32)
+    records["zz"] = json.loads(json.dumps(
+        {**detect_view(blank, ri["v00"], BOARD), "corners": {"bg": None, "y": None}}
+    ))  # fmt: skip
+    assert solve(records, BOARD, min_views=8).extra["views_skipped"] == {
+        "zz": "board not found in bg, y"
+    }

@@ -27,6 +27,7 @@ wildcard_constraints:
     name="[A-Za-z0-9][A-Za-z0-9_]*",
     scene="[A-Za-z0-9][A-Za-z0-9_]*",
     chart="[A-Za-z0-9][A-Za-z0-9_]*",
+    view="[A-Za-z0-9][A-Za-z0-9_]*",
 
 
 def raw_frame(wildcards):
@@ -55,6 +56,14 @@ def demosaic_params():
         "layout": PLAN.rig.get("layout", DEFAULT_LAYOUT),
         "bit_depth": int(PLAN.rig.get("bit_depth", 12)),
     }
+
+
+def camera_cube(path):
+    """The per-camera cube output: a directory, temp() unless storage.keep_camera_cubes."""
+    out = directory(path)
+    return (
+        out if config.get("storage", {}).get("keep_camera_cubes", False) else temp(out)
+    )
 
 
 RELEASE = str(RESULTS.release)

@@ -45,12 +45,6 @@ rule master_white:
         "../scripts/master_white.py"
 
 
-def camera_cube(path):
-    """The per-camera cube output: a directory, temp() unless storage.keep_camera_cubes."""
-    out = directory(path)
-    return out if config.get("storage", {}).get("keep_camera_cubes", False) else temp(out)
-
-
 rule preprocess_capture:
     input:
         raw=raw_frame,

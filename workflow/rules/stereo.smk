@@ -2,14 +2,32 @@
 STEREO_JSON = str(RESULTS.stereo_json)
 
 
+rule checkerboard_corners:
+    input:
+        frames=lambda wc: [PLAN.frame("checkerboard", wc.view, cam) for cam in CAMERAS],
+        flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
+    output:
+        str(RESULTS.checkerboard_corners("{view}")),
+    log:
+        "results/logs/checkerboard_corners/{view}.log",
+    benchmark:
+        "results/benchmarks/checkerboard_corners/{view}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
+    resources:
+        mem_mb=lambda wc: mem_mb("checkerboard_corners"),
+        runtime=lambda wc: runtime_min("checkerboard_corners"),
+    params:
+        cameras=CAMERAS,
+        rig=PLAN.rig,
+    script:
+        "../scripts/checkerboard_corners.py"
+
+
 rule stereo_calibration:
     input:
-        frames=[
-            PLAN.frame("checkerboard", v, cam)
-            for cam in CAMERAS
-            for v in PLAN.checkerboard
-        ],
-        flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
+        corners=[str(RESULTS.checkerboard_corners(v)) for v in PLAN.checkerboard],
     output:
         json=STEREO_JSON,
         figure=str(RESULTS.stereo_errors),
@@ -25,11 +43,7 @@ rule stereo_calibration:
         runtime=lambda wc: runtime_min("stereo_calibration"),
     params:
         views=PLAN.checkerboard,
-        cameras=CAMERAS,
-        frame_paths={
-            cam: {v: PLAN.frame("checkerboard", v, cam) for v in PLAN.checkerboard}
-            for cam in CAMERAS
-        },
+        folder=str(PLAN.raw.checkerboard_dir(PLAN.rig["left"]).parent),
         rig=PLAN.rig,
         stereo=config.get("stereo", {}),
     script:

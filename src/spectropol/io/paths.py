@@ -251,6 +251,10 @@ class ResultsLayout:
         """Figure of the per-view reprojection errors."""
         return self.calibration / "stereo_errors.png"
 
+    def checkerboard_corners(self, view: str) -> Path:
+        """Both cameras' board corners of one checkerboard view (rule checkerboard_corners)."""
+        return self.calibration / "checkerboard" / f"{view}.json"
+
     @property
     def spectral(self) -> Path:
         """Folder of M and its evaluation."""

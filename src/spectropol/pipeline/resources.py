@@ -34,6 +34,9 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     "master_white": (981, 208, 10.3, 2.0),
     "preprocess_capture": (1319, 245, 15.3, 3.2),
     "stereo_calibration": (2172, 320, 109, 9.0),
+    # issue 16: one checkerboard view of both cameras (board images one at a time, as in
+    # preprocess_capture) - that rule's memory and twice its time until measured on its own
+    "checkerboard_corners": (1319, 245, 30.6, 6.4),
     "fuse_capture": (1879, 286, 21.7, 6.4),
     "spectral_calibration": (388, 252, 3.0, 2.2),
     "spectral_evaluation": (378, 345, 7.9, 6.7),

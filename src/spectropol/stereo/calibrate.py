@@ -19,7 +19,7 @@ The left camera is OpenCV's camera 1.  A calibration whose baseline points the w
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import cv2
 import numpy as np
@@ -189,7 +189,7 @@ def calibrate(
 
     Views where either camera misses the board are skipped and listed in
     ``extra['views_skipped']``.  An RMS above ``max_rms_px`` warns (``rms_policy='warn'``) or
-    raises InputError (``'fail'``).
+    raises InputError (``'fail'``).  :func:`solve` on :func:`detect_view` of every view.
 
     Parameters
     ----------
@@ -225,14 +225,86 @@ def calibrate(
             f"checkerboard views {only} exist in one camera only",
             fix="keep the same view names for both cameras",
         )
-    shapes = {np.shape(left_images[v]) for v in names} | {np.shape(right_images[v]) for v in names}
+    views = {
+        v: detect_view(left_images[v], right_images[v], board, left=left, right=right)
+        for v in names
+    }
+    return solve(
+        views,
+        board,
+        left=left,
+        right=right,
+        min_views=min_views,
+        max_rms_px=max_rms_px,
+        rms_policy=rms_policy,
+    )
+
+
+def detect_view(
+    left_image: np.ndarray,
+    right_image: np.ndarray,
+    board: Board,
+    *,
+    left: str = "bg",
+    right: str = "y",
+) -> dict:
+    """Corners of one checkerboard view in both cameras (the per-view job).
+
+    Returns
+    -------
+    dict
+        ``image_size`` [width, height] px (both images' shape, which must agree), ``corners``
+        {camera: (N, 2) array px, or None where the board is not found}.
+    """
+    shapes = {np.shape(left_image)[:2], np.shape(right_image)[:2]}
     if len(shapes) != 1:
         raise InputError(
             f"checkerboard images differ in size: {sorted(shapes)}",
             fix="all frames of both cameras must have the same size",
         )
-    h, w = next(iter(shapes))[:2]
-    found_l, found_r, skipped = detect_views(names, left_images, right_images, board, left, right)
+    h, w = next(iter(shapes))
+    return {
+        "image_size": [int(w), int(h)],
+        "corners": {left: find_corners(left_image, board), right: find_corners(right_image, board)},
+    }
+
+
+def solve(
+    views: Mapping[str, Mapping],
+    board: Board,
+    *,
+    left: str = "bg",
+    right: str = "y",
+    min_views: int = 8,
+    max_rms_px: float = 0.5,
+    rms_policy: str = "warn",
+) -> StereoParams:
+    """Calibrate from every view's :func:`detect_view` result (keyed by view name).
+
+    Views where either camera misses the board are skipped and listed in
+    ``extra['views_skipped']``; all views must share one image size.  An RMS above
+    ``max_rms_px`` warns (``rms_policy='warn'``) or raises InputError (``'fail'``).
+    """
+    names = sorted(views)
+    sizes = {tuple(views[v]["image_size"]) for v in names}
+    if len(sizes) > 1:
+        raise InputError(
+            f"checkerboard images differ in size: {sorted((h, w) for w, h in sizes)}",
+            fix="all frames of both cameras must have the same size",
+        )
+    w, h = next(iter(sizes)) if sizes else (0, 0)
+    found_l: dict[str, np.ndarray] = {}
+    found_r: dict[str, np.ndarray] = {}
+    skipped: dict[str, str] = {}
+    for view in names:
+        cl, cr = (views[view]["corners"].get(cam) for cam in (left, right))
+        missing = [cam for cam, c in ((left, cl), (right, cr)) if c is None]
+        if missing:
+            skipped[view] = f"board not found in {', '.join(missing)}"
+            log.info("view %s skipped: %s", view, skipped[view])
+            continue
+        found_l[view] = np.asarray(cl, np.float32)
+        found_r[view] = np.asarray(cr, np.float32)
     too_few = too_few_views(sorted(found_l), min_views, skipped)
     if too_few is not None:
         raise too_few

@@ -1,8 +1,10 @@
 """File-level entry points of the stereo stage (used by the workflow scripts).
 
-``calibrate_session`` turns the raw checkerboard frames of both cameras into grey images - each
-frame demosaicked and flat-fielded with its camera's master (``preprocess.flatfield``), then
-G averaged over the four angles (S0 / 2 of G, free of polarization) - and calibrates.
+``detect_view_files`` turns one checkerboard view's raw frames of both cameras into grey images -
+each frame demosaicked and flat-fielded with its camera's master (``preprocess.flatfield``), then
+G averaged over the four angles (S0 / 2 of G, free of polarization) - and finds the board's
+corners (one job per view: a new view detects only that view); ``calibrate_views`` solves the
+calibration from every view's corners; ``calibrate_session`` does both in one process.
 ``fuse_files`` reads the per-camera cubes and the calibration and fuses one capture.
 """
 
@@ -20,7 +22,7 @@ from ..core.errors import InputError
 from ..io import read_zarr
 from ..io.provenance import flag_attrs, provenance_attrs
 from .board import board_from_rig
-from .calibrate import calibrate
+from .calibrate import detect_view, solve
 from .fuse import fuse
 from .params import StereoParams, load_params
 
@@ -37,36 +39,64 @@ def board_image(frame: str | Path, master: xr.Dataset) -> np.ndarray:
     return cube["intensity"].sel(colour="G").mean("angle").values.astype(np.float32)
 
 
-def calibrate_session(
-    frames: Mapping[str, Mapping[str, str | Path]],
+def detect_view_files(
+    frames: Mapping[str, str | Path],
     flatfields: Mapping[str, str | Path],
     rig: Mapping[str, Any],
-    stereo_cfg: Mapping[str, Any],
-) -> StereoParams:
-    """Calibrate from ``frames[camera][view]`` raw paths and ``flatfields[camera]`` masters.
+) -> dict[str, Any]:
+    """Corners of one checkerboard view (the ``checkerboard_corners`` rule), JSON-ready.
 
-    Camera roles come from ``rig['left']`` / ``rig['right']``; thresholds from config
-    ``stereo`` (``min_views``, ``max_rms_px``, ``rms_policy``).
+    Parameters
+    ----------
+    frames
+        The view's raw frame path by camera.
+    flatfields
+        Flat-field master path by camera.
+    rig
+        Rig facts (``left``, ``right``, ``checkerboard``).
+
+    Returns
+    -------
+    dict
+        ``image_size`` [width, height] px; ``corners`` {camera: [[x, y], ...] px or None
+        where the board is not found} (``calibrate.detect_view``); ``frames`` {camera: path}.
     """
     left, right = rig["left"], rig["right"]
-    images: dict[str, dict[str, np.ndarray]] = {}
+    images = {}
     for cam in (left, right):
         master = read_zarr(flatfields[cam], ("dark", "white", "valid"))
-        images[cam] = {view: board_image(path, master) for view, path in frames[cam].items()}
-        log.info("camera %s: %d checkerboard frames", cam, len(images[cam]))
+        images[cam] = board_image(frames[cam], master)
+    found = detect_view(images[left], images[right], board_from_rig(rig), left=left, right=right)
+    corners = {
+        cam: None if c is None else np.asarray(c, float).round(4).tolist()
+        for cam, c in found["corners"].items()
+    }
+    return {"image_size": found["image_size"], "corners": corners, "frames": dict(frames)}
+
+
+def calibrate_views(
+    views: Mapping[str, Mapping[str, Any]],
+    rig: Mapping[str, Any],
+    stereo_cfg: Mapping[str, Any],
+    folder: str | Path | None = None,
+) -> StereoParams:
+    """Solve the stereo calibration from every view's :func:`detect_view_files` record.
+
+    Camera roles come from ``rig['left']`` / ``rig['right']``; thresholds from config
+    ``stereo`` (``min_views``, ``max_rms_px``, ``rms_policy``); ``folder`` (the checkerboard
+    folder) is named in an InputError.
+    """
     try:
-        params = calibrate(
-            images[left],
-            images[right],
+        params = solve(
+            views,
             board_from_rig(rig),
-            left=left,
-            right=right,
+            left=rig["left"],
+            right=rig["right"],
             min_views=int(stereo_cfg.get("min_views", 8)),
             max_rms_px=float(stereo_cfg.get("max_rms_px", 0.5)),
             rms_policy=str(stereo_cfg.get("rms_policy", "warn")),
         )
     except InputError as err:  # name the checkerboard folder the views came from
-        folder = Path(next(iter(frames[left].values()))).parents[1] if frames[left] else None
         raise InputError(err.what, path=folder, fix=err.fix) from None
     log.info(
         "stereo RMS %.4f px, baseline %.3f mm, views used %d, skipped %s",
@@ -76,6 +106,29 @@ def calibrate_session(
         params.extra["views_skipped"],
     )
     return params
+
+
+def calibrate_session(
+    frames: Mapping[str, Mapping[str, str | Path]],
+    flatfields: Mapping[str, str | Path],
+    rig: Mapping[str, Any],
+    stereo_cfg: Mapping[str, Any],
+) -> StereoParams:
+    """Calibrate from ``frames[camera][view]`` raw paths and ``flatfields[camera]`` masters
+    in one process: :func:`detect_view_files` per view, then :func:`calibrate_views`."""
+    left, right = rig["left"], rig["right"]
+    if sorted(frames[left]) != sorted(frames[right]):
+        only = sorted(set(frames[left]) ^ set(frames[right]))
+        raise InputError(
+            f"checkerboard views {only} exist in one camera only",
+            fix="keep the same view names for both cameras",
+        )
+    views = {
+        v: detect_view_files({c: frames[c][v] for c in (left, right)}, flatfields, rig)
+        for v in sorted(frames[left])
+    }
+    folder = Path(next(iter(frames[left].values()))).parents[1] if frames[left] else None
+    return calibrate_views(views, rig, stereo_cfg, folder)
 
 
 def fuse_files(
