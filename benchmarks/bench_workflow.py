@@ -28,6 +28,7 @@ import argparse
 import ast
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -72,6 +73,20 @@ def raw_session(cache: Path, size: str, scenes: int) -> Path:
     snakemake(root, "--cores", "2", "simulate", "--configfile", str(config))
     done.write_text("")
     return raw
+
+
+def log_wall_seconds(workdir: Path) -> float:
+    """Summed wall seconds of the Snakemake runs logged in ``workdir`` (first to last job
+    timestamp of each ``.snakemake/log/*.log``; a build finished in several runs)."""
+    total = 0.0
+    for log in sorted((workdir / ".snakemake" / "log").glob("*.log")):
+        stamps = [
+            time.mktime(time.strptime(m, "%a %b %d %H:%M:%S %Y"))
+            for m in re.findall(r"^\[(\w{3} \w{3} +\d+ [\d:]+ \d{4})\]", log.read_text(), re.M)
+        ]
+        if stamps:
+            total += max(stamps) - min(stamps)
+    return total
 
 
 def rule_table(workdir: Path) -> pd.DataFrame:
@@ -253,6 +268,11 @@ def main() -> None:
     parser.add_argument(
         "--config", nargs="*", default=[], help="extra KEY=VALUE for snakemake --config"
     )
+    parser.add_argument(
+        "--existing",
+        type=Path,
+        help="analyse this finished build (no build: wall_s from its Snakemake logs)",
+    )
     parser.add_argument("--noop-jobs", type=int, default=6)
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
@@ -274,8 +294,11 @@ def main() -> None:
     }
     with tempfile.TemporaryDirectory(prefix="spectropol-bench-") as tmp_name:
         tmp = Path(tmp_name)
-        workdir = args.keep or tmp / "build"
-        wall = snakemake(workdir, args.target, "--cores", str(args.cores), "--config", *config)
+        workdir = args.existing or args.keep or tmp / "build"
+        if args.existing:
+            wall = log_wall_seconds(workdir)
+        else:
+            wall = snakemake(workdir, args.target, "--cores", str(args.cores), "--config", *config)
         report["wall_s"] = wall
         report["load_avg_end"] = os.getloadavg()
         print(f"{args.target} with --cores {args.cores}: {wall:.1f} s wall", flush=True)

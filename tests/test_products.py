@@ -144,7 +144,8 @@ def test_reflectance_std_from_the_matrix_uncertainty_model(tmp_path, random_scen
     assert std.dims == ("y", "x") and std.dtype == np.float32
     s0 = intensity.astype(np.float64).sum(axis=1) / 2
     want = posterior_std(m, s0[:, valid], 0.004, noise)
-    np.testing.assert_allclose(std.values[valid], want, rtol=1e-4)
+    atol = STORED["reflectance"]["reflectance_std"].step / 2  # stored rounded
+    np.testing.assert_allclose(std.values[valid], want, rtol=1e-4, atol=atol)
     assert np.isnan(std.values[~valid]).all()
     # without an uncertainty model (M.csv only) there is no such variable
     (tmp_path / "plain").mkdir()
@@ -185,11 +186,13 @@ def test_noise_floor_masks_dolp_and_reports_the_measured_value_above_it(tmp_path
     dolp, aolp, defined = (st[v].values[..., ::6] for v in ("DoLP", "AoLP", "defined"))
     assert not defined[:, :, :2].any() and defined[:, :, 2:].all()
     assert np.isnan(dolp[:, :, :2]).all() and np.isnan(aolp[:, :, :2]).all()
-    np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6)
-    np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5)
-    np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5)
-    np.testing.assert_allclose(aolp[:, :, 3], 45.0, atol=1e-4)
-    np.testing.assert_allclose(st["S0"].values[:, :, 0], 0.001, rtol=1e-5)  # S0 as computed
+    half = {k: STORED["stokes"][k].step / 2 for k in ("DoLP", "AoLP", "S0")}  # stored rounded
+    np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6, atol=half["DoLP"])
+    np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5 + half["AoLP"])
+    np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5, atol=half["DoLP"])
+    np.testing.assert_allclose(aolp[:, :, 3], 45.0, atol=1e-4 + half["AoLP"])
+    s0 = st["S0"].values[:, :, 0]  # S0 as computed (to its stored precision)
+    np.testing.assert_allclose(s0, 0.001, rtol=1e-5, atol=half["S0"])
     # broadband: six channels summed, floor sqrt(6) x 0.0015 = 0.0037: S0 0.006 is above it
     assert summary["broadband_dolp_defined"] == 0.75
     assert (_png(out["dolp"])[:h, 6:12] == 128).all()  # undefined: plain mid grey, not black
@@ -328,7 +331,8 @@ def test_outputs_are_atomic_and_rerunnable(tmp_path, random_scene):
     folder = Path(out["srgb"]).parent
     assert sorted(p.name for p in folder.iterdir()) == sorted(products.PRODUCT_FILES.values())
     s0 = read_zarr(out["stokes"])["S0"].values[:, valid]
-    np.testing.assert_allclose(s0, intensity.sum(axis=1)[:, valid], rtol=2e-6)  # 2x half_sum
+    atol = STORED["stokes"]["S0"].step / 2  # stored rounded
+    np.testing.assert_allclose(s0, intensity.sum(axis=1)[:, valid], rtol=2e-6, atol=atol)
 
 
 def _peak_bytes(tmp_path: Path, h: int, w: int) -> int:

@@ -7,7 +7,6 @@ import xarray as xr
 from spectropol.io.zarrio import (
     ANGLE_DEG,
     FRACTION,
-    HALF,
     INTENSITY,
     REFLECTANCE,
     Precision,
@@ -56,7 +55,11 @@ def test_half_precision_and_lossless_default(tmp_path):
             "fusion": (("y", "x"), flags),
         }
     )
-    write_zarr(ds, tmp_path / "s.zarr", precision={"confidence": HALF, "fusion": INTENSITY})
+    write_zarr(
+        ds,
+        tmp_path / "s.zarr",
+        precision={"confidence": Precision(dtype="float16"), "fusion": INTENSITY},
+    )
     got = read_zarr(tmp_path / "s.zarr")
     assert got["confidence"].dtype == np.float16
     assert np.abs(got["confidence"].values.astype(np.float32) - conf).max() <= 2.0**-12
@@ -92,9 +95,8 @@ def test_published_mode_keeps_the_compared_values_lossless():
         ("stokes", ("S0", "S1", "S2", "U", "DoLP", "AoLP")),
         ("reflectance", ("reflectance",)),
     ):
-        published = store_precision(kind, "published")
+        assert store_precision(kind, "published") == {}
         raw = store_precision(kind, "raw")
         for name in names:
-            assert published[name].lossless, name
             assert not raw[name].lossless, name
     assert Precision().describe() == "lossless (as computed)"

@@ -104,11 +104,10 @@ REFLECTANCE = Precision(bits=10)
 """Reflectance factor: step 2^-10, error <= 4.9e-4 (the issue's goal: 1e-3; the per-pixel
 reflectance error of the chain is ~0.04)."""
 FRACTION = Precision(bits=14)
-"""Dimensionless 0..1 quantities (DoLP): error <= 3.1e-5."""
+"""Dimensionless 0..1 quantities (DoLP, confidence, reflectance_std): error <= 3.1e-5 (kept
+float32 rather than float16 so that readers get the dtype the products always had)."""
 ANGLE_DEG = Precision(bits=7)
 """Angles in degrees (AoLP): step 2^-7 deg, error <= 0.0039 deg."""
-HALF = Precision(dtype="float16")
-"""float16: 11 significant bits (relative error <= 4.9e-4): confidence, standard deviations."""
 LENGTH_MM = Precision(bits=8)
 """Lengths in mm (depth X, Y, Z): step 2^-8 mm, error <= 0.002 mm."""
 

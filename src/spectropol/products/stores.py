@@ -20,7 +20,6 @@ from ..io.zarrio import (
     ANGLE_DEG,
     COMPLETE_ATTR,
     FRACTION,
-    HALF,
     INTENSITY,
     LOSSLESS,
     REFLECTANCE,
@@ -41,24 +40,18 @@ STORE_PRECISION: dict[str, dict[str, Precision]] = {
         **{v: INTENSITY for v in ("S0", "S1", "S2", "U", "diffuse", "specular")},
         "DoLP": FRACTION,
         "AoLP": ANGLE_DEG,
-        "confidence": HALF,
     },
-    "reflectance": {"reflectance": REFLECTANCE, "reflectance_std": HALF, "confidence": HALF},
+    "reflectance": {"reflectance": REFLECTANCE, "reflectance_std": FRACTION},
 }
-"""Stored precision by store and variable (raw and synthetic sessions; labels and flags are
-lossless uint8 / bool).  Published mode stores S0 S1 S2 U DoLP AoLP and the reflectance
-lossless (``store_precision``): users compare them with the published recipe in float32."""
-
-PUBLISHED_LOSSLESS: tuple[str, ...] = ("S0", "S1", "S2", "U", "DoLP", "AoLP", "reflectance")
+"""Stored precision by store and variable (raw and synthetic sessions); every other variable
+(labels, flags, the fusion's ``confidence``) is lossless.  Published mode stores everything
+lossless (``store_precision``): users compare its values with the published recipe in float32."""
 
 
 def store_precision(kind: str, source: str) -> dict[str, Precision]:
     """The :class:`~spectropol.io.zarrio.Precision` by variable of store ``kind`` (stokes,
-    reflectance) in ``source`` mode (``published``: the compared values lossless)."""
-    table = dict(STORE_PRECISION[kind])
-    if source == "published":
-        table |= {v: LOSSLESS for v in PUBLISHED_LOSSLESS if v in table}
-    return table
+    reflectance) in ``source`` mode (``published``: none, every value as computed)."""
+    return {} if source == "published" else dict(STORE_PRECISION[kind])
 
 
 CHUNK_PIXELS: dict[str, int] = {"stokes": 1 << 17, "reflectance": 1 << 16}
