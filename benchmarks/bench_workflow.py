@@ -90,7 +90,8 @@ def log_wall_seconds(workdir: Path) -> float:
 
 
 def rule_table(workdir: Path) -> pd.DataFrame:
-    """Per rule: jobs, mean/max/summed job seconds and peak memory (MB) from benchmark files.
+    """Per rule: jobs, mean/max/summed job seconds, mean CPU seconds (less load-dependent
+    than wall on a shared machine) and peak memory (MB) from benchmark files.
 
     ``max_rss`` is summed over a job's processes (shared pages counted in each); ``max_pss``
     shares them out, so it is the job's real footprint.
@@ -103,6 +104,7 @@ def rule_table(workdir: Path) -> pd.DataFrame:
             {
                 "rule": tsv.relative_to(bench).parts[0],
                 "s": float(frame["s"].iloc[0]),
+                "cpu_s": float(pd.to_numeric(frame["cpu_time"], errors="coerce").iloc[0]),
                 "max_rss_mb": float(pd.to_numeric(frame["max_rss"], errors="coerce").iloc[0]),
                 "max_pss_mb": float(pd.to_numeric(frame["max_pss"], errors="coerce").iloc[0]),
             }
@@ -117,6 +119,7 @@ def rule_table(workdir: Path) -> pd.DataFrame:
             mean_s=("s", "mean"),
             max_s=("s", "max"),
             sum_s=("s", "sum"),
+            mean_cpu_s=("cpu_s", "mean"),
             peak_rss_mb=("max_rss_mb", "max"),
             peak_pss_mb=("max_pss_mb", "max"),
         )
