@@ -34,9 +34,10 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     "master_white": (981, 208, 10.3, 2.0),
     "preprocess_capture": (1319, 245, 15.3, 3.2),
     "stereo_calibration": (2172, 320, 109, 9.0),
-    # issue 16: one checkerboard view of both cameras (board images one at a time, as in
-    # preprocess_capture) - that rule's memory and twice its time until measured on its own
-    "checkerboard_corners": (1319, 245, 30.6, 6.4),
+    # issue 16, measured 2026-12-18 (full: benchmark: files of 3 full-size jobs, max_rss; the
+    # time is their CPU seconds, as the wall (195-261 s) was taken at load 12-15; small:
+    # preprocess_capture's figures for two frames, not yet measured on its own)
+    "checkerboard_corners": (1400, 245, 23.3, 6.4),
     "fuse_capture": (1879, 286, 21.7, 6.4),
     "spectral_calibration": (388, 252, 3.0, 2.2),
     "spectral_evaluation": (378, 345, 7.9, 6.7),
