@@ -80,7 +80,7 @@ def _rule_outputs(rule: str) -> str:
 def test_spectral_caption_names_only_figures_that_are_drawn_and_shown():
     caption = (REPO / "workflow" / "report" / "spectral.rst").read_text()
     report_rules = (REPO / "workflow" / "rules" / "report.smk").read_text()
-    shown = re.search(r"SPECTRAL_FIGURES = \((.*?)\)", report_rules).group(1)
+    shown = re.search(r"SPECTRAL_FIGURES = \((.*?)\)", report_rules, re.S).group(1)
     shown_names = re.findall(r'"(\w+)"', shown)
     drawn = _rule_outputs("spectral_evaluation")
     named = set(re.findall(r"``(\w+)``", caption)) - {"reflectance_std"}

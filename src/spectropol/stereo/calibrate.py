@@ -19,7 +19,7 @@ The left camera is OpenCV's camera 1.  A calibration whose baseline points the w
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import cv2
 import numpy as np
