@@ -40,6 +40,8 @@ EXTRA_YAML = "synthetic:\n  size: small\n  n_scenes: 2\n"
 CONFIG = Path("config", "small.yaml")
 SNAPSHOT = ("Snakefile", "workflow", "config", "profiles", "src")
 RUN_TIMEOUT_S = 900
+# Products that aggregate every scene of a build (compared only between equal builds).
+SCENE_AGGREGATES = {"report/metrics.html"}
 # Path parts whose files are run records, not products.
 VOLATILE_PARTS = {"logs", "benchmarks", ".snakemake"}
 
@@ -84,7 +86,12 @@ def assert_same_product(a: Path, b: Path) -> None:
     elif suffix == ".csv":
         pd.testing.assert_frame_equal(pd.read_csv(a), pd.read_csv(b))
     elif suffix == ".json":
-        assert json.loads(a.read_text()) == json.loads(b.read_text()), str(a)
+        # a record's `provenance` (git revision, config hash) describes the run, not the product
+        ja, jb = (json.loads(p.read_text()) for p in (a, b))
+        for record in (ja, jb):
+            if isinstance(record, dict):
+                record.pop("provenance", None)
+        assert ja == jb, str(a)
     else:
         assert a.read_bytes() == b.read_bytes(), str(a)
 
@@ -102,6 +109,8 @@ def assert_same_products(root_a: Path, root_b: Path, *, subset: bool = False) ->
     )
     assert files_a, f"no products under {root_a}"
     for rel in sorted(files_a):
+        if subset and rel in SCENE_AGGREGATES:
+            continue  # a table over every scene: the larger build lists more
         assert_same_product(root_a / rel, root_b / rel)
     return len(files_a)
 

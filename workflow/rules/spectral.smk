@@ -11,7 +11,11 @@ rule spectral_calibration:
     input:
         **chart_inputs(PLAN, TRAIN_CHART, SPECTRAL_FUSED),
         flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
-        frames=[p for cam in CAMERAS for p in PLAN.dark[cam] + PLAN.white[cam]],
+        frames=[
+            p
+            for cam in CAMERAS
+            for p in PLAN.dark.get(cam, []) + PLAN.white.get(cam, [])
+        ],
     output:
         csv=f"{SPECTRAL}/M.csv",
         zarr=directory(f"{SPECTRAL}/M.zarr"),
@@ -31,7 +35,8 @@ rule spectral_calibration:
         truth=lambda wc, input: input.get("truth"),
         flatfield={cam: str(RESULTS.flatfield(cam)) for cam in CAMERAS},
         frames={
-            cam: {"dark": PLAN.dark[cam], "white": PLAN.white[cam]} for cam in CAMERAS
+            cam: {"dark": PLAN.dark.get(cam, []), "white": PLAN.white.get(cam, [])}
+            for cam in CAMERAS
         },
     script:
         "../scripts/spectral_calibration.py"

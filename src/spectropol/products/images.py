@@ -372,7 +372,7 @@ def preview_image(
     step = preview_step(s0.shape)
     fig = Figure(figsize=(15, 9), dpi=100)
     axes = fig.subplots(2, 3)
-    fig.subplots_adjust(left=0.02, right=0.98, top=0.92, bottom=0.1, wspace=0.08, hspace=0.15)
+    fig.subplots_adjust(left=0.02, right=0.98, top=0.92, bottom=0.1, wspace=0.2, hspace=0.15)
     for ax, (name, img) in zip(axes.flat, images.items(), strict=False):
         ax.imshow(img[::step, ::step])
         ax.set_title(name)
