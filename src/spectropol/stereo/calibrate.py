@@ -293,18 +293,7 @@ def solve(
             fix="all frames of both cameras must have the same size",
         )
     w, h = next(iter(sizes)) if sizes else (0, 0)
-    found_l: dict[str, np.ndarray] = {}
-    found_r: dict[str, np.ndarray] = {}
-    skipped: dict[str, str] = {}
-    for view in names:
-        cl, cr = (views[view]["corners"].get(cam) for cam in (left, right))
-        missing = [cam for cam, c in ((left, cl), (right, cr)) if c is None]
-        if missing:
-            skipped[view] = f"board not found in {', '.join(missing)}"
-            log.info("view %s skipped: %s", view, skipped[view])
-            continue
-        found_l[view] = np.asarray(cl, np.float32)
-        found_r[view] = np.asarray(cr, np.float32)
+    found_l, found_r, skipped = usable_views({v: views[v]["corners"] for v in names}, left, right)
     too_few = too_few_views(sorted(found_l), min_views, skipped)
     if too_few is not None:
         raise too_few
@@ -344,16 +333,30 @@ def detect_views(
     """Board corners of each view in both cameras (``find_corners``), as the calibration finds
     them: corners of the left and right camera by view, and the skipped views with the reason
     (``board not found in <cameras>``)."""
+    corners = {
+        view: {left: find_corners(left_images[view], board),
+               right: find_corners(right_images[view], board)}
+        for view in names
+    }  # fmt: skip
+    return usable_views(corners, left, right)
+
+
+def usable_views(
+    corners: Mapping[str, Mapping[str, np.ndarray | None]], left: str, right: str
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, str]]:
+    """Split per-view corners ({view: {camera: (N, 2) px or None}}) into the left and right
+    camera's corners of the views found in both (float32), and the skipped views with the
+    reason (``board not found in <cameras>``)."""
     found_l: dict[str, np.ndarray] = {}
     found_r: dict[str, np.ndarray] = {}
     skipped: dict[str, str] = {}
-    for view in names:
-        cl = find_corners(left_images[view], board)
-        cr = find_corners(right_images[view], board)
+    for view in sorted(corners):
+        cl, cr = (corners[view].get(cam) for cam in (left, right))
         missing = [cam for cam, c in ((left, cl), (right, cr)) if c is None]
         if missing:
             skipped[view] = f"board not found in {', '.join(missing)}"
             log.info("view %s skipped: %s", view, skipped[view])
             continue
-        found_l[view], found_r[view] = cl, cr
+        found_l[view] = np.asarray(cl, np.float32)
+        found_r[view] = np.asarray(cr, np.float32)
     return found_l, found_r, skipped
