@@ -10,7 +10,7 @@ import xarray as xr
 from spectropol.core.constants import ANGLES_DEG, CHANNELS, COLOURS
 from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
 from spectropol.stereo.fuse import FUSION_FLAGS, inner_rectangle
-from spectropol.stereo.rectify import rectify_maps
+from spectropol.stereo.rectify import rectify_maps, rectify_points, right_margin
 from spectropol.synth.stereo_toy import layered_pair, relative_pose, texture
 from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 
@@ -74,9 +74,14 @@ def test_constant_disparity_pair_fuses_exactly(scene, method):
     assert list(ds["intensity"].dims) == ["channel", "angle", "y", "x"]
     assert list(ds["channel"].values) == list(CHANNELS)
     r0, c0 = ds.attrs["crop_origin"]
-    assert c0 >= D_TRUE - 1  # columns the right camera cannot see are cropped
-    valid = ds["valid"].values
-    assert valid.mean() > 0.9
+    # columns the right camera cannot see are labelled outside, with no disparity
+    band = ds["fusion"].values[:, : D_TRUE - 3] == FUSION_FLAGS.index("outside")
+    assert band.mean() > 0.99  # sgbm: a few spurious small-disparity matches
+    assert np.isnan(ds["disparity"].values[:, : D_TRUE - 3][band]).all()
+    valid = ds["valid"].values & (ds["fusion"].values != FUSION_FLAGS.index("outside"))
+    if method == "sgbm":  # the baseline guesses a few pixels of the frame-occluded band
+        valid[:, : D_TRUE + 3] = False
+    assert valid.mean() > 1 - (D_TRUE + 4) / SHAPE[1]
     d = ds["disparity"].values[valid]
     assert np.mean(np.abs(d - D_TRUE) <= 0.25) > 0.995 and np.abs(d - D_TRUE).max() <= 2
     assert np.median(d) == pytest.approx(D_TRUE, abs=0.01)
@@ -101,6 +106,35 @@ def test_given_disparity_warps_exactly(scene):
     fused = ds["intensity"].values
     np.testing.assert_allclose(fused[3:][:, :, v], fused[:3][:, :, v], atol=1e-5)
     assert ds.attrs["method"] == "given"
+
+
+def test_right_camera_seen_left_of_the_rectified_frame_is_used():
+    """A right camera whose raw frame reaches 20+ px left of the rectified frame (principal
+    point off centre, as on a verged rig): the left band x - d < 0 still gets right-camera
+    data, read at the raw pixel that rectifies to x - d (checked with cv2.undistortPoints)."""
+    f, d_true = 400.0, 40.0
+    k1 = np.array([[f, 0, SHAPE[1] / 2], [0, f, SHAPE[0] / 2], [0, 0, 1.0]])
+    k2 = k1.copy()
+    k2[0, 2] += 20
+    p = from_rig(k1, np.zeros(5), k2, np.zeros(5), np.eye(3), [-80.0, 0, 0], (SHAPE[1], SHAPE[0]))
+    margin = right_margin(p, 100.0)
+    assert margin >= 20
+    u = np.broadcast_to(np.arange(SHAPE[1], dtype=np.float32)[None, :], SHAPE)
+    cube = np.repeat(np.repeat(u[:, :, None, None], 3, 2), 4, 3)  # value = raw column u
+    ds = fuse({"bg": cube, "y": cube.copy()}, p, disparity_map=np.full(SHAPE, d_true, np.float32))
+    r0, c0 = ds.attrs["crop_origin"]
+    x = np.arange(ds.sizes["x"]) + c0
+    band = (x - d_true > -margin + 2) & (x - d_true < 0)
+    assert band.sum() >= 15
+    fusion = ds["fusion"].values[:, band]
+    assert (fusion != FUSION_FLAGS.index("outside")).all()
+    u_hat = ds["intensity"].sel(channel="G_y", angle=0).values[:, band]
+    rows = np.arange(ds.sizes["y"]) + r0
+    pts = np.column_stack([u_hat.ravel(), np.repeat(rows, band.sum())]).astype(np.float64)
+    x_rect = rectify_points(pts, p, "right")[:, 0].reshape(u_hat.shape)
+    np.testing.assert_allclose(x_rect, (x[band] - d_true)[None, :].repeat(len(rows), 0), atol=0.02)
+    beyond = x - d_true < -margin - 1
+    assert (ds["fusion"].values[:, beyond] == FUSION_FLAGS.index("outside")).all()
 
 
 def test_camera_roles_swap_cleanly(scene):
@@ -198,7 +232,7 @@ def test_fused_cube_carries_the_fusion_contract(scene):
     conf = ds["confidence"].values
     assert conf.dtype == np.float32 and conf.min() >= 0 and conf.max() <= 1
     inside = fusion.values != FUSION_FLAGS.index("outside")
-    assert inside.mean() > 0.95
+    assert inside.mean() > 1 - (D_TRUE + 3) / SHAPE[1]  # the band x < d is outside
     assert np.isfinite(ds["disparity"].values[inside]).all()
     assert np.isfinite(ds["intensity"].values[:, :, inside]).all()
     assert np.isnan(ds["disparity"].values[~inside]).all()
@@ -210,7 +244,7 @@ def test_fused_cube_carries_the_fusion_contract(scene):
     r0, c0 = ds.attrs["crop_origin"]
     v = ds["valid"].values
     assert not v[100 - r0 : 104 - r0, 200 - c0 : 204 - c0].any()
-    assert v.mean() > 0.99
+    assert v[inside].mean() > 0.99
 
 
 def with_parts(cube: xr.Dataset, specular: float) -> xr.Dataset:

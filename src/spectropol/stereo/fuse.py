@@ -9,9 +9,12 @@
 2. The right cube is resampled *once* onto the left rectified grid: the right rectification map
    is composed with the disparity shift (rectified-left pixel (x, y) <- rectified-right
    (x - d, y) <- raw right pixel), so no image is interpolated twice.
-3. The result is cropped to the common area: the largest rectangle (greedy shrink of the
-   bounding box) inside both the left coverage and the right coverage shifted by the median
-   disparity.
+3. The right camera is rectified onto a grid widened by ``right_margin`` columns on the left
+   (x - d < 0): a verged right camera sees left of the rectified frame, so the left band of the
+   cube keeps right-camera data (before: the cube was cropped to the right coverage shifted by
+   the median disparity, which cut 7-10 % of the pixels the bench scores on every scene).  The
+   result is cropped only to the left coverage (the largest rectangle inside it, greedy shrink
+   of the bounding box); a pixel the right camera cannot see is labelled *outside*.
 4. ``fusion`` (uint8, :data:`FUSION_FLAGS`): matched / interpolated / occluded from the method,
    *outside* where x - d leaves the right camera's image (no right-camera data by geometry);
    ``disparity`` and ``intensity`` are finite on every other pixel (a NaN left by a masked
@@ -44,7 +47,7 @@ from .disparity import (
 )
 from .fill import epipolar_fill, fill_guide
 from .params import StereoParams, load_params
-from .rectify import rectify, rectify_maps, remap, search_range
+from .rectify import rectify, rectify_maps, remap, right_margin, search_range
 
 Cube = xr.Dataset | xr.DataArray | np.ndarray
 
@@ -73,11 +76,14 @@ def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]
     return arr, finite if valid is None else (valid & finite)
 
 
-def _shifted_maps(params: StereoParams, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Raw-right source coordinates of rectified-left pixels via x - d (NaN d -> outside)."""
+def _shifted_maps(
+    params: StereoParams, d: np.ndarray, pad: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Raw-right source coordinates of rectified-left pixels via x - d (NaN d -> outside);
+    the right maps reach ``pad`` columns left of the rectified frame (``right_margin``)."""
     h, w = d.shape
-    mx, my = rectify_maps(params, "right")
-    xs = np.arange(w, dtype=np.float32)[None, :] - np.nan_to_num(d, nan=-1e6)
+    mx, my = rectify_maps(params, "right", pad)
+    xs = np.arange(pad, w + pad, dtype=np.float32)[None, :] - np.nan_to_num(d, nan=-1e6)
     ys = np.ascontiguousarray(np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)))
     xs = xs.astype(np.float32)
     cmx = cv2.remap(mx, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1e6)
@@ -130,6 +136,15 @@ def _separated_parts(
         "diffuse": (("channel", "y", "x"), diffuse, attrs["diffuse"]),
         "specular": (("camera", "y", "x"), specular, attrs["specular"]),
     }
+
+
+def _pad_left(img: np.ndarray, pad: int) -> np.ndarray:
+    """``img`` (H, W, ...) with ``pad`` columns of its first column added on the left: the left
+    view on the right view's widened grid (flat there; those columns are dropped after)."""
+    if not pad:
+        return img
+    widths = [(0, 0), (pad, 0)] + [(0, 0)] * (img.ndim - 2)
+    return np.pad(img, widths, mode="edge")
 
 
 def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -237,6 +252,7 @@ def fuse(
     g = COLOURS.index("G")
     h, w = p.shape
     search = search_range(p, depth_range_mm)
+    pad = right_margin(p, search[1])
     rect_l = rectify(left, p, "left")
     del left
     cov_l = np.isfinite(rect_l[:, :, g]).all(-1)
@@ -246,36 +262,33 @@ def fuse(
         d = np.asarray(disparity_map, np.float32)
         name = "given"
     elif name in MULTICHANNEL:
-        rect_r = rectify(right, p, "right")
-        res = dense(rect_l, rect_r, search=search, **disparity_kw)
+        rect_r = rectify(right, p, "right", pad)
+        res = dense(_pad_left(rect_l, pad), rect_r, search=search, **disparity_kw)
         del rect_r
-        d, label, conf = res.disparity, res.label, res.confidence
+        d, label, conf = (a[:, pad:] for a in (res.disparity, res.label, res.confidence))
     else:
-        rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right")
+        rect_g_r = rectify(np.ascontiguousarray(right[:, :, g]), p, "right", pad)
         if name == "robust" and "noise" not in disparity_kw:
-            disparity_kw = {**disparity_kw, "noise": polarization_residual(rect_l, g)}
-        d = disparity(rect_l[:, :, g, 0], rect_g_r[..., 0], name, search=search, **disparity_kw)
+            noise = _pad_left(polarization_residual(rect_l, g), pad)
+            disparity_kw = {**disparity_kw, "noise": noise}
+        grey_l = _pad_left(rect_l[:, :, g, 0], pad)
+        d = disparity(grey_l, rect_g_r[..., 0], name, search=search, **disparity_kw)[:, pad:]
         del rect_g_r
     if conf is None:  # single-estimate methods: matched where known, the rest filled
         x_right = np.arange(w, dtype=np.float32)[None, :] - d
-        known = np.isfinite(d) & (x_right >= 0) & (x_right <= w - 1)  # no match beyond the frame
+        known = np.isfinite(d) & (x_right >= -pad) & (x_right <= w - 1)  # not beyond the frame
         d = np.where(known, d, np.nan).astype(np.float32)
         label = np.where(known, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
         conf = known.astype(np.float32)
         if complete and (~known & cov_l).any() and known.any():
             # sources: not the left band that the right camera sees only at disparities
             # below the median (frame-occluded there, so a match is a guess)
-            src = known & (np.arange(w)[None, :] >= np.median(d[known]))
+            src = known & (np.arange(w)[None, :] >= np.median(d[known]) - pad)
             guide = fill_guide(rect_l, polarization_residual(rect_l, g))
             d = np.where(known, d, epipolar_fill(np.where(src, d, np.nan), ~known, guide))
-    d_ref = float(np.nanmedian(d)) if np.isfinite(d).any() else 0.5 * sum(search)
-    cov_r = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "right"))
-    shift = np.zeros_like(cov_r)
-    k = int(round(d_ref))
-    shift[:, k:] = cov_r[:, : cov_r.shape[1] - k] if k > 0 else cov_r[:, -k:]
-    r0, r1, c0, c1 = inner_rectangle(cov_l & shift)
+    r0, r1, c0, c1 = inner_rectangle(cov_l)
     crop = (slice(r0, r1), slice(c0, c1))
-    mx, my = _shifted_maps(p, d)
+    mx, my = _shifted_maps(p, d, pad)
     seen_r = np.isfinite(remap(np.ones(p.shape, np.float32), mx, my))
     outside = ~(seen_r & cov_l)
     label[outside] = FUSION_FLAGS.index("outside")

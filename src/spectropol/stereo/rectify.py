@@ -32,15 +32,64 @@ def _camera(params: StereoParams, side: str) -> tuple[np.ndarray, ...]:
     raise ValueError(f"side must be 'left' or 'right', got {side!r}")
 
 
-def rectify_maps(params: StereoParams, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """Float32 maps (x, y), each (H, W): rectified pixel -> source pixel of ``side``."""
+def rectify_maps(params: StereoParams, side: str, pad: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Float32 maps (x, y), each (H, W + pad): rectified pixel -> source pixel of ``side``.
+
+    ``pad`` columns are added on the left of the rectified grid: map column ``c`` is the
+    rectified x = ``c - pad`` (the principal point of P moved right by ``pad``).  A verged
+    right camera sees left of the rectified frame (:func:`right_margin`).
+    """
     k, d, r, p = _camera(params, side)
-    key = (side, params.image_size, *(np.asarray(a, np.float64).tobytes() for a in (k, d, r, p)))
+    p = np.array(p, np.float64)
+    p[0, 2] += pad
+    key = (
+        side,
+        pad,
+        params.image_size,
+        *(np.asarray(a, np.float64).tobytes() for a in (k, d, r, p)),
+    )
     if key not in _MAPS:
         if len(_MAPS) >= 4:
             _MAPS.clear()
-        _MAPS[key] = cv2.initUndistortRectifyMap(k, d, r, p, params.image_size, cv2.CV_32FC1)
+        size = (params.image_size[0] + pad, params.image_size[1])
+        _MAPS[key] = cv2.initUndistortRectifyMap(k, d, r, p, size, cv2.CV_32FC1)
     return _MAPS[key]
+
+
+def right_margin(params: StereoParams, d_max: float) -> int:
+    """Columns (px) of the right camera's raw frame that lie left of the rectified frame.
+
+    A right pixel at rectified x < 0 is what a left pixel at x < d sees: without these columns
+    the left band of the fused cube would have no right-camera data.  The left raw edge of the
+    right camera (64 rows) is rectified; the margin is its leftmost x below 0, rounded up, at
+    most ``d_max`` (no left pixel looks further).
+
+    Parameters
+    ----------
+    params : StereoParams
+        The rig.
+    d_max : float
+        Largest disparity searched, px.
+
+    Returns
+    -------
+    int
+        Margin, px (0 for a parallel rig).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spectropol.stereo import from_rig
+    >>> K = [[1000.0, 0.0, 320.0], [0.0, 1000.0, 240.0], [0.0, 0.0, 1.0]]
+    >>> params = from_rig(K, np.zeros(5), K, np.zeros(5), np.eye(3), [-100.0, 0.0, 0.0],
+    ...                   (640, 480))
+    >>> right_margin(params, 200.0)
+    0
+    """
+    h = params.shape[0]
+    v = np.linspace(0.0, h - 1.0, 64)
+    x = rectify_points(np.column_stack([np.zeros_like(v), v]), params, "right")[:, 0]
+    return int(np.clip(np.ceil(-x.min()), 0, np.ceil(d_max)))
 
 
 REMAP_CHANNELS = 4
@@ -71,7 +120,9 @@ def remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
     return out
 
 
-def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
+def rectify(
+    image: np.ndarray, params: StereoParams, side: str = "left", pad: int = 0
+) -> np.ndarray:
     """Rectify an image (H, W, ...) of camera ``side`` ('left'/'right'); float32, NaN outside.
 
     Trailing dims are flattened into channels (``remap``) and restored.  Bilinear; NaN where
@@ -85,11 +136,13 @@ def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.n
         The rig.
     side : str
         ``'left'`` (K1 D1 R1 P1) or ``'right'`` (K2 D2 R2 P2).
+    pad : int
+        Columns added on the left of the rectified grid (:func:`rectify_maps`).
 
     Returns
     -------
     numpy.ndarray
-        Same shape, float32, on the rectified grid.
+        (H, W + pad, ...), float32, on the rectified grid.
 
     Raises
     ------
@@ -110,10 +163,10 @@ def rectify(image: np.ndarray, params: StereoParams, side: str = "left") -> np.n
     h, w = params.shape
     if image.shape[:2] != (h, w):
         raise ValueError(f"image is {image.shape[:2]}, calibration is for {(h, w)}")
-    mx, my = rectify_maps(params, side)
+    mx, my = rectify_maps(params, side, pad)
     trailing = image.shape[2:]
     flat = np.ascontiguousarray(image, dtype=np.float32).reshape(h, w, -1)
-    return remap(flat, mx, my).reshape(h, w, *trailing)
+    return remap(flat, mx, my).reshape(h, w + pad, *trailing)
 
 
 def rectify_mask(mask: np.ndarray, params: StereoParams, side: str = "left") -> np.ndarray:
