@@ -174,3 +174,21 @@ def test_fill_guide_is_in_units_of_the_residual_noise():
     # 3x3 std of noise ~ sigma * 0.94 (8 degrees of freedom); the step spans 40 sigma
     step = float(np.median(g[:, 40:] - g[:, :24].mean()))
     assert 40 / 16 * 0.9 < step < 40 / 16 / 0.85
+
+
+def test_impossible_blob_is_dropped_and_a_true_occluder_is_kept():
+    """An island 30 px nearer than a background estimated everywhere hides 30 px of estimated
+    background per row in the right view: a false (periodic-alias) match, dropped.  The same
+    island with the 30 px it hides unknown (occluded, as a true occluder leaves them) stays."""
+    from spectropol.stereo.fill import drop_impossible_blobs
+
+    d = np.full((20, 200), 40.0, np.float32)
+    d += np.linspace(0, 0.5, 200, dtype=np.float32)[None, :]  # a slanted background
+    d[:, 120:140] = 70.0
+    out = drop_impossible_blobs(d)
+    assert np.isnan(out[:, 120:140]).all()
+    assert np.isfinite(out[:, :120]).all() and np.isfinite(out[:, 140:]).all()
+    true_occluder = d.copy()
+    true_occluder[:, 90:120] = np.nan  # background the island hides: no match there
+    kept = drop_impossible_blobs(true_occluder)
+    np.testing.assert_array_equal(np.isnan(kept), np.isnan(true_occluder))

@@ -45,6 +45,11 @@ confidence tests, photo-consistency arbitration and edge-anchored filling
    then a column, is filled linearly only when both ends agree within ``fill_tol_px + 0.05 *
    run length`` (a smooth or slanted surface), never across an occlusion jump; runs up to
    ``max_fill_frac`` of the width are fillable, the rest stays NaN;
+   then blobs that would hide, in the right view, more estimated farther pixels than they hold
+   are dropped (``fill.drop_impossible_blobs``, uniqueness: one right pixel, one surface) - a
+   periodic texture matched one period off passes the left-right check but not this (flip scene,
+   small size: dense 75.4 -> 77.9 %); the row and column fills count as *interpolated*
+   (:func:`disparity_and_matched`);
 6. textured pixels still unknown, or filled or kept with a worse score, take the ``base``
    pass's own estimate (OpenCV's left-right check, as the baseline) under the same test - step 4
    after the fill;
@@ -100,7 +105,7 @@ import cv2
 import numpy as np
 
 from .dense import DenseDisparity, dense_disparity
-from .fill import adopt, agrees, fill_holes, filter_speckles, upsample_edges
+from .fill import adopt, agrees, drop_impossible_blobs, fill_holes, filter_speckles, upsample_edges
 
 METHODS = ("census", "robust", "sgbm")
 DEFAULT_METHOD = "robust"
@@ -390,11 +395,62 @@ def disparity(
     TypeError
         ``**kw`` given to a method other than ``census``.
     """
+    return disparity_and_matched(
+        left,
+        right,
+        method,
+        search=search,
+        scale=scale,
+        block=block,
+        lr_tol_px=lr_tol_px,
+        texture_snr=texture_snr,
+        max_fill_frac=max_fill_frac,
+        fill_tol_px=fill_tol_px,
+        speckle_px=speckle_px,
+        smooth=smooth,
+        passes=passes,
+        phases=phases,
+        phase_tol=phase_tol,
+        adopt_zncc=adopt_zncc,
+        noise=noise,
+        **kw,
+    )[0]
+
+
+def disparity_and_matched(
+    left: np.ndarray,
+    right: np.ndarray,
+    method: str | None = None,
+    *,
+    search: tuple[float, float],
+    scale: int | None = None,
+    block: int = 5,
+    lr_tol_px: float = 1.0,
+    texture_snr: float = 5.0,
+    max_fill_frac: float = 0.33,
+    fill_tol_px: float = 2.0,
+    speckle_px: int = 150,
+    smooth: tuple[int, int] = (16, 96),
+    passes: tuple[str, ...] = ("raw", "eq", "free", "base"),
+    phases: int = 2,
+    phase_tol: float = 1.0,
+    adopt_zncc: float = 0.95,
+    noise: np.ndarray | None = None,
+    **kw,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`disparity` (same parameters) and the (H, W) bool mask of its *matched* pixels.
+
+    Matched: a pixel of an accepted match (``robust``: a pass's confirmed textured match or an
+    adopted ``base`` estimate, step 4 and 6); the rest of the finite pixels were filled along
+    rows and columns (step 5), which ``fuse`` labels *interpolated*.  ``sgbm``: every finite
+    pixel; ``census``: its ``matched`` label.
+    """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
         raise ValueError(f"unknown disparity method {name!r}; use one of {METHODS}")
     if name == "census":
-        return dense(left, right, search=search, scale=scale, **kw).disparity
+        res = dense(left, right, search=search, scale=scale, **kw)
+        return res.disparity, res.label == 0
     if kw:
         raise TypeError(f"method {name!r} takes no options {sorted(kw)}")
     if left.shape != right.shape or left.ndim != 2:
@@ -403,7 +459,8 @@ def disparity(
     lo, ro = downsample(left, s), downsample(right, s)
     if name == "sgbm":
         dl, _ = _match(to_uint8(lo), to_uint8(ro), search, s, block, both=False)
-        return upsample(dl, left.shape, s)
+        d_full = upsample(dl, left.shape, s)
+        return d_full, np.isfinite(d_full)
     feats_l, feats_r = _features(lo), _features(ro)
     shifted = []  # right views shifted by k / phases matching px (whole full-resolution px)
     for k in range(1, phases) if phases > 1 and s % phases == 0 else ():
@@ -435,9 +492,16 @@ def disparity(
         else:
             d = np.where(np.isfinite(d), d, np.where(ok & textured, dl, np.nan))
     d = filter_speckles(d, speckle_px, 1.0)
-    d = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
-    d = adopt(d, base_own, lo, ro, textured, z_min=adopt_zncc)  # step 6
-    return upsample_edges(d, left, lo, s)
+    matched = np.isfinite(d)
+    filled = fill_holes(d, int(max_fill_frac * lo.shape[1]), fill_tol_px)
+    filled = drop_impossible_blobs(filled, lr_tol_px)  # uniqueness: periodic aliases
+    matched &= np.isfinite(filled)
+    d = adopt(filled, base_own, lo, ro, textured, z_min=adopt_zncc)  # step 6
+    matched |= np.isfinite(d) & (d != filled)  # adopted: a confirmed base match
+    d_full = upsample_edges(d, left, lo, s)
+    size = (left.shape[1], left.shape[0])
+    matched_full = cv2.resize(matched.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
+    return d_full, (matched_full > 0) & np.isfinite(d_full)
 
 
 def dense(

@@ -315,3 +315,115 @@ def harmonic_fill(
     wy = np.ascontiguousarray(np.pad(wy, ((0, 1), (0, 0))))
     _relax(u, np.ascontiguousarray(~holes), wx, wy, iters)
     return u.astype(np.float32)
+
+
+@nb.njit(cache=True)
+def _blobs(d, tol):  # pragma: no cover - numba
+    """Labels (H, W) int64 of 4-connected blobs whose neighbours differ by <= ``tol`` px
+    (-1 for NaN) and their sizes."""
+    h, w = d.shape
+    lab = np.full((h, w), -1, np.int64)
+    sizes = np.zeros(h * w, np.int64)
+    stack = np.empty((h * w, 2), np.int64)
+    n = 0
+    for y0 in range(h):
+        for x0 in range(w):
+            if lab[y0, x0] >= 0 or not np.isfinite(d[y0, x0]):
+                continue
+            lab[y0, x0] = n
+            top = 0
+            stack[0, 0], stack[0, 1] = y0, x0
+            top = 1
+            while top > 0:
+                top -= 1
+                y, x = stack[top, 0], stack[top, 1]
+                sizes[n] += 1
+                for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                    yy, xx = y + dy, x + dx
+                    if 0 <= yy < h and 0 <= xx < w and lab[yy, xx] < 0:
+                        v = d[yy, xx]
+                        if np.isfinite(v) and abs(v - d[y, x]) <= tol:
+                            lab[yy, xx] = n
+                            stack[top, 0], stack[top, 1] = yy, xx
+                            top += 1
+            n += 1
+    return lab, sizes[:n]
+
+
+@nb.njit(cache=True)
+def _hidden_by(d, lab, n_blobs, tol):  # pragma: no cover - numba
+    """Per blob, the number of pixels of *other* blobs that it hides in the right view: a pixel
+    (x, d) whose right pixel round(x - d) is also claimed by a pixel nearer by > ``tol`` px."""
+    h, w = d.shape
+    off = w  # right positions x - d reach left of the frame (widened right grid)
+    best = np.full(3 * w, -1e30)
+    owner = np.full(3 * w, -1, np.int64)
+    hidden = np.zeros(n_blobs, np.int64)
+    for y in range(h):
+        best[:] = -1e30
+        owner[:] = -1
+        for x in range(w):
+            v = d[y, x]
+            if np.isfinite(v):
+                xr = int(np.floor(x - v + 0.5)) + off
+                if 0 <= xr < 3 * w and v > best[xr]:
+                    best[xr] = v
+                    owner[xr] = lab[y, x]
+        for x in range(w):
+            v = d[y, x]
+            if np.isfinite(v):
+                xr = int(np.floor(x - v + 0.5)) + off
+                if 0 <= xr < 3 * w and best[xr] > v + tol and owner[xr] != lab[y, x]:
+                    hidden[owner[xr]] += 1
+    return hidden
+
+
+def drop_impossible_blobs(
+    d: np.ndarray, tol: float = 1.0, max_hidden: float = 0.5, min_size: int = 4
+) -> np.ndarray:
+    """Remove disparity blobs that would hide more of the surface around them than they hold.
+
+    A surface at disparity ``d_f`` in front of one at ``d_b`` hides, in the right view, the
+    ``d_f - d_b`` px of background to its left: those background pixels cannot have a match.
+    A blob (4-connected, neighbours within ``tol`` px) whose right-view footprint is also
+    claimed by more than ``max_hidden`` x its size of *estimated* farther pixels breaks that
+    rule (uniqueness: one right pixel, one surface): it is a false match - typically a
+    periodic texture matched one period off, which the left-right check cannot catch because
+    the wrong match is consistent both ways - and becomes NaN (filled later from the
+    background side).  A true foreground object passes: the background it hides has no match
+    (occluded, rejected by the left-right check), so it hides few estimated pixels.
+
+    Parameters
+    ----------
+    d : numpy.ndarray
+        Disparity (H, W) px, NaN = unknown.
+    tol : float
+        Disparity step inside a blob and the margin of "nearer", px.
+    max_hidden : float
+        Hidden estimated pixels per blob pixel above which the blob is dropped.
+    min_size : int
+        Blobs smaller than this are left alone (speckle filtering handles them).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``d`` with the dropped blobs NaN, float32.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.full((4, 40), 10.0, np.float32)
+    >>> d[:, 20:24] = 18.0  # an island nearer by 8 px, over a background matched everywhere
+    >>> out = drop_impossible_blobs(d)
+    >>> bool(np.isnan(out[:, 20:24]).all()), bool(np.isfinite(out[:, :20]).all())
+    (True, True)
+    """
+    d = np.asarray(d, np.float32)
+    lab, sizes = _blobs(d, float(tol))
+    if not len(sizes):
+        return d
+    hidden = _hidden_by(d, lab, len(sizes), float(tol))
+    drop = (hidden > max_hidden * sizes) & (sizes >= min_size)
+    if not drop.any():
+        return d
+    return np.where((lab >= 0) & drop[np.maximum(lab, 0)], np.nan, d).astype(np.float32)

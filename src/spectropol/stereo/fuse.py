@@ -41,7 +41,7 @@ from .disparity import (
     DEFAULT_METHOD,
     MULTICHANNEL,
     dense,
-    disparity,
+    disparity_and_matched,
     fill_nan,
     polarization_residual,
 )
@@ -53,6 +53,13 @@ Cube = xr.Dataset | xr.DataArray | np.ndarray
 
 FUSION_FLAGS = ("matched", "interpolated", "occluded", "outside")
 """Meanings of the fused cube's ``fusion`` label; index = flag value."""
+
+FILLED_CONFIDENCE = 0.6
+"""Confidence of a ``robust`` disparity filled along a row or column between two matched ends
+that agree (a smooth surface; labelled *interpolated*); matched pixels have 1, pixels filled by
+``epipolar_fill`` 0.  Measured (``bench_stereo``'s scenes, small size): such fills are within
+2 px on 83-91 % of their pixels on depths / flip / texture (matched pixels: 79-95 %), 15 % on
+the specular scene's backdrop; ``epipolar_fill`` pixels 3-64 %."""
 
 
 def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]:
@@ -260,6 +267,7 @@ def fuse(
     conf: np.ndarray | None = None
     if disparity_map is not None:
         d = np.asarray(disparity_map, np.float32)
+        matched = np.isfinite(d)
         name = "given"
     elif name in MULTICHANNEL:
         rect_r = rectify(right, p, "right", pad)
@@ -272,14 +280,20 @@ def fuse(
             noise = _pad_left(polarization_residual(rect_l, g), pad)
             disparity_kw = {**disparity_kw, "noise": noise}
         grey_l = _pad_left(rect_l[:, :, g, 0], pad)
-        d = disparity(grey_l, rect_g_r[..., 0], name, search=search, **disparity_kw)[:, pad:]
+        d, matched = (
+            a[:, pad:]
+            for a in disparity_and_matched(
+                grey_l, rect_g_r[..., 0], name, search=search, **disparity_kw
+            )
+        )
         del rect_g_r
-    if conf is None:  # single-estimate methods: matched where known, the rest filled
+    if conf is None:  # single-estimate methods: matched where matched, the rest filled
         x_right = np.arange(w, dtype=np.float32)[None, :] - d
         known = np.isfinite(d) & (x_right >= -pad) & (x_right <= w - 1)  # not beyond the frame
         d = np.where(known, d, np.nan).astype(np.float32)
-        label = np.where(known, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
-        conf = known.astype(np.float32)
+        matched &= known
+        label = np.where(matched, 0, FUSION_FLAGS.index("interpolated")).astype(np.uint8)
+        conf = np.where(matched, 1.0, np.where(known, FILLED_CONFIDENCE, 0.0)).astype(np.float32)
         if complete and (~known & cov_l).any() and known.any():
             # sources: not the left band that the right camera sees only at disparities
             # below the median (frame-occluded there, so a match is a guess)
