@@ -9,6 +9,7 @@ from spectropol.stereo.fill import (
     abs_zncc,
     adopt,
     background_fill,
+    drop_impossible_blobs,
     epipolar_fill,
     fill_guide,
     fill_holes,
@@ -180,8 +181,6 @@ def test_impossible_blob_is_dropped_and_a_true_occluder_is_kept():
     """An island 30 px nearer than a background estimated everywhere hides 30 px of estimated
     background per row in the right view: a false (periodic-alias) match, dropped.  The same
     island with the 30 px it hides unknown (occluded, as a true occluder leaves them) stays."""
-    from spectropol.stereo.fill import drop_impossible_blobs
-
     d = np.full((20, 200), 40.0, np.float32)
     d += np.linspace(0, 0.5, 200, dtype=np.float32)[None, :]  # a slanted background
     d[:, 120:140] = 70.0
