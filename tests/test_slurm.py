@@ -5,9 +5,9 @@ and munge when missing) and stops what it started through `.ci/slurm_down.sh`. T
 and package are copied to a temporary snapshot (both runs see the same code even while the
 checkout is edited), then the workflow runs with `--profile profiles/slurm` (every job
 submitted with sbatch) into a fresh working directory (`--directory`; the checkout's results/
-is untouched), on the first two scenes of the small session. Its products must equal those of
+is untouched), on the first scene of the small session. Its products must equal those of
 the session's local small build (conftest `small_build`, four scenes; a synthetic piece depends
-only on the rig config and its name, so the first two scenes are the same scenes): every file
+only on the rig config and its name, so the first scene is the same scene): every file
 the SLURM run made exists in the local build with the same content. Products are compared by
 content: arrays of zarr stores, pixels of PNG/TIFF pages, parsed CSV/JSON, bytes of anything
 else; logs and benchmarks are excluded. Without SLURM the test
@@ -33,10 +33,11 @@ import tifffile
 import xarray as xr
 
 REPO = Path(__file__).resolve().parents[1]
-# What the SLURM run builds: the whole small database, with two of its four scenes (CI budget).
+# What the SLURM run builds: the whole small database, with one of its four scenes (CI budget:
+# each SLURM job costs seconds of scheduling; calibration and one scene exercise every rule).
 TARGETS: tuple[str, ...] = ("all",)
 EXTRA_CONFIG = Path("config", "slurm_test.yaml")  # written into the snapshot
-EXTRA_YAML = "synthetic:\n  size: small\n  n_scenes: 2\n"
+EXTRA_YAML = "synthetic:\n  size: small\n  n_scenes: 1\n"
 CONFIG = Path("config", "small.yaml")
 SNAPSHOT = ("Snakefile", "workflow", "config", "profiles", "src")
 RUN_TIMEOUT_S = 900

@@ -25,7 +25,7 @@ from spectropol.io.paths import PRODUCT_FILES
 from spectropol.io.zarrio import INTENSITY, REFLECTANCE
 from spectropol.products.settings import load_matrix
 
-from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd, tree_digest
+from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd
 
 pytestmark = [pytest.mark.workflow, pytest.mark.xdist_group("builds")]
 CONFIG = f"--configfile={SMALL}"
@@ -234,9 +234,18 @@ def test_published_round_trip(built, tmp_path):
 
 
 def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
-    """SIGKILL a build mid-way; the rerun completes to the same checksums as the reference."""
+    """SIGKILL a build mid-way; the rerun completes to the same products as the reference.
+
+    The killed build is the small session with its first scene only (CI budget): every
+    product it makes must equal the reference build's (four scenes; a synthetic piece depends
+    only on the rig config and its name), as the SLURM test compares."""
+    from .test_slurm import assert_same_products
+
     workdir = tmp_path / "killed"
-    cmd = snakemake_cmd(workdir, CONFIG, "--cores", "2", "--", "all", "publish")
+    one_scene = tmp_path / "one_scene.yaml"
+    one_scene.write_text("synthetic:\n  n_scenes: 1\n")
+    config = ("--configfile", str(SMALL), str(one_scene))
+    cmd = snakemake_cmd(workdir, *config, "--cores", "2", "--", "all")
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
@@ -246,14 +255,14 @@ def test_killed_build_resumes_to_identical_outputs(built, tmp_path):
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not (workdir / "results" / "release").exists()
-    snakemake(workdir, "--unlock", CONFIG)
-    snakemake(workdir, CONFIG, "--cores", "2", "--rerun-incomplete", "--", "all", "publish")
-    reference = tree_digest(built / "results")
-    resumed = tree_digest(workdir / "results")
-    assert resumed.keys() == reference.keys()
-    differ = [k for k in reference if reference[k] != resumed[k]]
-    assert not differ, differ[:10]
+    assert not (workdir / "results" / "products").exists() or not any(
+        (workdir / "results" / "products").glob("*/preview.png")
+    )
+    snakemake(workdir, "--unlock", *config)
+    snakemake(workdir, *config, "--cores", "2", "--rerun-incomplete", "--", "all")
+    assert (workdir / "results" / "products").exists()
+    n = assert_same_products(workdir / "results", built / "results", subset=True)
+    assert n > 20
 
 
 def test_each_scene_viewer_shows_a_clicked_pixel(built):

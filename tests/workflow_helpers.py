@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import hashlib
 import re
 import subprocess
 import sys
 from pathlib import Path
-
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = REPO / "config" / "small.yaml"
@@ -44,32 +41,3 @@ def planned_jobs(workdir: Path, target: str, *options: str) -> dict[str, int]:
         if match and match.group(1) != "total":
             jobs[match.group(1)] = int(match.group(2))
     return jobs
-
-
-def tree_digest(root: Path) -> dict[str, str]:
-    """sha256 per output: decoded values for zarr arrays, bytes for other files.
-
-    Skips logs, benchmarks and snakemake metadata (they hold times).
-    """
-    import zarr
-
-    digests: dict[str, str] = {}
-    for path in sorted(root.rglob("*")):
-        rel = path.relative_to(root).as_posix()
-        if any(part in rel for part in ("logs/", "benchmarks/", ".snakemake")):
-            continue
-        if path.suffix == ".zarr" and path.is_dir():
-            group = zarr.open_group(str(path), mode="r")
-            for name, array in sorted(group.arrays()):
-                digests[f"{rel}/{name}"] = hashlib.sha256(
-                    np.ascontiguousarray(array[...]).tobytes()
-                ).hexdigest()
-        elif (
-            path.is_file()
-            and ".zarr/" not in rel
-            and path.suffix in {".png", ".tif", ".csv", ".json"}
-        ):
-            if path.name in {"provenance.json"} or rel.endswith("README.md"):
-                continue
-            digests[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return digests
