@@ -23,6 +23,7 @@ import shutil
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import cv2
@@ -73,8 +74,13 @@ def assert_same_product(a: Path, b: Path) -> None:
     """Assert two products hold the same content (arrays, pixels, tables), not the same bytes."""
     suffix = a.suffix.lower()
     if suffix == ".zarr":
-        with xr.open_zarr(a, consolidated=False) as da, xr.open_zarr(b, consolidated=False) as db:
-            xr.testing.assert_equal(da.load(), db.load())
+        with warnings.catch_warnings():  # Snakemake's marker file in a directory() output
+            warnings.filterwarnings("ignore", message=".*snakemake_timestamp")
+            with (
+                xr.open_zarr(a, consolidated=False) as da,
+                xr.open_zarr(b, consolidated=False) as db,
+            ):
+                xr.testing.assert_equal(da.load(), db.load())
     elif suffix == ".png":
         pa, pb = (cv2.imread(str(p), cv2.IMREAD_UNCHANGED) for p in (a, b))
         assert pa is not None and pb is not None, f"unreadable PNG {a} or {b}"

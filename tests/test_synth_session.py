@@ -28,8 +28,10 @@ from spectropol.synth import (
 )
 from spectropol.synth.truth import truth_reflectance
 
+from .conftest import SHARED
+
 CFG = {"size": "small", "seed": 11, "n_scenes": 4}
-SAMPLE = Path(__file__).resolve().parents[1].parent / "shared" / "sample-session"
+SAMPLE = SHARED / "sample-session"
 
 
 @pytest.fixture(scope="module")
