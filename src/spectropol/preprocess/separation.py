@@ -58,6 +58,8 @@ import xarray as xr
 
 from ..core.constants import ANGLES_DEG, COLOURS
 from ..core.fresnel import diffuse_dolp, fresnel
+from . import separation_kernels as kernels
+from .highlights import REFERENCE_WIDTH_PX, fill_highlights, soft_step
 
 IOR = 1.5
 """Refractive index assumed for the dielectric surfaces (plastics, paints, glass)."""
@@ -65,8 +67,7 @@ DEPOLARIZATION = 0.6
 """Fraction of the Fresnel-predicted specular DoLP kept by a real (rough) surface."""
 SLOPE_SIGMA_PX = 4.0
 RESIDUAL_SIGMA_PX = 1.5
-REFERENCE_WIDTH_PX = 612
-"""Frame width the pixel sizes above refer to (they scale with the width)."""
+# REFERENCE_WIDTH_PX (612, from .highlights): the frame width the pixel sizes refer to
 NOISE_FLOOR = 0.01
 """Polarized residual ignored, as a fraction of the mean intensity (noise bias of |R|)."""
 RHO_MIN = 0.15
@@ -120,25 +121,6 @@ def unpolarized_baseline(cube: np.ndarray) -> np.ndarray:
     return s0 - np.sqrt(s1 * s1 + s2 * s2)
 
 
-BLOCK_ROWS = 32
-"""Rows per block of the per-pixel passes (their planes stay in a core's cache)."""
-
-
-def _planes(block: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, ...]:
-    """x, qr, qi (3, rows, W) float32 in illuminant units and the finite mask of a cube block
-    (rows, W, 3, 4); non-finite pixels read 0."""
-    p = np.moveaxis(block, (2, 3), (0, 1))  # (3, 4, rows, W) view
-    inv = (1.0 / w).astype(np.float32)[:, None, None]
-    x = (p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]) * (np.float32(0.5) * inv)
-    qr = (p[:, 0] - p[:, 2]) * inv
-    qi = (p[:, 1] - p[:, 3]) * inv
-    ok = np.isfinite(x[0] + x[1] + x[2] + qr[0] + qr[1] + qr[2] + qi[0] + qi[1] + qi[2])
-    if not ok.all():
-        for a in (x, qr, qi):
-            a[:, ~ok] = 0
-    return x, qr, qi, ok
-
-
 @lru_cache(maxsize=4)
 def _rho_s_lookup(ior: float, depolarization: float, n: int = 4096) -> tuple[float, np.ndarray]:
     """(largest diffuse DoLP, rho_s on n uniform steps of rho_d 0..max) float32 table."""
@@ -159,169 +141,9 @@ def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
-EDGE_PX = 7
-"""Width (px) of the colour-edge lines removed from the excess whiteness."""
-CORE_RADIUS_PX = 8.0
-"""Radius of the largest highlight core whose body colour is taken from its rim."""
-CHROMA_MIN = (0.10, 0.25)
-"""Body chroma ``1 - min(d) / mean(d)`` (illuminant units) ramped from unusable to trusted:
-a grey body cannot tell its own light from the illuminant's."""
-CORE_EXCESS = (0.02, 0.05)
-"""Whiteness above the rim's (``t - t_rim``) ramped from noise to a highlight core."""
-
-
-CORE_OFF_LINE = (0.1, 0.25)
-"""Distance of a core's colour from the line rim colour - white (relative), ramped from
-trusted to rejected."""
-HAT_ACHROMATIC = (0.5, 0.8)
-"""min / max colour of a core's excess over its rim (illuminant units) ramped from a bright
-texture (coloured) to a highlight (the illuminant's colour)."""
-HAT_SHARE = (0.04, 0.10)
-"""A core's excess over its rim, as a share of its light, ramped from shading to highlight."""
-
-
-def _ramp(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """0 below ``lo``, 1 above ``hi``, linear between (float32)."""
-    return np.clip((a - np.float32(lo)) * np.float32(1 / (hi - lo)), 0, 1)
-
-
-def _core_maps(d: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """On one grid: the rim's diffuse light per colour (3, h, w) - the grey-scale opening of
-    each colour, which removes blobs brighter than their rim and narrower than ``radius`` px
-    and keeps material edges - and the trust (h, w) in the chromatic core test."""
-    f32 = np.float32
-    r = max(1, int(round(radius)))
-    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-    d = np.stack([_blur(np.ascontiguousarray(d[c]), 1.0) for c in range(3)])
-    rim = np.stack([cv2.morphologyEx(d[c], cv2.MORPH_OPEN, se) for c in range(3)])
-    dm = (d[0] + d[1] + d[2]) * f32(1 / 3)
-    t = np.minimum(np.minimum(d[0], d[1]), d[2]) / np.maximum(dm, f32(1e-6))
-    t = np.where(dm > 0, t, f32(1)).astype(f32)
-    t_rim = cv2.morphologyEx(t, cv2.MORPH_OPEN, se)
-    trust = _ramp(1 - t_rim, *CHROMA_MIN)
-    # the excess whiteness, opened by a small disk: a colour edge's mixed pixels are whiter
-    # too, but only in a line a few pixels wide
-    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (EDGE_PX, EDGE_PX))
-    excess = cv2.morphologyEx(t - t_rim, cv2.MORPH_OPEN, small)
-    trust *= _ramp(excess, *_above_noise(excess, CORE_EXCESS))
-    # the pixel's colour must be the rim's diffuse colour plus white (a texture's whiter
-    # blob is not): its distance from that line, relative to its own colour
-    u = rim - (rim[0] + rim[1] + rim[2]) * f32(1 / 3)
-    v = d - dm
-    k = (u * v).sum(0) / np.maximum((u * u).sum(0), f32(1e-12))
-    off = np.sqrt(np.square(v - k * u).sum(0) / np.maximum(np.square(v).sum(0), f32(1e-12)))
-    lo, hi = CORE_OFF_LINE
-    trust *= _ramp(f32(hi + lo) - off, lo, hi)
-    # a grey body: a blob brighter than its rim by about the same in every colour
-    hat = d - rim
-    hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
-    hmax = np.maximum(np.maximum(hat[0], hat[1]), hat[2])
-    grey = _ramp(hmin / np.maximum(hmax, f32(1e-9)), *HAT_ACHROMATIC)
-    share = hmin / np.maximum(dm, f32(1e-9))
-    grey *= _ramp(share, *_above_noise(share, HAT_SHARE))
-    return rim, np.stack([t_rim, trust, grey])
-
-
-HALO_SHARE = 0.3
-"""Specular share (of the light) the polarization must have found within ``core_radius`` of
-a core candidate: a highlight core is flanked by its polarized part."""
-NOISE_SIGMAS = 4.0
-"""A core test's threshold is at least this many robust sigmas (1.4826 MAD) above the
-image's median of the tested quantity: noise alone must not make cores."""
-
-
-def _above_noise(a: np.ndarray, ramp: tuple[float, float]) -> tuple[float, float]:
-    """``ramp`` moved up to ``NOISE_SIGMAS`` robust sigmas above ``a``'s median (most pixels are
-    no core, so the median and MAD measure what noise and shading alone give)."""
-    sample = a[:: max(1, a.shape[0] // 128), :: max(1, a.shape[1] // 128)]
-    med = float(np.median(sample))
-    mad = float(np.median(np.abs(sample - med)))
-    lo = max(ramp[0], med + NOISE_SIGMAS * 1.4826 * mad)
-    return lo, lo + (ramp[1] - ramp[0])
-
-
-def _refine_cores(
-    x: np.ndarray,
-    spec: np.ndarray,
-    ok: np.ndarray,
-    w: np.ndarray,
-    radius: float,
-    diffuse: np.ndarray,
-) -> None:
-    """Highlight cores from their rim (in place on ``spec`` and ``diffuse``).
-
-    Where the polarization under-reads a highlight (near normal incidence), the remaining
-    "diffuse" light has a blob brighter than its rim, by the same amount in every colour (in
-    illuminant units), and whiter than the rim.  The rim's light comes from a grey-scale
-    opening (``_core_maps``); a chromatic body takes the dichromatic model with the rim's
-    whiteness ``t = min(d) / mean(d)``: ``s = (min(x) - t mean(x)) / (1 - t)``; a grey body
-    the blob's achromatic excess (the smallest colour's excess over the rim).  A core that
-    would lose all of a colour (clipped, or off the model) keeps the rim's diffuse light.
-    The openings run on the reference-width grid (``REFERENCE_WIDTH_PX``, where ``radius``
-    is given) and the per-pixel work only on the candidate pixels, so the step costs little
-    at full size.
-    """
-    f32 = np.float32
-    h, wd = spec.shape
-    spec0 = spec if ok.all() else np.where(ok, spec, f32(0))
-    f = max(1, int(round(wd / REFERENCE_WIDTH_PX)))
-    size = (max(1, wd // f), max(1, h // f))
-    if f > 1:  # INTER_AREA is a mean, so the coarse diffuse light is x less s, coarse
-        s_small = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA)
-        d_small = np.stack([
-            np.maximum(cv2.resize(x[c], size, interpolation=cv2.INTER_AREA) - s_small, 0)
-            for c in range(3)
-        ])  # fmt: skip
-    else:
-        d_small = np.maximum(x - spec0, 0)
-    rim_s, aux_s = _core_maps(d_small, radius / f)
-    # a core lies within a highlight the polarization did see (its polarized flanks): only
-    # there, so a matte texture's bright blob is never one
-    s_coarse = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA) if f > 1 else spec0
-    seen = (s_coarse > f32(HALO_SHARE) * (d_small.mean(0) + s_coarse)).astype(np.uint8)
-    r = max(1, int(round(radius / f)))
-    seen = cv2.dilate(seen, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
-    aux_s[1:] *= seen.astype(f32)
-    # candidates: a possible core on the coarse grid, grown by a pixel
-    cand = cv2.dilate(((aux_s[1] > 0) | (aux_s[2] > 0)).astype(np.uint8), np.ones((3, 3), np.uint8))
-    if f > 1:
-        cand = cv2.resize(cand, (wd, h), interpolation=cv2.INTER_NEAREST)
-    rows, cols = np.nonzero(cand.astype(bool) & ok)
-    if rows.size == 0:
-        return
-    if f > 1:  # bilinear weights of the candidates on the coarse grid
-        hs, ws = rim_s.shape[1:]
-        fy = np.clip((rows + 0.5) / f - 0.5, 0, hs - 1).astype(f32)
-        fx = np.clip((cols + 0.5) / f - 0.5, 0, ws - 1).astype(f32)
-        y0, x0 = np.minimum(fy.astype(np.int64), hs - 2), np.minimum(fx.astype(np.int64), ws - 2)
-        y0, x0 = np.maximum(y0, 0), np.maximum(x0, 0)
-        wy, wx = fy - y0, fx - x0
-        y1, x1 = np.minimum(y0 + 1, hs - 1), np.minimum(x0 + 1, ws - 1)
-
-    def at(a: np.ndarray) -> np.ndarray:
-        """A coarse map (k, h', w') at the candidates (k, n), bilinear."""
-        if f == 1:
-            return a[:, rows, cols]
-        top = a[:, y0, x0] * (1 - wx) + a[:, y0, x1] * wx
-        bottom = a[:, y1, x0] * (1 - wx) + a[:, y1, x1] * wx
-        return (top * (1 - wy) + bottom * wy).astype(f32)
-
-    rim = np.maximum(at(rim_s), 0)
-    t_rim, trust, grey = at(aux_s)
-    xp, sp = x[:, rows, cols], spec[rows, cols]
-    xmin = np.minimum(np.minimum(xp[0], xp[1]), xp[2])
-    xm = (xp[0] + xp[1] + xp[2]) * f32(1 / 3)
-    s_col = (xmin - t_rim * xm) / np.maximum(f32(1) - t_rim, f32(1e-3))
-    s_new = sp + trust * np.maximum(s_col - sp, 0)
-    hat = np.maximum(xp - sp, 0) - rim
-    hmin = np.maximum(np.minimum(np.minimum(hat[0], hat[1]), hat[2]), 0)
-    s_new = s_new + grey * np.maximum(sp + hmin - s_new, 0)
-    s_new = np.clip(s_new, 0, np.maximum(xmin, 0))
-    d_new = xp - s_new
-    emptied = (s_new >= f32(0.95) * xmin) & (grey > 0)
-    d_new[:, emptied] = np.minimum(rim[:, emptied], xp[:, emptied])  # no negative specular
-    spec[rows, cols] = s_new
-    diffuse[rows, cols] = (d_new * w.astype(f32)[:, None]).T
+CORE_RADIUS_PX = 14.0
+"""Radius of the largest highlight core whose diffuse light is filled from its rim
+(``spectropol.preprocess.highlights``)."""
 
 
 def separate(
@@ -365,86 +187,42 @@ def separate(
     h, wd = cube.shape[:2]
     sig_b, sig_r = slope_sigma * wd / REFERENCE_WIDTH_PX, residual_sigma * wd / REFERENCE_WIDTH_PX
     f32 = np.float32
-    blocks = [slice(r, min(h, r + BLOCK_ROWS)) for r in range(0, h, BLOCK_ROWS)]
-    maps = {k: np.empty((h, wd), f32) for k in ("xm", "qrm", "qim", "num_r", "num_i", "own")}
-    ok = np.empty((h, wd), bool)
-    planes = np.empty((3, 3, h, wd), f32)  # x, qr, qi per colour: later passes read these
-    # pass 1 (row blocks, in cache): means and the colour regression's sums
-    for rows in blocks:
-        x, qr, qi, ok[rows] = _planes(cube[rows], w)
-        planes[0, :, rows], planes[1, :, rows], planes[2, :, rows] = x, qr, qi
-        xm = (x[0] + x[1] + x[2]) * f32(1 / 3)
-        maps["xm"][rows] = xm
-        maps["qrm"][rows] = (qr[0] + qr[1] + qr[2]) * f32(1 / 3)
-        maps["qim"][rows] = (qi[0] + qi[1] + qi[2]) * f32(1 / 3)
-        dx = x - xm
-        maps["num_r"][rows] = np.einsum("chw,chw->hw", dx, qr)  # sum over colours (sum dx = 0)
-        maps["num_i"][rows] = np.einsum("chw,chw->hw", dx, qi)
-        maps["own"][rows] = np.einsum("chw,chw->hw", dx, dx)  # the pixel's own colour spread
+    inv = (1.0 / w).astype(f32)
+    # pass 1: the planes in illuminant units, their means and the colour regression's sums
+    x, maps, ok = kernels.colour_sums(cube, inv)
+    xm, own = maps[0], maps[5]
     # 1. specular-free slope B of q against x across colours, averaged over a neighbourhood
-    den = np.maximum(_smooth(maps["own"], sig_b), f32(1e-8))
-    br = _smooth(maps.pop("num_r"), sig_b) / den
-    bi = _smooth(maps.pop("num_i"), sig_b) / den
+    den = np.maximum(_smooth(own, sig_b), f32(1e-8))
+    br = _smooth(maps[3], sig_b) / den
+    bi = _smooth(maps[4], sig_b) / den
     # how chromatic the neighbourhood is (its colour spread / its level): B, a slope across
     # the colours, is only measurable on a chromatic body
-    chroma = _ramp(np.sqrt(den) / np.maximum(maps["xm"], f32(1e-6)), *CHROMA_FOR_B)
+    chroma = soft_step(np.sqrt(den) / np.maximum(xm, f32(1e-6)), *CHROMA_FOR_B)
     del den
     # 2. polarized residual R: the achromatic (specular) polarization, and how achromatic it is
-    rr = maps["qrm"] - maps["xm"] * br
-    ri = maps["qim"] - maps["xm"] * bi
-    res2 = np.empty((h, wd), f32)
-    for rows in blocks:
-        x, qr, qi = planes[:, :, rows]
-        er = qr - rr[rows] - x * br[rows]
-        ei = qi - ri[rows] - x * bi[rows]
-        res2[rows] = np.einsum("chw,chw->hw", er, er) + np.einsum("chw,chw->hw", ei, ei)
+    rr = maps[1] - xm * br
+    ri = maps[2] - xm * bi
+    res2 = kernels.colour_residual(cube, inv, rr, ri, br, bi)
     rr, ri, res2 = _smooth(rr, sig_r), _smooth(ri, sig_r), _smooth(res2, sig_r)
     rho_d_max, rho_s_of_rho_d = _rho_s_lookup(float(ior), float(depolarization))
     lut_scale = f32((len(rho_s_of_rho_d) - 1) / rho_d_max)
-    spec = np.empty((h, wd), f32)
-    diffuse = np.empty((h, wd, 3), f32)
-    qrm_s, qim_s = _smooth(maps["qrm"], sig_r), _smooth(maps["qim"], sig_r)
-    # pass 3 (row blocks): the specular amount
-    for rows in blocks:
-        b_r, b_i, r_r, r_i, e2 = br[rows], bi[rows], rr[rows], ri[rows], res2[rows]
-        xm, own = maps["xm"][rows], maps["own"][rows]
-        bmag = np.hypot(b_r, b_i)
-        rho_d = np.minimum(bmag, f32(rho_d_max))
-        rho_s = rho_s_of_rho_d[(rho_d * lut_scale).astype(np.int32)]
-        # the specular polarization is perpendicular to the diffuse one (B): where B is known,
-        # only the part of R opposite to B is specular; where it is not (grey surfaces), only
-        # the polarized amount is removed (as U would), never divided by rho
-        b_err = np.sqrt(e2 / np.maximum(own, f32(1e-12)))
-        rel = np.clip((bmag / np.maximum(b_err, f32(1e-12)) - 2) * f32(0.5), 0, 1)
-        rel *= chroma[rows]
-        floor = f32(noise_floor) * xm
-        opp = np.maximum(-(r_r * b_r + r_i * b_i) / np.maximum(bmag, f32(1e-12)) - floor, 0)
-        mag2 = np.square(np.maximum(np.hypot(r_r, r_i) - floor, 0))
-        gate = mag2 / np.maximum(mag2 + e2, f32(1e-20))
-        s = rel * gate * opp / np.maximum(rho_s + rho_d, f32(rho_min))
-        own_pol = np.maximum(np.hypot(qrm_s[rows], qim_s[rows]) - floor, 0)
-        s += (1 - rel) * own_pol  # where B is unknown: the polarized amount, as U removes
-        spec[rows] = s / np.maximum(xm, f32(1e-12))
-    del qrm_s, qim_s
+    # the specular polarization is perpendicular to the diffuse one (B): where B is known,
+    # only the part of R opposite to B is specular; where it is not (grey surfaces), only
+    # the polarized amount is removed (as U would), never divided by rho
+    share = kernels.specular_share(
+        br, bi, rr, ri, res2, xm, own, chroma, _smooth(maps[1], sig_r), _smooth(maps[2], sig_r),
+        rho_s_of_rho_d, lut_scale, f32(rho_d_max), f32(noise_floor), f32(rho_min),
+    )  # fmt: skip
+    del br, bi, rr, ri, res2, chroma
     # 3. small shares are not told apart from model error and noise (diffuse polarization,
     # faint sheen): ramped to zero where the share, averaged over the residual's
     # neighbourhood, is below ``min_share`` (an isolated noisy pixel is not a highlight)
-    lo, hi = min_share
-    ramp = np.clip((_blur(spec, sig_r) - f32(lo)) * f32(1 / (hi - lo)), 0, 1)
-    # pass 4 (row blocks): no negative diffuse light; the diffuse light
-    for rows in blocks:
-        s = spec[rows] * ramp[rows] * maps["xm"][rows]
-        x, okb = planes[0, :, rows], ok[rows]
-        s = np.clip(s, 0, np.maximum(np.minimum(np.minimum(x[0], x[1]), x[2]), 0))
-        d = np.moveaxis((x - s) * w.astype(f32)[:, None, None], 0, -1)
-        if not okb.all():
-            d[~okb] = np.nan
-            s[~okb] = np.nan
-        spec[rows] = s
-        diffuse[rows] = d
-    del ramp
+    ramp = soft_step(_blur(share, sig_r), *min_share)
+    # 4. no negative diffuse light; the diffuse light
+    spec, diffuse = kernels.diffuse_parts(x, ok, w.astype(f32), share, ramp, xm)
+    del share, ramp, maps
     if core_radius > 0:
-        _refine_cores(planes[0], spec, ok, w, core_radius * wd / REFERENCE_WIDTH_PX, diffuse)
+        fill_highlights(x, spec, ok, w, core_radius * wd / REFERENCE_WIDTH_PX, diffuse)
     return Separation(diffuse, spec)
 
 

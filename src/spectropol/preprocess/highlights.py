@@ -1,0 +1,215 @@
+"""Highlight cores of one camera's separation: their diffuse light filled in from their rim.
+
+The polarization steps of ``spectropol.preprocess.separation`` cannot see a highlight seen
+near normal incidence (it is barely polarized) nor one that is clipped (its colours no longer
+follow the dichromatic model).  Such a core is left in the diffuse light as a blob brighter
+than its rim by about the same amount in every colour (illuminant units).  This step
+(``fill_highlights``) finds those blobs and replaces their diffuse light:
+
+1. Blobs (``blob_mask``), on the reference-width grid: the white top-hat of each colour (the
+   colour less its grey-scale opening by a disk of ``radius``).  A core is where the smallest
+   colour's top-hat is a large share of the light (``HAT_SHARE``, above the image's own noise)
+   and the top-hat is whiter than the body (``HAT_ACHROMATIC``: a shading crest's top-hat has
+   the body's colour, a highlight's the illuminant's; on a grey body only the share tells).
+   Hysteresis: a blob is the connected region above the lower share around a seed above the
+   upper one, compact (``BLOB_SIDE``), next to a highlight the polarization saw
+   (``HALO_SHARE``); the holes it rings (a clipped centre is no longer white) are its own.
+2. Fill: the diffuse light of the blob (grown by ``GROW_PX``) is inpainted from its rim per
+   colour on that grid (``cv2.inpaint``, Navier-Stokes; its Telea mode returns garbage on
+   float32 in OpenCV 5.1): the body colour and shading around it, continued through it.
+3. Per pixel (full resolution, only in the blobs): where the body is chromatic and the pixel's
+   hue ``x - min(x)`` (which the illuminant-coloured specular light does not change) agrees with
+   the fill's (``HUE_MATCH``; a clipped pixel's does not), the dichromatic projection with the
+   fill's whiteness ``t = min(d) / mean(d)`` gives the pixel's own diffuse light
+   ``d = x - min(x) + t k``, ``k = sum(x - min x) / (3 (1 - t))``; elsewhere (grey bodies,
+   clipped or off-model colours) the fill itself.  The diffuse light only ever loses light
+   (``0 <= d <= x - s`` of the polarization steps).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+REFERENCE_WIDTH_PX = 612
+"""Frame width the pixel sizes refer to (they scale with the width)."""
+HAT_ACHROMATIC = (0.3, 0.6)
+"""min / max colour of a blob's top-hat (illuminant units) ramped from a bright texture
+(coloured) to a highlight (the illuminant's colour)."""
+HAT_SHARE = (0.05, 0.30)
+"""The smallest colour's top-hat, as a share of the light, ramped from shading to highlight;
+the seeds of a blob are above the upper value (the lamp highlights are strong), the blob
+itself above the lower."""
+GREY_BODY = (0.10, 0.25)
+"""Rim chroma ``1 - min / max`` ramped from a grey body (a shading crest is as white as a
+highlight there: only the share tells) to a chromatic one."""
+HALO_SHARE = 0.1
+"""Specular share the polarization must have found within the radius of a blob: a highlight
+core is flanked by its polarized part, a texture's bright blob is not."""
+NOISE_SIGMAS = 4.0
+"""A blob threshold is at least this many robust sigmas (1.4826 MAD) above the image's median
+of the tested quantity: noise alone must not make blobs."""
+BLOB_SIDE = 1.5
+"""Largest side of a blob's bounding box, in core diameters."""
+GROW_PX = 2
+"""Pixels (reference grid) a blob is grown by before the fill: its faint flanks go too."""
+CHROMA_MIN = (0.10, 0.25)
+"""Body chroma ``1 - t`` ramped from a grey body (its hue is noise) to a trusted one."""
+HUE_MATCH = (0.92, 0.98)
+"""Cosine between a pixel's hue ``x - min(x)`` and the fill's, ramped from off-model (clipped,
+another material) to the dichromatic projection trusted."""
+INPAINT_RADIUS_PX = 3.0
+"""Neighbourhood (reference grid px) of the fill."""
+
+
+def soft_step(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """0 below ``lo``, 1 above ``hi``, linear between (float32)."""
+    return np.clip((a - np.float32(lo)) * np.float32(1 / (hi - lo)), 0, 1)
+
+
+def _above_noise(a: np.ndarray, ramp: tuple[float, float]) -> tuple[float, float]:
+    """``ramp`` moved up to ``NOISE_SIGMAS`` robust sigmas above ``a``'s median (most pixels are
+    no core, so the median and MAD measure what noise and shading alone give)."""
+    sample = a[:: max(1, a.shape[0] // 128), :: max(1, a.shape[1] // 128)]
+    med = float(np.median(sample))
+    mad = float(np.median(np.abs(sample - med)))
+    lo = max(ramp[0], med + NOISE_SIGMAS * 1.4826 * mad)
+    return lo, lo + (ramp[1] - ramp[0])
+
+
+def _disk(radius: float) -> np.ndarray:
+    r = max(1, int(round(radius)))
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+
+
+def blob_mask(d: np.ndarray, seen: np.ndarray, radius: float) -> np.ndarray:
+    """Highlight blobs (h, w) uint8 of diffuse light ``d`` (3, h, w) (illuminant units, one
+    grid): step 1 of the module doc; ``seen`` (h, w) bool marks the polarization's highlights."""
+    f32 = np.float32
+    se = _disk(radius)
+    db = np.stack([cv2.GaussianBlur(np.ascontiguousarray(c), (0, 0), 1.0) for c in d])
+    rim = np.stack([cv2.morphologyEx(db[c], cv2.MORPH_OPEN, se) for c in range(3)])
+    hat = db - rim
+    hmin = np.maximum(hat.min(0), 0)
+    hmax = np.maximum(hat.max(0), f32(1e-9))
+    dm = np.maximum(db.mean(0), f32(1e-9))
+    # whiter than the body: a shading crest's top-hat has the rim's colour (min / max ratio
+    # ``t_rim``), a highlight's the illuminant's (ratio 1); on a grey body both are white
+    t_rim = np.maximum(rim.min(0), 0) / np.maximum(rim.max(0), f32(1e-9))
+    white = (hmin / hmax - t_rim) / np.maximum(1 - t_rim, f32(1e-3))
+    grey = soft_step(-t_rim, -1 + GREY_BODY[1], -1 + GREY_BODY[0])  # 1 on a grey body
+    white = grey + (1 - grey) * white
+    share = hmin / dm * soft_step(white, *HAT_ACHROMATIC)
+    lo, hi = _above_noise(hmin / dm, HAT_SHARE)
+    weak = (share > f32(lo)).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8)
+    if n <= 1:
+        return np.zeros_like(weak)
+    # a highlight core is compact (a texture's bright pattern is a network or a large patch)
+    side = BLOB_SIDE * 2 * radius
+    keep = (stats[:, cv2.CC_STAT_WIDTH] <= side) & (stats[:, cv2.CC_STAT_HEIGHT] <= side)
+    seeded = np.zeros(n, bool)
+    seeded[np.unique(labels[share > f32(hi)])] = True
+    keep &= seeded
+    near = cv2.dilate(seen.astype(np.uint8), se).astype(bool)
+    halo = np.zeros(n, bool)
+    halo[np.unique(labels[near])] = True
+    keep &= halo
+    keep[0] = False
+    mask = keep[labels].astype(np.uint8)
+    if mask.any():  # a clipped centre is no longer white: the holes a blob rings are its own
+        n_h, holes, stats, _ = cv2.connectedComponentsWithStats(1 - mask, connectivity=4)
+        hh, ww = mask.shape
+        x0, y0, bw, bh = (stats[:, k] for k in range(4))
+        inner = (x0 > 0) & (y0 > 0) & (x0 + bw < ww) & (y0 + bh < hh)
+        inner &= stats[:, cv2.CC_STAT_AREA] <= np.pi * (2 * radius) ** 2
+        mask[inner[holes]] = 1
+    if GROW_PX > 0 and mask.any():
+        mask = cv2.dilate(mask, _disk(GROW_PX))
+    return mask
+
+
+def fill_highlights(
+    x: np.ndarray,
+    spec: np.ndarray,
+    ok: np.ndarray,
+    w: np.ndarray,
+    radius: float,
+    diffuse: np.ndarray,
+) -> None:
+    """Highlight cores' diffuse light from their rim (module doc), in place.
+
+    Parameters
+    ----------
+    x
+        (3, H, W) float32 measured S0 per colour in illuminant units (S0_c / w_c).
+    spec
+        (H, W) float32 specular S0 of the polarization steps (illuminant units); updated.
+    ok
+        (H, W) bool finite pixels.
+    w
+        (3,) the camera's illuminant colour (cube units per illuminant unit).
+    radius
+        Largest core radius in pixels of this frame.
+    diffuse
+        (H, W, 3) float32 diffuse S0 (cube units); updated in the cores.
+    """
+    f32 = np.float32
+    h, wd = spec.shape
+    spec0 = spec if ok.all() else np.where(ok, spec, f32(0))
+    f = max(1, int(round(wd / REFERENCE_WIDTH_PX)))
+    size = (max(1, wd // f), max(1, h // f))
+    if f > 1:  # INTER_AREA is a mean: the coarse diffuse light is coarse x less coarse s
+        s_small = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA)
+        d_small = np.stack([
+            np.maximum(cv2.resize(x[c], size, interpolation=cv2.INTER_AREA) - s_small, 0)
+            for c in range(3)
+        ])  # fmt: skip
+    else:
+        s_small = spec0
+        d_small = np.maximum(x - spec0, 0)
+    seen = s_small > f32(HALO_SHARE) * (d_small.mean(0) + s_small)
+    mask = blob_mask(d_small, seen, radius / f)
+    if not mask.any():
+        return
+    fill = np.stack([
+        cv2.inpaint(np.ascontiguousarray(d_small[c]), mask, INPAINT_RADIUS_PX, cv2.INPAINT_NS)
+        for c in range(3)
+    ])  # fmt: skip
+    if f > 1:
+        mask = cv2.resize(mask, (wd, h), interpolation=cv2.INTER_NEAREST)
+    rows, cols = np.nonzero(mask.astype(bool) & ok)
+    if rows.size == 0:
+        return
+    fp = _bilinear(fill, rows, cols, f)
+    xp, sp = x[:, rows, cols], spec[rows, cols]
+    d0 = np.maximum(xp - sp, 0)
+    fmin = np.maximum(fp.min(0), 0)
+    fmean = np.maximum(fp.mean(0), f32(1e-9))
+    t = np.minimum(fmin / fmean, f32(0.99))
+    u = fp - fmin
+    v = xp - xp.min(0)
+    cos = (u * v).sum(0) / np.maximum(np.sqrt((u * u).sum(0) * (v * v).sum(0)), f32(1e-12))
+    trust = soft_step(1 - t, *CHROMA_MIN) * soft_step(cos, *HUE_MATCH)
+    k = v.sum(0) / (3 * (1 - t))
+    d_dc = v + t * k
+    d_new = np.clip(trust * d_dc + (1 - trust) * fp, 0, d0)
+    spec[rows, cols] = (xp - d_new).mean(0)
+    diffuse[rows, cols] = (d_new * np.asarray(w, f32)[:, None]).T
+
+
+def _bilinear(a: np.ndarray, rows: np.ndarray, cols: np.ndarray, f: int) -> np.ndarray:
+    """A coarse map ``a`` (k, h', w') (grid factor ``f``) at full-resolution pixels (k, n)."""
+    f32 = np.float32
+    if f == 1:
+        return a[:, rows, cols]
+    hs, ws = a.shape[1:]
+    fy = np.clip((rows + 0.5) / f - 0.5, 0, hs - 1).astype(f32)
+    fx = np.clip((cols + 0.5) / f - 0.5, 0, ws - 1).astype(f32)
+    y0 = np.clip(fy.astype(np.int64), 0, max(hs - 2, 0))
+    x0 = np.clip(fx.astype(np.int64), 0, max(ws - 2, 0))
+    wy, wx = fy - y0, fx - x0
+    y1, x1 = np.minimum(y0 + 1, hs - 1), np.minimum(x0 + 1, ws - 1)
+    top = a[:, y0, x0] * (1 - wx) + a[:, y0, x1] * wx
+    bottom = a[:, y1, x0] * (1 - wx) + a[:, y1, x1] * wx
+    return (top * (1 - wy) + bottom * wy).astype(f32)
