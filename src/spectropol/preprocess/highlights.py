@@ -13,7 +13,8 @@ than its rim by about the same amount in every colour (illuminant units).  This 
    the body's colour, a highlight's the illuminant's; on a grey body only the share tells).
    Hysteresis: a blob is the connected region above the lower share around a seed above the
    upper one, compact (``BLOB_SIDE``), next to a highlight the polarization saw
-   (``HALO_SHARE``); the holes it rings (a clipped centre is no longer white) are its own.
+   (``HALO_SHARE``) unless very strong (``STRONG_SHARE``); the holes it rings (a clipped
+   centre is no longer white) are its own.
 2. Fill: the diffuse light of the blob (grown by ``GROW_PX``) is inpainted from its rim per
    colour on that grid (``cv2.inpaint``, Navier-Stokes; its Telea mode returns garbage on
    float32 in OpenCV 5.1): the body colour and shading around it, continued through it.
@@ -22,8 +23,9 @@ than its rim by about the same amount in every colour (illuminant units).  This 
    the fill's (``HUE_MATCH``; a clipped pixel's does not), the dichromatic projection with the
    fill's whiteness ``t = min(d) / mean(d)`` gives the pixel's own diffuse light
    ``d = x - min(x) + t k``, ``k = sum(x - min x) / (3 (1 - t))``; elsewhere (grey bodies,
-   clipped or off-model colours) the fill itself.  The diffuse light only ever loses light
-   (``0 <= d <= x - s`` of the polarization steps).
+   clipped or off-model colours) the fill itself.  The diffuse light only loses light
+   (``0 <= d <= x - s`` of the polarization steps), except where the demosaicking's ring
+   around a bright blob undershoots the fill (``RING_DROP``).
 """
 
 from __future__ import annotations
@@ -46,18 +48,27 @@ highlight there: only the share tells) to a chromatic one."""
 HALO_SHARE = 0.1
 """Specular share the polarization must have found within the radius of a blob: a highlight
 core is flanked by its polarized part, a texture's bright blob is not."""
+STRONG_SHARE = 0.6
+"""A blob whose share reaches this needs no polarized halo (on a grey body the polarization
+steps remove only the polarized amount, and may not see the flanks)."""
 NOISE_SIGMAS = 4.0
 """A blob threshold is at least this many robust sigmas (1.4826 MAD) above the image's median
 of the tested quantity: noise alone must not make blobs."""
+BLOB_EDGE = 0.2
+"""A blob's edge: its share relative to the largest share within the radius."""
 BLOB_SIDE = 1.5
 """Largest side of a blob's bounding box, in core diameters."""
-GROW_PX = 2
-"""Pixels (reference grid) a blob is grown by before the fill: its faint flanks go too."""
+GROW_PX = 5
+"""Pixels (reference grid) a blob is grown by before the fill: its faint flanks go too, and
+the demosaicking's dark ring around a bright blob."""
 CHROMA_MIN = (0.10, 0.25)
 """Body chroma ``1 - t`` ramped from a grey body (its hue is noise) to a trusted one."""
-HUE_MATCH = (0.92, 0.98)
+HUE_MATCH = (0.97, 0.995)
 """Cosine between a pixel's hue ``x - min(x)`` and the fill's, ramped from off-model (clipped,
 another material) to the dichromatic projection trusted."""
+RING_DROP = 0.7
+"""A blob pixel whose light (less the polarized specular) is below this fraction of the fill is
+taken as the demosaicking's undershoot ring, and takes the fill (it may then exceed the light)."""
 INPAINT_RADIUS_PX = 3.0
 """Neighbourhood (reference grid px) of the fill."""
 
@@ -101,7 +112,10 @@ def blob_mask(d: np.ndarray, seen: np.ndarray, radius: float) -> np.ndarray:
     white = grey + (1 - grey) * white
     share = hmin / dm * soft_step(white, *HAT_ACHROMATIC)
     lo, hi = _above_noise(hmin / dm, HAT_SHARE)
-    weak = (share > f32(lo)).astype(np.uint8)
+    # a blob ends where its share falls below a fifth of its peak (on a grey body a shading
+    # crest is as white as a highlight, and would join it)
+    peak = cv2.dilate(share, se)
+    weak = (share > np.maximum(f32(lo), f32(BLOB_EDGE) * peak)).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8)
     if n <= 1:
         return np.zeros_like(weak)
@@ -114,7 +128,9 @@ def blob_mask(d: np.ndarray, seen: np.ndarray, radius: float) -> np.ndarray:
     near = cv2.dilate(seen.astype(np.uint8), se).astype(bool)
     halo = np.zeros(n, bool)
     halo[np.unique(labels[near])] = True
-    keep &= halo
+    strong = np.zeros(n, bool)  # a blob this white and bright is a highlight by itself
+    strong[np.unique(labels[share > f32(STRONG_SHARE)])] = True
+    keep &= halo | strong
     keep[0] = False
     mask = keep[labels].astype(np.uint8)
     if mask.any():  # a clipped centre is no longer white: the holes a blob rings are its own
@@ -193,7 +209,10 @@ def fill_highlights(
     trust = soft_step(1 - t, *CHROMA_MIN) * soft_step(cos, *HUE_MATCH)
     k = v.sum(0) / (3 * (1 - t))
     d_dc = v + t * k
-    d_new = np.clip(trust * d_dc + (1 - trust) * fp, 0, d0)
+    # at most the measured light less the polarized specular, except where that is below the
+    # fill: demosaicking undershoots in a ring around a bright blob (the fill is the body there)
+    cap = np.where(d0 < f32(RING_DROP) * fp, fp, d0)
+    d_new = np.clip(trust * d_dc + (1 - trust) * fp, 0, cap)
     spec[rows, cols] = (xp - d_new).mean(0)
     diffuse[rows, cols] = (d_new * np.asarray(w, f32)[:, None]).T
 
