@@ -1,17 +1,21 @@
 """Diffuse/specular separation benchmark on the synthetic rig (issue 14).
 
-    python benchmarks/bench_separation.py [--size small|full] [--scenes 4]
+    python benchmarks/bench_separation.py [--size small|full] [--scenes 4] [--before main]
+        [--chain] [--fused-column]
 
 Per scene: both cameras are rendered as the session does (noisy raw frames; the left render
 also gives the truth's diffuse part of S0 per channel), demosaicked and flat-fielded ideally
 (dark level and the true vignetting), so a camera's illuminant colour is its response to a
-white.  ``preprocess.separation.separate`` runs per camera on its 12-channel cube; the diffuse
-parts travel through the fusion as unpolarized cubes.  Fusion uses the true rig (``from_rig``)
-and the true disparity (``--chain`` adds the chain as built: disparity matched by the default
-method, scored on its own fused grid), so the tables isolate the separation.  ``D_before`` is
-the separation of ``--before`` (a git revision, default main), run in the same process on the
-same cubes: the before/after of a change in one run.  M is the ridge fit of the rig's true responses
-over the material library (the same M for every source).
+white.  ``preprocess.separation.separate`` runs per camera on its 12-channel cube, and so does
+``D_before``, the separation of ``--before`` (a git revision, default main) run in the same
+process on the same cubes: the before/after of a change in one run.  The diffuse parts travel
+through the fusion as the pipeline's cubes carry them (``diffuse`` beside ``intensity``, warped
+alike by ``stereo.fuse``); two fusions per scene (the measured cubes with D, the saturation
+masks with D_before) keep a full-size scene's memory bounded.  Fusion uses the true rig
+(``from_rig``) and the true disparity (``--chain`` adds the chain as built: disparity matched by
+the default method, scored on its own fused grid), so the tables isolate the separation.
+M is the ridge fit of the rig's true responses over the material library (the same M for
+every source).
 
 Scored on the fused grid against the truth (``synth.truth``): reflectance RMSE of ``r = M S0``
 (I), ``r' = M U`` (U, the method's baseline) and ``r_d = M D`` (D) against the true diffuse
@@ -20,12 +24,12 @@ by the pixel's true shading (true diffuse light / true albedo: a separation cann
 mean and median over pixels, and also after the best per-pixel gain; per material kind by the
 truth's specular share of S0 (matte <= 2 %, glossy > 10 %; the renderer has no metals); the
 diffuse-intensity error of the non-saturated highlight pixels (share > 10 %): relative L1 over
-the six channels, share within 10 %.  ``D`` (separation per camera, before fusion) vs
-``D_fused`` (on each camera's half of the fused cube) decides where the separation runs;
-``oracle`` (the measurement less the true specular part) is the floor a perfect separation
-reaches with this M and noise.  Seconds: separation of both cameras per scene; memory: tracemalloc
-peak of one camera's separation.  The 4 s goal is judged on CPU seconds (the machine is shared;
-wall seconds and the load are reported beside).  Prints a table and writes
+the six channels, share within 10 %.  ``--fused-column`` adds ``D_fused`` (the separation on
+each camera's half of the fused cube: where the separation runs was decided on it);
+``oracle`` (the measurement less the true specular part) is what a perfect separation of the
+noisy measurement reaches.  Seconds: separation of both cameras per scene (CPU, as the 4 s goal
+is judged on a shared machine; wall and the load beside); memory: the peak resident memory of
+a fresh process that loads one camera's cube and separates it.  Prints a table and writes
 ``benchmarks/out/separation.json``.
 """
 
@@ -36,16 +40,16 @@ import json
 import os
 import sys
 import time
-import tracemalloc
 from pathlib import Path
 
 import cv2
 import numpy as np
+import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_stereo import true_disparity  # noqa: E402
 
-from spectropol.core.constants import CAMERAS, WAVELENGTHS_NM  # noqa: E402
+from spectropol.core.constants import ANGLES_DEG, CAMERAS, COLOURS, WAVELENGTHS_NM  # noqa: E402
 from spectropol.preprocess.demosaic import demosaic_array  # noqa: E402
 from spectropol.preprocess.separation import diffuse_cube, separate, unpolarized_baseline  # noqa: E402
 from spectropol.spectral.estimators import fit_ridge  # noqa: E402
@@ -143,7 +147,44 @@ def _sat_cube(mask: np.ndarray) -> np.ndarray:
     return np.repeat(np.repeat(mask[..., None, None], 3, 2), 4, 3)
 
 
-def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separate_before) -> dict:
+def _with_parts(cube: np.ndarray, parts) -> xr.Dataset:
+    """A per-camera cube (H, W, 3, 4) with its separated parts, as ``add_separation`` stores it
+    (views, no copies): ``fuse`` warps ``diffuse`` and ``specular`` like the intensities."""
+    return xr.Dataset(
+        {
+            "intensity": (("y", "x", "colour", "angle"), cube),
+            "diffuse": (("y", "x", "colour"), parts.diffuse),
+            "specular": (("y", "x"), parts.specular),
+        },
+        coords={"colour": list(COLOURS), "angle": list(ANGLES_DEG)},
+    )
+
+
+def job_peak_mb(cube: np.ndarray, white: np.ndarray) -> float:
+    """Peak resident memory (MB) of a fresh process that loads one camera's cube and separates
+    it: what a preprocessing job adds for the separation, with the interpreter and libraries."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        np.save(Path(tmp) / "cube.npy", cube)
+        np.save(Path(tmp) / "white.npy", white)
+        code = (
+            "import resource, sys, numpy as np\n"
+            "from spectropol.preprocess.separation import separate\n"
+            f"c = np.load({str(Path(tmp) / 'cube.npy')!r})\n"
+            f"w = np.load({str(Path(tmp) / 'white.npy')!r})\n"
+            "separate(c, w)\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+        )
+        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    return float(out.stdout.decode().split()[-1])
+
+
+def run_scene(
+    rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separate_before,
+    fused_column: bool,
+) -> dict:  # fmt: skip
     cap = make_capture("scenes", name, rig, seed)
     left, right = rig.cameras[rig.left], rig.cameras[rig.right]
     (pl_r,), depth_r, _ = render_stokes(rig, cap, right)
@@ -153,13 +194,14 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separa
     raw_l, _ = frame_from_planes(rig, cap, left, pl_l, True, 0)
     hits["diffuse"] = dict(zip((left.name, right.name), hits["diffuse"], strict=True))
     truth = capture_truth(rig, cap, {left.name: pl_l, right.name: pl_rl}, depth_l, hits)
-    del pl_l, pl_rl
+    del pl_l, pl_rl, hits
     raws = {left.name: raw_l, right.name: raw_r}
     cubes = {c: flat_cube(raws[c], rig.cameras[c], rig.layout) for c in raws}
     full = 2**left.sensor.bit_depth - 1
     kernel = np.ones((5, 5), np.uint8)
     sat = {c: cv2.dilate((raws[c] >= 0.98 * full).astype(np.uint8), kernel) for c in raws}
-    white = {c: rig.cameras[c].response_fine.sum(axis=1) for c in raws}
+    del raws, raw_l, raw_r
+    white = {c: rig.cameras[c].response_fine.sum(axis=1) for c in cubes}
 
     t0, c0 = time.perf_counter(), time.process_time()
     seps = {c: separate(cubes[c], white[c]) for c in cubes}
@@ -167,10 +209,7 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separa
     t1, c1 = time.perf_counter(), time.process_time()
     seps_before = {c: separate_before(cubes[c], white[c]) for c in cubes}
     seconds_before, cpu_before = time.perf_counter() - t1, time.process_time() - c1
-    tracemalloc.start()
-    separate(cubes[left.name], white[left.name])
-    peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
-    tracemalloc.stop()
+    peak_mb = job_peak_mb(cubes[left.name], white[left.name])
 
     params = from_rig(
         left.K, left.D, right.K, right.D, rig.R, rig.T, rig.image_size, left=rig.left,
@@ -178,38 +217,37 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separa
     )  # fmt: skip
     d_true, occ = true_disparity(rig, params, depth_l, depth_r)
     d_given = np.where(occ, np.nan, d_true).astype(np.float32)
-    fused = fuse(cubes, params, disparity_map=d_given)
-    dif = fuse({c: diffuse_cube(s.diffuse) for c, s in seps.items()}, params, disparity_map=d_given)
-    dif_before = fuse(
-        {c: diffuse_cube(s.diffuse) for c, s in seps_before.items()}, params, disparity_map=d_given
-    )
-    satf = fuse({c: _sat_cube(m) for c, m in sat.items()}, params, disparity_map=d_given)
+    # two fusions: the measured cubes with the separation's diffuse light, and the saturation
+    # masks (as cubes) with the before separation's diffuse light
+    fused = fuse({c: _with_parts(cubes[c], seps[c]) for c in cubes}, params, disparity_map=d_given)
+    satf = fuse(
+        {c: _with_parts(_sat_cube(sat[c]), seps_before[c]) for c in cubes},
+        params, disparity_map=d_given,
+    )  # fmt: skip
+    saturated = satf["intensity"].values.max(axis=(0, 1)) > 0
+    ok, rr, cc = grid_truth(rig, params, fused, saturated)
     inten = fused["intensity"].values
-    s0 = _s0(inten)
-    est = {
-        "I": s0,
-        "U": _fused_u(inten),
-        "D": _s0(dif["intensity"].values),
-        "D_before": _s0(dif_before["intensity"].values),
+    px = {
+        "I": _s0(inten)[:, ok].T,  # (n, 6)
+        "U": _fused_u(inten)[:, ok].T,
+        "D": fused["diffuse"].values[:, ok].T,
+        "D_before": satf["diffuse"].values[:, ok].T,
     }
-    # the separation on each camera's half of the fused cube instead
-    fused_d = np.empty_like(s0)
-    for k, c in enumerate(CAMERAS):
-        half = np.moveaxis(inten[3 * k : 3 * k + 3], (0, 1), (2, 3))  # (h, w, 3, 4)
-        fused_d[3 * k : 3 * k + 3] = np.moveaxis(separate(half, white[c]).diffuse, -1, 0)
-
-    del dif, dif_before  # bounded memory at full size: the fused cubes go once read
-    # truth on the fused grid (nearest raw-left pixel of each rectified pixel)
-    ok, rr, cc = grid_truth(rig, params, fused, satf["intensity"].values.max(axis=(0, 1)) > 0)
     del satf
+    if fused_column:  # the separation on each camera's half of the fused cube instead
+        fused_d = np.empty((6, ok.sum()), np.float32)
+        for k, c in enumerate(CAMERAS):
+            half = np.moveaxis(inten[3 * k : 3 * k + 3], (0, 1), (2, 3))  # (h, w, 3, 4)
+            fused_d[3 * k : 3 * k + 3] = np.moveaxis(separate(half, white[c]).diffuse, -1, 0)[:, ok]
+        px["D_fused"] = fused_d.T
+    del fused, inten
+    # truth on the fused grid (nearest raw-left pixel of each rectified pixel)
     ref = truth_reflectance(truth, rr, cc)
     share = specular_share(truth, rr, cc)
     d_true_px = truth["diffuse"].values[:, rr, cc].T  # (n, 6)
     has = np.isfinite(ref).all(1) & np.isfinite(share) & (d_true_px.sum(1) > 0.01)
     kinds = {"matte": has & (share <= MATTE_MAX), "glossy": has & (share > GLOSSY_MIN)}
     kinds["metal"] = np.zeros_like(has)  # no conductors in the synthetic renderer
-    px = {k: v[:, ok].T for k, v in est.items()}  # (n, 6)
-    px["D_fused"] = fused_d[:, ok].T
     # a perfect separation of the measured light: the measurement less the true specular part
     px["oracle"] = px["I"] - (truth["stokes"].values[0][:, rr, cc].T - d_true_px)
     out: dict = {
@@ -235,7 +273,7 @@ def run_scene(rig, name: str, seed: int, matrix: np.ndarray, chain: bool, separa
                 row[f"rmse_gain_{src}"] = float(np.mean(_rmse(r[sel], ref[sel], True)))
         out[kind] = row
     hl = kinds["glossy"]
-    for src in COLUMNS:
+    for src in px:
         e = np.abs(px[src][hl] - d_true_px[hl]).sum(1) / d_true_px[hl].sum(1)
         out.setdefault("highlight", {})[f"within10_{src}"] = float(np.mean(e <= 0.10))
         out["highlight"][f"median_relerr_{src}"] = float(np.median(e))
@@ -353,13 +391,15 @@ def table(result: dict) -> str:
     hl = t["highlight"]
     lines.append(
         "highlight pixels, diffuse within 10 %: "
-        + ", ".join(f"{s} {100 * hl[f'within10_{s}']:.1f} %" for s in COLUMNS)
+        + ", ".join(
+            f"{s} {100 * hl[f'within10_{s}']:.1f} %" for s in COLUMNS if f"within10_{s}" in hl
+        )
     )
     lines.append(
         f"seconds per scene (both cameras): wall mean {result['seconds_mean']:.2f}, "
         f"max {result['seconds_max']:.2f}; CPU mean {result['cpu_seconds_mean']:.2f}, max "
         f"{result['cpu_seconds_max']:.2f} (1-min load {result['load_1min']:.1f}); peak memory "
-        f"of one camera {result['peak_mb']:.0f} MB"
+        f"of a process separating one camera {result['peak_mb']:.0f} MB"
     )
     g = t["glossy"]
     for src in ("D", "D_before"):
@@ -394,6 +434,11 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--chain", action="store_true", help="also score the chain as built")
     parser.add_argument(
+        "--fused-column",
+        action="store_true",
+        help="also the separation run on the fused cube (D_fused; one more full-frame pass)",
+    )
+    parser.add_argument(
         "--before", default="main", help="git revision of the separation in the before column"
     )
     args = parser.parse_args()
@@ -403,7 +448,9 @@ def main() -> None:
     matrix = ideal_matrix(rig)
     scenes = {}
     for name in scene_names(cfg)[: args.scenes]:
-        scenes[name] = run_scene(rig, name, args.seed, matrix, args.chain, separate_before)
+        scenes[name] = run_scene(
+            rig, name, args.seed, matrix, args.chain, separate_before, args.fused_column
+        )
         print(f"  {name}: {scenes[name]['seconds_both_cameras']:.2f} s", flush=True)
     total = summarise(scenes)
     secs = [s["seconds_both_cameras"] for s in scenes.values()]
