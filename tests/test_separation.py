@@ -108,8 +108,8 @@ def test_unpolarized_highlight_cores_take_the_rims_diffuse_light(colour):
     assert core.sum() > 60
     err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
     assert np.mean(err[core] <= 0.10) >= 0.8  # diffuse within 10 % on >= 80 % of the cores
-    # polarization alone (no core step) cannot see the cores: they stay in its diffuse light
-    alone = separate(cube, WHITE, core_radius=0)
+    # polarization alone (no core or veil step) cannot see the cores: they stay in its diffuse light
+    alone = separate(cube, WHITE, core_radius=0, veil_radius=0)
     err0 = np.abs(alone.diffuse - body).sum(-1) / body.sum(-1)
     centre = share > 0.5
     assert np.median(err0[centre]) > 2 * np.median(err[centre])
@@ -131,8 +131,75 @@ def test_a_clipped_core_keeps_the_rims_diffuse_light():
     assert (out.diffuse <= s0 * (1 + 1e-6) + 1e-7).all()  # no negative specular
     err = np.abs(out.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)
     assert np.median(err) < 0.10  # polarization alone leaves > 30 % there
-    alone = separate(clipped, WHITE, core_radius=0)
+    alone = separate(clipped, WHITE, core_radius=0, veil_radius=0)
     assert np.median(np.abs(alone.diffuse[sat] - body[sat]).sum(-1) / body[sat].sum(-1)) > 0.3
+
+
+def test_an_unpolarized_highlight_on_a_grey_body_is_filled():
+    """No polarized flanks at all (a lamp beside the camera) on a grey body: the blob is strong
+    and white enough to be a highlight by itself, and its diffuse light is the rim's."""
+    cube, body, spec = _core_scene([0.35, 0.35, 0.35])
+    s0 = body + spec[..., None] * WHITE
+    noise = np.random.default_rng(0).normal(0, 0.002, cube.shape).astype(np.float32)
+    cube = _cube(s0, body * 0.01, 0 * body) + noise
+    out = separate(cube, WHITE, core_radius=8 * REFERENCE_WIDTH_PX / cube.shape[1])
+    share = spec * WHITE.sum() / s0.sum(-1)
+    core = share > 0.10
+    assert core.sum() > 60
+    err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err[core] <= 0.10) >= 0.8
+    assert np.median(err[share < 1e-4]) < 0.01  # nothing invented around it
+
+
+def _veiled_disc(h=64, w=96, seed=3):
+    """A chromatic disc (shaded) under a veil: the room mirrored by a glossy surface, zero where
+    it faces the camera and 40 % of the diffuse light at its rim, polarized (DoLP 0.5)
+    perpendicular to the weak diffuse polarization."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w]
+    r = np.clip(np.hypot(yy - h / 2, xx - w / 2) / 30, 0, 1)
+    body = np.asarray([0.55, 0.30, 0.12]) * WHITE * (1 - 0.3 * r**2)[..., None]
+    veil = 0.4 * body.mean(-1) / WHITE.mean() * r**2  # illuminant units
+    s0 = body + veil[..., None] * WHITE
+    pol = body * 0.02 * r[..., None] - (veil * 0.5)[..., None] * WHITE
+    cube = _cube(s0, pol, 0 * pol) + rng.normal(0, 0.002, (h, w, 3, 4)).astype(np.float32)
+    return cube, body, veil * WHITE.sum() / s0.sum(-1)
+
+
+def test_a_veil_on_a_chromatic_body_is_removed():
+    cube, body, share = _veiled_disc()
+    radius = 40 * REFERENCE_WIDTH_PX / cube.shape[1]  # sizes are in reference-width pixels
+    out = separate(cube, WHITE, veil_radius=radius)
+    veiled = share > 0.10
+    assert veiled.sum() > 2000
+    err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err[veiled] <= 0.10) >= 0.8
+    assert np.median(err[share < 0.01]) < 0.015  # the unveiled centre is kept
+    # the polarization alone removes only part of it (the veil is half polarized)
+    alone = separate(cube, WHITE, veil_radius=0)
+    err0 = np.abs(alone.diffuse - body).sum(-1) / body.sum(-1)
+    assert np.mean(err0[veiled] <= 0.10) < 0.2
+
+
+def test_a_paler_material_of_the_same_hue_keeps_its_whiteness():
+    """A saturated and a pale stripe of the same hue, both with a 15 % polarized sheen: the
+    pale one must not take the saturated one's whiteness (that would remove half its light)."""
+    rng = np.random.default_rng(4)
+    h, w = 64, 96
+    xx = np.arange(w)[None, :].repeat(h, 0)
+    sat = np.asarray([0.55, 0.30, 0.12])
+    pale = 0.4 * sat + 0.6 * sat.mean()
+    body = np.where((xx < w // 2)[..., None], sat, pale) * WHITE
+    sheen = 0.15 * body.mean(-1) / WHITE.mean()
+    s0 = body + sheen[..., None] * WHITE
+    pol = body * 0.01 - (sheen * 0.6)[..., None] * WHITE
+    cube = _cube(s0, pol, 0 * pol) + rng.normal(0, 0.002, (h, w, 3, 4)).astype(np.float32)
+    out = separate(cube, WHITE, veil_radius=40 * REFERENCE_WIDTH_PX / w)
+    err = np.abs(out.diffuse - body).sum(-1) / body.sum(-1)
+    pale_px = err[:, w // 2 + 4 :]
+    assert np.median(pale_px) < 0.10  # at most the sheen left in (0.16 with its whiteness lost)
+    assert pale_px.max() < 0.2
+    assert (out.diffuse <= 0.5 * cube.sum(-1) + 1e-6).all()
 
 
 def test_noisy_matte_wall_keeps_zero_specular():

@@ -48,7 +48,7 @@ highlight there: only the share tells) to a chromatic one."""
 HALO_SHARE = 0.1
 """Specular share the polarization must have found within the radius of a blob: a highlight
 core is flanked by its polarized part, a texture's bright blob is not."""
-STRONG_SHARE = 0.6
+STRONG_SHARE = 0.5
 """A blob whose share reaches this needs no polarized halo (on a grey body the polarization
 steps remove only the polarized amount, and may not see the flanks)."""
 NOISE_SIGMAS = 4.0
@@ -232,3 +232,94 @@ def _bilinear(a: np.ndarray, rows: np.ndarray, cols: np.ndarray, f: int) -> np.n
     top = a[:, y0, x0] * (1 - wx) + a[:, y0, x1] * wx
     bottom = a[:, y1, x0] * (1 - wx) + a[:, y1, x1] * wx
     return (top * (1 - wy) + bottom * wy).astype(f32)
+
+
+VEIL_RADIUS_PX = 24.0
+"""Radius (reference grid px) over which a material's body whiteness is its most saturated
+pixel's."""
+VEIL_GRID = 2
+"""The veil's maps run on a grid this much coarser than the reference width (they are smooth)."""
+VEIL_BLUR = 2.0
+"""Gaussian sigma (reference grid px) of the diffuse light the whiteness is read from."""
+VEIL_SEEN = (0.03, 0.10)
+"""Specular share found by the polarization ramped from none to a surface with a veil."""
+HUE_BINS = 24
+"""Hue sectors (of the specular-free hue ``x - min(x)``) a material is told apart by."""
+VEIL_CHROMA = (0.30, 0.45)
+"""Observed chroma ``1 - t`` ramped from unusable (pale or grey: its light cannot be told from
+the illuminant's) to trusted for the veil."""
+
+
+def remove_veil(
+    x: np.ndarray,
+    spec: np.ndarray,
+    ok: np.ndarray,
+    w: np.ndarray,
+    radius: float,
+    diffuse: np.ndarray,
+) -> None:
+    """An illuminant-coloured veil (a glossy surface mirroring the room) from the body colour.
+
+    In illuminant units ``x = k sigma + s``: the veil ``s`` whitens the body colour but leaves its
+    hue ``x - min(x)`` alone.  A material's whiteness ``t = min(d) / mean(d)`` is that of its most
+    saturated pixel (the one seen with the least veil, where it faces the camera): the minimum
+    of the (lightly smoothed) observed whiteness over a disk of ``radius`` among the pixels of
+    the same hue sector.  Then ``s = (min x - t mean x) / (1 - t)`` per pixel; it only adds to
+    the polarization's estimate, only where the polarization found specular light at all
+    (``VEIL_SEEN``: the polarization says where, the colour how much), and only on bodies
+    that look chromatic (``VEIL_CHROMA``, veil included: a paler material of the same hue next
+    to a saturated one keeps its own whiteness).  The maps run on a grid ``VEIL_GRID`` times
+    coarser than the reference width.  Parameters as ``fill_highlights`` (``radius`` in
+    pixels of this frame).
+    """
+    f32 = np.float32
+    h, wd = spec.shape
+    spec0 = spec if ok.all() else np.where(ok, spec, f32(0))
+    f = VEIL_GRID * max(1, int(round(wd / REFERENCE_WIDTH_PX)))
+    size = (max(1, wd // f), max(1, h // f))
+    if f > 1:
+        s_small = cv2.resize(spec0, size, interpolation=cv2.INTER_AREA)
+        xs = np.stack([cv2.resize(x[c], size, interpolation=cv2.INTER_AREA) for c in range(3)])
+    else:
+        s_small, xs = spec0, x
+    d = np.maximum(xs - s_small, 0)
+    d = np.stack(
+        [cv2.GaussianBlur(np.ascontiguousarray(c), (0, 0), VEIL_BLUR / VEIL_GRID) for c in d]
+    )
+    dmin = d.min(0)
+    dm = np.maximum(d.mean(0), f32(1e-9))
+    t = (dmin / dm).astype(f32)
+    hh = d - dmin
+    hue = np.arctan2((hh[1] - hh[2]) * f32(np.sqrt(3.0)), 2 * hh[0] - hh[1] - hh[2])
+    sector = ((hue + np.pi) * (HUE_BINS / (2 * np.pi))).astype(np.int32) % HUE_BINS
+    r = max(1, int(round(radius / f)))
+    se = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * r + 1, 2 * r + 1))
+    t_mat = np.ones_like(t)
+    big = f32(2)
+    for k in range(HUE_BINS):  # neighbouring sectors count too: a hue on a sector's edge
+        own = sector == k
+        if not own.any():
+            continue
+        near = own | (sector == (k + 1) % HUE_BINS) | (sector == (k - 1) % HUE_BINS)
+        eroded = cv2.erode(np.where(near, t, big), se)
+        t_mat[own] = eroded[own]
+    t_mat = np.minimum(t_mat, t)
+    # on a chromatic body only, as observed (veil included): a paler material of the same hue
+    # next to a saturated one must not lose its own whiteness
+    trust = soft_step(1 - t, *VEIL_CHROMA)
+    # the polarization says where there is specular light at all; the colour, how much
+    seen = soft_step(s_small / np.maximum(d.mean(0) + s_small, f32(1e-9)), *VEIL_SEEN)
+    trust *= cv2.GaussianBlur(seen, (0, 0), 2.0 / VEIL_GRID)
+    if not trust.any():
+        return
+    if f > 1:
+        t_mat = cv2.resize(t_mat, (wd, h), interpolation=cv2.INTER_LINEAR)
+        trust = cv2.resize(trust, (wd, h), interpolation=cv2.INTER_LINEAR)
+    xmin = np.minimum(np.minimum(x[0], x[1]), x[2])
+    xm = (x[0] + x[1] + x[2]) * f32(1 / 3)
+    s_dc = (xmin - t_mat * xm) / np.maximum(1 - t_mat, f32(1e-3))
+    s_new = np.clip(spec0 + trust * np.maximum(s_dc - spec0, 0), 0, np.maximum(xmin, 0))
+    s_new = np.where(ok, s_new, spec)
+    for c in range(3):
+        diffuse[..., c] = np.where(ok, (x[c] - s_new) * f32(w[c]), diffuse[..., c])
+    spec[...] = s_new

@@ -16,7 +16,8 @@ in *illuminant units* ``x_c = S0_c / w_c`` and ``q_c = (S1_c + i S2_c) / w_c``:
   hence the sign).  ``rho_d(theta)`` and ``rho_s(theta)`` are the Fresnel DoLPs of diffuse
   emission and of specular reflection at the viewing angle ``theta`` (index ``ior``).
 
-Estimate (vectorised numpy/OpenCV, no per-pixel loop):
+Estimate (per-pixel passes compiled by numba in ``separation_kernels``, each reading the cube
+once; neighbourhood maps with OpenCV):
 
 1. ``B``: the slope of ``q_c`` against ``x_c`` across the colours - differences between colours
    cancel ``s``, so this is specular-free; its least-squares numerator and denominator are
@@ -31,20 +32,23 @@ Estimate (vectorised numpy/OpenCV, no per-pixel loop):
    its error (2 sigma): on a grey body B is noise, and dividing by its small rho made
    specular speckles on matte walls.  Shares below ``min_share`` are ramped to zero on the
    share averaged over the residual's neighbourhood (an isolated noisy pixel is no highlight).
-3. Highlight cores (``_refine_cores``): near normal incidence a highlight is barely polarized,
-   so steps 1-2 leave it in the diffuse light, where it is a blob brighter than its rim by
-   the same amount in every colour and whiter than the rim.  The rim's light is a grey-scale
-   opening (radius ``core_radius``); a chromatic body takes the dichromatic model with the
-   rim's whiteness, a grey body the blob's achromatic excess; thresholds sit above the
-   image's own noise (median + ``NOISE_SIGMAS`` robust sigmas); a core that would lose a
-   whole colour (clipped) keeps the rim's diffuse colour.
-4. ``s`` is clipped to ``[0, min_c x_c]`` (no negative diffuse light); diffuse intensities are
+3. ``s`` is clipped to ``[0, min_c x_c]`` (no negative diffuse light); diffuse intensities are
    ``D_c = (x_c - s) w_c``, the specular intensity ``s`` (illuminant units, i.e. the S0 a white
    would have reflected specularly, per colour times ``w_c``).
+4. The veil (``highlights.remove_veil``, ``veil_radius``): a glossy surface mirroring the room
+   is whitened everywhere by a weakly polarized veil; where the polarization found specular
+   light, a chromatic material's whiteness is its most saturated pixel's nearby (same hue),
+   and the dichromatic model gives the veil.
+5. Highlight cores (``highlights.fill_highlights``, ``core_radius``): near normal incidence a
+   highlight is barely polarized and a clipped one is off the model, so steps 1-4 leave it in
+   the diffuse light as a blob brighter and whiter than its rim.  Its diffuse light is filled
+   in from the rim (inpainted per colour: the material's colour and shading continued
+   through it), or, where the body is chromatic and the pixel's specular-free hue agrees with
+   the fill's, the dichromatic projection with the fill's whiteness.
 
 The method's baseline, ``U = S0 - sqrt(S1^2 + S2^2)`` (``unpolarized_baseline``), removes only
-the polarized part of the light.  Sizes (``slope_sigma``, ``residual_sigma``) are in pixels of
-the 612-px-wide small frame and scale with the frame width.
+the polarized part of the light.  Sizes (``slope_sigma``, ``residual_sigma``, ``core_radius``,
+``veil_radius``) are in pixels of the 612-px-wide small frame and scale with the frame width.
 """
 
 from __future__ import annotations
@@ -59,7 +63,13 @@ import xarray as xr
 from ..core.constants import ANGLES_DEG, COLOURS
 from ..core.fresnel import diffuse_dolp, fresnel
 from . import separation_kernels as kernels
-from .highlights import REFERENCE_WIDTH_PX, fill_highlights, soft_step
+from .highlights import (
+    REFERENCE_WIDTH_PX,
+    VEIL_RADIUS_PX,
+    fill_highlights,
+    remove_veil,
+    soft_step,
+)
 
 IOR = 1.5
 """Refractive index assumed for the dielectric surfaces (plastics, paints, glass)."""
@@ -158,6 +168,7 @@ def separate(
     rho_min: float = RHO_MIN,
     min_share: tuple[float, float] = MIN_SHARE,
     core_radius: float = CORE_RADIUS_PX,
+    veil_radius: float = VEIL_RADIUS_PX,
 ) -> Separation:
     """Diffuse and specular parts of one camera's cube (module doc).
 
@@ -169,9 +180,11 @@ def separate(
     illuminant
         (3,) the camera's response to a white (any common scale), e.g. the white master's
         channel levels.
-    ior, depolarization, slope_sigma, residual_sigma, noise_floor, rho_min, min_share, core_radius
-        Model constants (module doc); sigmas and the core radius in pixels of a 612-px-wide
-        frame (``core_radius=0`` skips the highlight-core step).
+    ior, depolarization, slope_sigma, residual_sigma, noise_floor, rho_min, min_share
+        Model constants (module doc); sigmas in pixels of a 612-px-wide frame.
+    core_radius, veil_radius
+        Largest highlight core and the veil's neighbourhood, in pixels of a 612-px-wide frame
+        (0 skips the step).
 
     Returns
     -------
@@ -221,6 +234,8 @@ def separate(
     # 4. no negative diffuse light; the diffuse light
     spec, diffuse = kernels.diffuse_parts(x, ok, w.astype(f32), share, ramp, xm)
     del share, ramp, maps
+    if veil_radius > 0:
+        remove_veil(x, spec, ok, w, veil_radius * wd / REFERENCE_WIDTH_PX, diffuse)
     if core_radius > 0:
         fill_highlights(x, spec, ok, w, core_radius * wd / REFERENCE_WIDTH_PX, diffuse)
     return Separation(diffuse, spec)
