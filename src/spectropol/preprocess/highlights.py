@@ -23,9 +23,8 @@ than its rim by about the same amount in every colour (illuminant units).  This 
    the fill's (``HUE_MATCH``; a clipped pixel's does not), the dichromatic projection with the
    fill's whiteness ``t = min(d) / mean(d)`` gives the pixel's own diffuse light
    ``d = x - min(x) + t k``, ``k = sum(x - min x) / (3 (1 - t))``; elsewhere (grey bodies,
-   clipped or off-model colours) the fill itself.  The diffuse light only loses light
-   (``0 <= d <= x - s`` of the polarization steps), except where the demosaicking's ring
-   around a bright blob undershoots the fill (``RING_DROP``).
+   clipped or off-model colours) the fill itself.  The diffuse light only ever loses light
+   (``0 <= d <= x - s`` of the polarization steps).
 """
 
 from __future__ import annotations
@@ -59,16 +58,12 @@ BLOB_EDGE = 0.2
 BLOB_SIDE = 1.5
 """Largest side of a blob's bounding box, in core diameters."""
 GROW_PX = 5
-"""Pixels (reference grid) a blob is grown by before the fill: its faint flanks go too, and
-the demosaicking's dark ring around a bright blob."""
+"""Pixels (reference grid) a blob is grown by before the fill: its faint flanks go too."""
 CHROMA_MIN = (0.10, 0.25)
 """Body chroma ``1 - t`` ramped from a grey body (its hue is noise) to a trusted one."""
 HUE_MATCH = (0.97, 0.995)
 """Cosine between a pixel's hue ``x - min(x)`` and the fill's, ramped from off-model (clipped,
 another material) to the dichromatic projection trusted."""
-RING_DROP = 0.7
-"""A blob pixel whose light (less the polarized specular) is below this fraction of the fill is
-taken as the demosaicking's undershoot ring, and takes the fill (it may then exceed the light)."""
 INPAINT_RADIUS_PX = 3.0
 """Neighbourhood (reference grid px) of the fill."""
 
@@ -209,10 +204,9 @@ def fill_highlights(
     trust = soft_step(1 - t, *CHROMA_MIN) * soft_step(cos, *HUE_MATCH)
     k = v.sum(0) / (3 * (1 - t))
     d_dc = v + t * k
-    # at most the measured light less the polarized specular, except where that is below the
-    # fill: demosaicking undershoots in a ring around a bright blob (the fill is the body there)
-    cap = np.where(d0 < f32(RING_DROP) * fp, fp, d0)
-    d_new = np.clip(trust * d_dc + (1 - trust) * fp, 0, cap)
+    # at most the measured light less the polarized specular (the demosaicking's undershoot
+    # ring around a bright blob stays: lifting it to the fill also lifts dark pixels beside it)
+    d_new = np.clip(trust * d_dc + (1 - trust) * fp, 0, d0)
     spec[rows, cols] = (xp - d_new).mean(0)
     diffuse[rows, cols] = (d_new * np.asarray(w, f32)[:, None]).T
 
