@@ -170,12 +170,14 @@ def job_peak_mb(cube: np.ndarray, white: np.ndarray) -> float:
         np.save(Path(tmp) / "cube.npy", cube)
         np.save(Path(tmp) / "white.npy", white)
         code = (
-            "import resource, sys, numpy as np\n"
+            "import numpy as np\n"
             "from spectropol.preprocess.separation import separate\n"
             f"c = np.load({str(Path(tmp) / 'cube.npy')!r})\n"
             f"w = np.load({str(Path(tmp) / 'white.npy')!r})\n"
             "separate(c, w)\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+            # VmHWM: this process's peak (ru_maxrss keeps the forking parent's across exec)
+            "hwm = [v for v in open('/proc/self/status') if v.startswith('VmHWM')][0]\n"
+            "print(int(hwm.split()[1]) / 1024)\n"
         )
         out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     return float(out.stdout.decode().split()[-1])
