@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from ..core.constants import CAMERAS
 from ..core.errors import InputError
 from ..core.layouts import DEFAULT_LAYOUT
 
@@ -43,6 +44,68 @@ SIZES: dict[str, tuple[int, int]] = {"full": (2048, 2448), "small": (512, 612)}
 SCENE_KINDS: tuple[str, ...] = ("specular", "depths", "flip", "texture")
 """Scene recipes, cycled: strong specular highlights; several depths with colour edges;
 colour edges whose contrast flips between the BG39 and GG475 cameras; textured mix."""
+
+DEFAULTS: dict[str, Any] = {
+    "size": "full",
+    "seed": 2026,
+    "illuminant": "A",
+    "extinction_ratio": 200.0,
+    "baseline_mm": 80.0,
+    "vergence_deg": 2.0,
+    "left": "bg",
+}
+"""The synthetic rig's config keys (``synthetic:``) and their defaults."""
+
+
+def resolve_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Config ``synthetic:`` with defaults filled and values checked (InputError)."""
+    out = dict(DEFAULTS)
+    out.update({k: v for k, v in (cfg or {}).items() if v is not None})
+    if out["size"] not in SIZES:
+        raise InputError(f"synthetic.size is {out['size']!r}", fix=f"use one of {sorted(SIZES)}")
+    if out["left"] not in CAMERAS:
+        raise InputError(f"synthetic.left is {out['left']!r}", fix=f"use one of {CAMERAS}")
+    if str(out["illuminant"]).upper() not in ("A", "D65"):
+        raise InputError(f"synthetic.illuminant is {out['illuminant']!r}", fix="use A or D65")
+    if float(out["extinction_ratio"]) <= 1.0:
+        raise InputError("synthetic.extinction_ratio must be > 1", fix="e.g. 200")
+    if not 20.0 <= float(out["baseline_mm"]) <= 200.0:
+        raise InputError("synthetic.baseline_mm must be within 20..200", fix="e.g. 80")
+    if not 0.0 <= float(out["vergence_deg"]) <= 8.0:
+        raise InputError("synthetic.vergence_deg must be within 0..8", fix="e.g. 2")
+    return out
+
+
+def rig_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The config ``synthetic:`` keys every piece depends on, defaults filled and checked.
+
+    The other keys (``n_scenes``, ``scene_names``, ``n_checkerboard``, ``n_dark``, ``n_white``)
+    only say which pieces exist, never what a piece holds.
+
+    Parameters
+    ----------
+    cfg : mapping or None
+        Config ``synthetic:``.
+
+    Returns
+    -------
+    dict
+        The keys of ``DEFAULTS`` (size, seed, illuminant, extinction_ratio, baseline_mm mm,
+        vergence_deg deg, left), defaults filled.
+
+    Raises
+    ------
+    InputError
+        A value out of range.
+
+    Examples
+    --------
+    >>> keys = rig_config({"size": "small", "n_scenes": 9})
+    >>> keys["size"], keys["seed"], keys["left"], "n_scenes" in keys
+    ('small', 2026, 'bg', False)
+    """
+    resolved = resolve_config(cfg)
+    return {key: resolved[key] for key in DEFAULTS}
 
 
 def scene_names(cfg: Mapping[str, Any]) -> list[str]:

@@ -24,7 +24,7 @@ from ..core.constants import CAMERA_FILTERS, CAMERAS, COLOURS, WAVELENGTHS_NM
 from ..core.errors import InputError
 from ..core.illuminants import illuminant_spd
 from .geometry import rotation
-from .plan import BIT_DEPTH, LAYOUT, SIZES, WHITE_REFLECTANCE
+from .plan import BIT_DEPTH, LAYOUT, SIZES, WHITE_REFLECTANCE, resolve_config
 from .spectra import (
     FINE_NM,
     ILLUMINANT_UNIT_NM,
@@ -39,16 +39,6 @@ WHITE_TARGET_MM = 600.0
 """Distance of the white (flat-field) target from the left camera."""
 WHITE_TARGET_LEVEL = 0.62
 """Per-angle level (full scale) of the white target's brightest channel at its centre."""
-
-DEFAULTS: dict[str, Any] = {
-    "size": "full",
-    "seed": 2026,
-    "illuminant": "A",
-    "extinction_ratio": 200.0,
-    "baseline_mm": 80.0,
-    "vergence_deg": 2.0,
-    "left": "bg",
-}
 
 
 @dataclass(frozen=True)
@@ -255,25 +245,6 @@ class Rig:
 def stable_seed(*parts: Any) -> int:
     """A 32-bit seed from strings/ints, stable across processes (unlike ``hash``)."""
     return zlib.crc32("|".join(str(p) for p in parts).encode()) & 0xFFFFFFFF
-
-
-def resolve_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Config ``synthetic:`` with defaults filled and values checked (InputError)."""
-    out = dict(DEFAULTS)
-    out.update({k: v for k, v in (cfg or {}).items() if v is not None})
-    if out["size"] not in SIZES:
-        raise InputError(f"synthetic.size is {out['size']!r}", fix=f"use one of {sorted(SIZES)}")
-    if out["left"] not in CAMERAS:
-        raise InputError(f"synthetic.left is {out['left']!r}", fix=f"use one of {CAMERAS}")
-    if str(out["illuminant"]).upper() not in ("A", "D65"):
-        raise InputError(f"synthetic.illuminant is {out['illuminant']!r}", fix="use A or D65")
-    if float(out["extinction_ratio"]) <= 1.0:
-        raise InputError("synthetic.extinction_ratio must be > 1", fix="e.g. 200")
-    if not 20.0 <= float(out["baseline_mm"]) <= 200.0:
-        raise InputError("synthetic.baseline_mm must be within 20..200", fix="e.g. 80")
-    if not 0.0 <= float(out["vergence_deg"]) <= 8.0:
-        raise InputError("synthetic.vergence_deg must be within 0..8", fix="e.g. 2")
-    return out
 
 
 def irradiance(

@@ -41,7 +41,7 @@ from .materials import library
 from .optics import project
 from .plan import BOARD, RIG_FACTS, flat_names, session_plan
 from .render import frame_from_planes, render_stokes
-from .rig import DEFAULTS, Rig, make_rig, resolve_config
+from .rig import Rig, make_rig, resolve_config
 from .spectra import FINE_NM
 from .truth import capture_truth, rig_dataset, rig_json
 
@@ -52,38 +52,6 @@ MP_START = "forkserver"
 
 CAPTURES: tuple[str, ...] = ("charts", "scenes")
 """Capture kinds with two frames and a truth store."""
-
-
-def rig_config(cfg: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The config ``synthetic:`` keys every piece depends on, defaults filled and checked.
-
-    The other keys (``n_scenes``, ``scene_names``, ``n_checkerboard``, ``n_dark``, ``n_white``)
-    only say which pieces exist, never what a piece holds.
-
-    Parameters
-    ----------
-    cfg : mapping or None
-        Config ``synthetic:``.
-
-    Returns
-    -------
-    dict
-        The keys of ``DEFAULTS`` (size, seed, illuminant, extinction_ratio, baseline_mm mm,
-        vergence_deg deg, left), defaults filled.
-
-    Raises
-    ------
-    InputError
-        A value out of range.
-
-    Examples
-    --------
-    >>> keys = rig_config({"size": "small", "n_scenes": 9})
-    >>> keys["size"], keys["seed"], keys["left"], "n_scenes" in keys
-    ('small', 2026, 'bg', False)
-    """
-    resolved = resolve_config(cfg)
-    return {key: resolved[key] for key in DEFAULTS}
 
 
 def write_frame(path: str | Path, raw: np.ndarray) -> None:
