@@ -41,10 +41,13 @@ def main() -> None:
     Blosc.use_threads = False
     rows = slice(0, args.rows)
     a = xr.open_zarr(args.fused)["intensity"].isel(channel=slice(0, 6), y=rows).values
-    arrays = {"intensity float32": a, "intensity 2^-14 grid": INTENSITY.round(a)}
+    arrays = {"intensity float32": a, f"intensity 2^-{INTENSITY.bits} grid": INTENSITY.round(a)}
     if args.reflectance:
         r = xr.open_zarr(args.reflectance)["reflectance"].isel(source=0, y=rows).values
-        arrays |= {"reflectance float32": r, "reflectance 2^-10 grid": REFLECTANCE.round(r)}
+        arrays |= {
+            "reflectance float32": r,
+            f"reflectance 2^-{REFLECTANCE.bits} grid": REFLECTANCE.round(r),
+        }
     rows_out = []
     for name, x in arrays.items():
         x = np.ascontiguousarray(x, np.float32)

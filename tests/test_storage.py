@@ -24,7 +24,7 @@ def _values(rng: np.random.Generator, shape=(3, 40, 50), scale=1.0) -> np.ndarra
 
 @pytest.mark.parametrize(
     ("kept", "step"),
-    [(INTENSITY, 2.0**-14), (REFLECTANCE, 2.0**-10), (FRACTION, 2.0**-14), (ANGLE_DEG, 2.0**-7)],
+    [(INTENSITY, 2.0**-13), (REFLECTANCE, 2.0**-9), (FRACTION, 2.0**-12), (ANGLE_DEG, 2.0**-7)],
 )
 def test_quantized_variable_is_within_half_a_step_and_on_the_grid(tmp_path, kept, step):
     rng = np.random.default_rng(1)
@@ -86,8 +86,8 @@ def test_tiled_store_rounds_every_tile(tmp_path):
     got = xr.open_zarr(path)["v"].values
     err = np.abs(got - values)
     for rows in (slice(0, 16), slice(32, 48)):  # the first tile (xarray) and a later one
-        assert np.nanmax(err[:, rows]) <= 2.0**-11
-        assert np.nanmax(err[:, rows]) > 2.0**-13
+        assert np.nanmax(err[:, rows]) <= REFLECTANCE.step / 2
+        assert np.nanmax(err[:, rows]) > REFLECTANCE.step / 4
 
 
 def test_published_mode_keeps_the_compared_values_lossless():

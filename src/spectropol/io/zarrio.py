@@ -96,16 +96,20 @@ class Precision:
 
 
 LOSSLESS = Precision()
-INTENSITY = Precision(bits=14)
-"""Intensities (flat-fielded, Stokes; white ~ 1): step 2^-14 = 6.1e-5, error <= 3.1e-5 = 1/8
-of a 12-bit DN; the rounding noise (std 1.8e-5) adds 0.5 % to the variance of the read noise
-(1.05 DN)."""
-REFLECTANCE = Precision(bits=10)
-"""Reflectance factor: step 2^-10, error <= 4.9e-4 (the issue's goal: 1e-3; the per-pixel
-reflectance error of the chain is ~0.04)."""
-FRACTION = Precision(bits=14)
-"""Dimensionless 0..1 quantities (DoLP, confidence, reflectance_std): error <= 3.1e-5 (kept
-float32 rather than float16 so that readers get the dtype the products always had)."""
+INTENSITY = Precision(bits=13)
+"""Intensities (flat-fielded, Stokes; white ~ 1; flat-field white masters in full-scale units):
+step 2^-13 = 1.2e-4, error <= 6.1e-5 = 1/4 of a 12-bit DN; the rounding noise (std 3.5e-5 =
+0.14 DN) adds 1.9 % to the variance of the read noise alone (1.05 DN), the darkest pixels'
+noise; shot noise makes it less elsewhere."""
+REFLECTANCE = Precision(bits=9)
+"""Reflectance factor: step 2^-9, error <= 9.8e-4 (the issue's goal: 1e-3); the rounding noise
+(std 5.6e-4) adds <= 2 % to the variance of a pixel's own noise (robust pixel-to-pixel std
+4.1e-3 on the synthetic rig's flip_02, texture included); the chain's per-pixel error is ~0.04."""
+FRACTION = Precision(bits=12)
+"""Dimensionless 0..1 quantities (DoLP, reflectance_std): error <= 1.2e-4; the rounding noise
+(std 7e-5) adds 0.4 % to the variance of a pixel's DoLP noise (robust pixel-to-pixel std 1.2e-3
+on the synthetic rig); kept float32 rather than float16 so that readers get the dtype the
+products always had."""
 ANGLE_DEG = Precision(bits=7)
 """Angles in degrees (AoLP): step 2^-7 deg, error <= 0.0039 deg."""
 LENGTH_MM = Precision(bits=8)
@@ -118,6 +122,12 @@ FUSED_PRECISION: dict[str, Precision] = {
 }
 """Fused cube (``cubes/<kind>/<name>.zarr``); ``disparity``, ``confidence`` and labels
 lossless (the fusion's own outputs, read back by the products as computed)."""
+
+MASTER_WHITE_PRECISION: dict[str, Precision] = {"white": INTENSITY}
+"""Flat-field master (``calibration/flatfield/<camera>.zarr``): the demosaicked white
+(full-scale units) on the intensity grid, error <= 6.1e-5 = 1/4 DN, against the master's own
+per-pixel noise of ~11 DN (shot noise of the mean of 4 synthetic white frames at ~0.33 of full
+scale); darks, means and masks lossless."""
 
 
 def write_zarr(
