@@ -5,7 +5,8 @@ the workflow now writes them (``Precision`` tables, one compressor), from the sa
 
 For each scene of a finished build (any version: its values are read as stored), the fused
 cube (``FUSED_PRECISION``), ``stokes.zarr`` and ``reflectance.zarr`` (``STORE_PRECISION``) and
-``depth.zarr`` (``LENGTH_MM``) are rewritten with ``write_zarr`` into a temporary folder, one
+``depth.zarr`` (``LENGTH_MM``), and once per build the flat-field masters
+(``MASTER_WHITE_PRECISION``), are rewritten with ``write_zarr`` into a temporary folder, one
 variable at a time; per variable: bytes before (the build's own store) and after, and the
 largest absolute difference between stored and read-back values (finite values). Per-camera
 cubes count 0 after (``temp()`` by default). Prints a table, writes
@@ -22,7 +23,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from spectropol.io.zarrio import FUSED_PRECISION, LENGTH_MM, Precision, write_zarr
+from spectropol.io.zarrio import (
+    FUSED_PRECISION,
+    LENGTH_MM,
+    MASTER_WHITE_PRECISION,
+    Precision,
+    write_zarr,
+)
 from spectropol.products.stores import STORE_PRECISION
 
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "out" / "storage.json"
@@ -70,6 +77,19 @@ def main() -> None:
     scenes = args.scenes or sorted(p.name for p in (results / "products").iterdir())
     report: dict = {"build": str(args.build), "scenes": {}}
     with tempfile.TemporaryDirectory(prefix="bench-storage-") as tmp_name:
+        flat = Path(tmp_name) / "calibration"
+        flat.mkdir()
+        report["calibration"] = {}
+        for store in sorted((results / "calibration" / "flatfield").glob("*.zarr")):
+            rows = restore(store, MASTER_WHITE_PRECISION, flat)
+            report["calibration"][store.name] = rows
+            for r in rows:
+                print(
+                    f"{'calibration':12s} {store.name:12s} {r['variable']:20s} "
+                    f"{r['before_bytes'] / MB:8.1f} -> {r['after_bytes'] / MB:8.1f} MB  "
+                    f"max err {r['max_abs_error']:.2e}",
+                    flush=True,
+                )
         for scene in scenes:
             tmp = Path(tmp_name) / scene
             tmp.mkdir()
