@@ -161,3 +161,21 @@ def test_pipeline_loads_no_renderer_nor_colour(config, tmp_path):
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert json.loads(out.stdout) == [], out.stdout
+
+
+def test_synthetic_parse_loads_no_renderer_nor_colour():
+    """What simulate.smk and a synthetic plan import at parse time (the plan, ``rig_config``)
+    loads only ``spectropol.synth.plan``: no renderer, material library, xarray or colour."""
+    code = (
+        "import json, sys\n"
+        "import spectropol.pipeline\n"
+        "from spectropol.synth import rig_config\n"
+        "from spectropol.io.paths import RawLayout\n"
+        "plan = spectropol.pipeline.resolve_plan({'source': 'synthetic', "
+        "'synthetic': {'n_scenes': 28, 'size': 'small'}})\n"
+        "assert len(plan.scenes) == 28 and rig_config({'size': 'small'})['size'] == 'small'\n"
+        "print(json.dumps(sorted(m for m in sys.modules if m in ('colour', 'xarray', 'scipy') "
+        "or (m.startswith('spectropol.synth') and m != 'spectropol.synth.plan'))))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout) == ["spectropol.synth"], out.stdout
