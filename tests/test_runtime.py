@@ -100,3 +100,20 @@ def test_job_setup_limits_opencv_threads_without_importing_it(tmp_path):
         "assert cv2.getNumThreads() == 2, cv2.getNumThreads()\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
+
+
+def test_job_setup_of_a_do_nothing_script_loads_no_data_library(tmp_path):
+    """A rule script's set-up (``job_setup``: log, provenance config, thread limits) imports
+    none of xarray, zarr, pandas, tifffile, scipy, cv2 (each job's start-up)."""
+    code = (
+        "import sys\n"
+        "from types import SimpleNamespace\n"
+        "from spectropol.pipeline.runtime import job_setup\n"
+        "smk = SimpleNamespace(log=['job.log'], threads=1, rule='noop', wildcards={},\n"
+        "                      config={'source': 'synthetic'})\n"
+        "job_setup(smk)\n"
+        "from spectropol.io.provenance import annotate_store, config_hash\n"
+        "heavy = {'xarray', 'zarr', 'pandas', 'tifffile', 'scipy', 'cv2'} & set(sys.modules)\n"
+        "assert not heavy, sorted(heavy)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
