@@ -101,6 +101,8 @@ dense).
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 
@@ -316,6 +318,30 @@ def upsample(d: np.ndarray, shape: tuple[int, int], s: int) -> np.ndarray:
 
 
 def disparity(
+    left: np.ndarray, right: np.ndarray, method: str | None = None, **options: Any
+) -> np.ndarray:
+    """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
+
+    :func:`disparity_and_matched` without its mask of matched pixels.
+
+    Parameters
+    ----------
+    left, right : numpy.ndarray
+        Rectified grey images (H, W) of equal shape (``census``: cubes (H, W[, C]) too).
+    method : str, optional
+        One of ``METHODS`` (``robust`` when None).
+    **options
+        ``search`` (required) and the options of :func:`disparity_and_matched`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Disparity ``x_left - x_right`` (H, W) float32 px at full resolution, NaN where unknown.
+    """
+    return disparity_and_matched(left, right, method, **options)[0]
+
+
+def disparity_and_matched(
     left: np.ndarray,
     right: np.ndarray,
     method: str | None = None,
@@ -335,8 +361,13 @@ def disparity(
     adopt_zncc: float = 0.95,
     noise: np.ndarray | None = None,
     **kw,
-) -> np.ndarray:
-    """Disparity (H, W) float32 px of rectified grey images (H, W); NaN where unknown.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Disparity (H, W) float32 px of rectified grey images (H, W) and its matched pixels.
+
+    Matched: a pixel of an accepted match (``robust``: a pass's confirmed textured match or an
+    adopted ``base`` estimate, step 4 and 6); the rest of the finite pixels were filled along
+    rows and columns (step 5), which ``fuse`` labels *interpolated*.  ``sgbm``: every finite
+    pixel; ``census``: its ``matched`` label.
 
     ``search`` = (min, max) disparity px at full resolution (:func:`rectify.search_range`);
     ``scale`` overrides the matching reduction.  Tolerances are px at the matching scale;
@@ -387,6 +418,8 @@ def disparity(
     -------
     numpy.ndarray
         Disparity ``x_left - x_right`` (H, W) float32 px at full resolution, NaN where unknown.
+    numpy.ndarray
+        (H, W) bool: the matched pixels (the rest of the finite ones were filled).
 
     Raises
     ------
@@ -394,56 +427,6 @@ def disparity(
         Unknown method, or images not grey and of equal shape.
     TypeError
         ``**kw`` given to a method other than ``census``.
-    """
-    return disparity_and_matched(
-        left,
-        right,
-        method,
-        search=search,
-        scale=scale,
-        block=block,
-        lr_tol_px=lr_tol_px,
-        texture_snr=texture_snr,
-        max_fill_frac=max_fill_frac,
-        fill_tol_px=fill_tol_px,
-        speckle_px=speckle_px,
-        smooth=smooth,
-        passes=passes,
-        phases=phases,
-        phase_tol=phase_tol,
-        adopt_zncc=adopt_zncc,
-        noise=noise,
-        **kw,
-    )[0]
-
-
-def disparity_and_matched(
-    left: np.ndarray,
-    right: np.ndarray,
-    method: str | None = None,
-    *,
-    search: tuple[float, float],
-    scale: int | None = None,
-    block: int = 5,
-    lr_tol_px: float = 1.0,
-    texture_snr: float = 5.0,
-    max_fill_frac: float = 0.33,
-    fill_tol_px: float = 2.0,
-    speckle_px: int = 150,
-    smooth: tuple[int, int] = (16, 96),
-    passes: tuple[str, ...] = ("raw", "eq", "free", "base"),
-    phases: int = 2,
-    phase_tol: float = 1.0,
-    adopt_zncc: float = 0.95,
-    noise: np.ndarray | None = None,
-    **kw,
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`disparity` (same parameters) and the (H, W) bool mask of its *matched* pixels.
-
-    Matched: a pixel of an accepted match (``robust``: a pass's confirmed textured match or an
-    adopted ``base`` estimate, step 4 and 6); the rest of the finite pixels were filled along
-    rows and columns (step 5), which ``fuse`` labels *interpolated*.  ``sgbm``: every finite
-    pixel; ``census``: its ``matched`` label.
     """
     name = method or DEFAULT_METHOD
     if name not in METHODS:
