@@ -24,7 +24,7 @@ than its rim by about the same amount in every colour (illuminant units).  This 
    fill's whiteness ``t = min(d) / mean(d)`` gives the pixel's own diffuse light
    ``d = x - min(x) + t k``, ``k = sum(x - min x) / (3 (1 - t))``; elsewhere (grey bodies,
    clipped or off-model colours) the fill itself.  The diffuse light only ever loses light
-   (``0 <= d <= x - s`` of the polarization steps).
+   (``d <= x - s`` of the polarization steps; ``d >= 0`` unless noise makes ``x - s`` < 0).
 """
 
 from __future__ import annotations
@@ -194,7 +194,7 @@ def fill_highlights(
         return
     fp = _bilinear(fill, rows, cols, f)
     xp, sp = x[:, rows, cols], spec[rows, cols]
-    d0 = np.maximum(xp - sp, 0)
+    d0 = xp - sp  # the measured light less the polarized specular (noise may make it < 0)
     fmin = np.maximum(fp.min(0), 0)
     fmean = np.maximum(fp.mean(0), f32(1e-9))
     t = np.minimum(fmin / fmean, f32(0.99))
