@@ -3,6 +3,7 @@ workflow's own message, ``info``, ``export`` (ENVI read by SPy), ``view``, help 
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -18,13 +19,15 @@ import zarr
 
 from spectropol.core.errors import InputError
 from spectropol.io import read_raw_stack, read_zarr, write_zarr
+from spectropol.io.chart_tables import read_reference
 from spectropol.io.published import PublishedScene
 from spectropol.pipeline.config import load_config
 from spectropol.pipeline.plan import resolve_plan
-from spectropol.preprocess.flatfield import master_dark, master_white
+from spectropol.preprocess.flatfield import master_dark, master_white, preprocess_frame
 from spectropol.publish import cmf_table
+from spectropol.spectral.chart import measure_chart
 from spectropol.stereo import Board
-from spectropol.stereo.stage import calibrate_session
+from spectropol.stereo.stage import calibrate_session, fuse_files
 from spectropol.synth.stereo_toy import board_poses, render_board
 from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
 from spectropol.tools.cli import main
@@ -36,13 +39,9 @@ from .test_bad_inputs import _frame as _small_frame
 REPO = Path(__file__).resolve().parents[1]
 ERRORS_MD = REPO / "docs" / "errors.md"
 
-STAGE_ONLY = {
-    "chart patch window leaves the fused chart cube": "spectral_calibration: needs the fused cube",
-    "stereo RMS above `stereo.max_rms_px`": "stereo_calibration: needs the calibration "
-    "(test_info_flags_the_stereo_rms)",
-}
-"""Rows of docs/errors.md that need calibration results: the rules find them (their tests are
-in test_bad_inputs.py), ``spectropol info`` shows the RMS after a build."""
+STAGE_ONLY: dict[str, str] = {}
+"""Rows of docs/errors.md found by the rules only (none: check calibrates, as the rules do,
+and places the chart patch windows in the fused cube that the calibration implies)."""
 
 SHAPE = (120, 160)
 """Frame size of the sessions checked here: large enough for a detectable checkerboard."""
@@ -56,9 +55,10 @@ def _frame(path: Path, value: int = 100, shape=SHAPE, **kw) -> Path:
 
 @pytest.fixture(scope="module")
 def board_images() -> dict[str, list[np.ndarray]]:
-    """Grey renderings (0..1) of the board in N_VIEWS poses seen whole by both cameras."""
+    """Grey renderings (0..1) of the board in N_VIEWS poses seen whole by both cameras, which
+    calibrate (RMS 0.11 px, baseline 81.5 mm of the true 80)."""
     rig = make_rig(SHAPE, pixel_um=55.2)
-    poses = board_poses(N_VIEWS, rig, SHAPE, BOARD, seed=1)
+    poses = board_poses(N_VIEWS, rig, SHAPE, BOARD, seed=3)  # seed 1: a degenerate solve
     rng = np.random.default_rng(0)
     return {
         cam: [render_board(rig[i], *pose, BOARD, SHAPE, rng=rng) for pose in poses]
@@ -221,6 +221,83 @@ def _patch_outside(s: Path, db: Path):
     return s, [], _raw(s)
 
 
+def _masters(s: Path, plan) -> dict[str, Path]:
+    """Each camera's flat-field master, built and written as the workflow's rules do."""
+    masters = {}
+    for cam in ("bg", "y"):
+        dark = master_dark(read_raw_stack(plan.dark[cam], 12), "eari", "IMX250MYR", 12)
+        white = master_white(read_raw_stack(plan.white[cam], 12), dark, 0.98)
+        masters[cam] = s.parent / f"master_{cam}.zarr"
+        write_zarr(white, masters[cam])
+    return masters
+
+
+def _patch_window_leaves_the_cube(s: Path, db: Path):
+    """A centre 1 px inside the left raw frame (so the parse-time check passes) whose 10-px
+    window leaves the fused chart cube: the rule drops that patch with a warning (not an
+    error), so check finds no problem and prints the warning
+    (``test_check_warns_of_a_patch_window_as_the_rule_does``)."""
+    patches = s / "charts" / "train" / "patches.csv"
+    patches.write_text(f"name,u,v\np1,{SHAPE[1] // 2},{SHAPE[0] // 2}\np2,1,{SHAPE[0] // 2}\n")
+    return s, [], None
+
+
+def test_check_warns_of_a_patch_window_as_the_rule_does(inputs, capsys, caplog):
+    """The workflow's own chain (calibration, per-camera chart cubes, the fused cube,
+    ``measure_chart``) logs the warning; check prints the same text, naming the patches.csv
+    to fix instead of the cube the rule measured."""
+    s, _ = inputs
+    _patch_window_leaves_the_cube(s, None)
+    patches = s / "charts" / "train" / "patches.csv"
+    plan = _raw(s)()
+    masters = _masters(s, plan)
+    frames = {
+        cam: {v: plan.frame("checkerboard", v, cam) for v in plan.checkerboard}
+        for cam in ("bg", "y")
+    }
+    stereo_json = s.parent / "stereo.json"
+    stereo_json.write_text(json.dumps(calibrate_session(frames, masters, plan.rig, {}).to_dict()))
+    cubes = {}
+    for cam in ("bg", "y"):
+        cubes[cam] = s.parent / f"train_{cam}.zarr"
+        write_zarr(preprocess_frame(plan.frame("charts", "train", cam), read_zarr(masters[cam])),
+                   cubes[cam])  # fmt: skip
+    fused = s.parent / "train.zarr"
+    write_zarr(fuse_files(cubes, stereo_json, {}), fused)
+    reference = read_reference(s / "charts" / "train" / "reference.csv")
+    with caplog.at_level("WARNING", logger="spectropol.spectral.patches"):
+        measure_chart(fused, reference, {"window_px": 10}, patches, stereo_json)
+    rule = [r.getMessage() for r in caplog.records if "is outside the" in r.getMessage()]
+    assert len(rule) == 1 and "patch 'p2'" in rule[0], rule
+    code, out = _run(["check", s], capsys)
+    assert code == 0 and "no problem" in out, out
+    assert f"warning: {rule[0].replace(str(fused), str(patches))}" in out.splitlines(), (rule, out)
+
+
+def _rms_above_the_threshold(s: Path, db: Path):
+    """``stereo.max_rms_px`` below the rig's RMS with ``rms_policy: fail``: the rule's error
+    (with ``warn``, check prints the rule's warning and finds no problem)."""
+    stereo = {"max_rms_px": 0.001, "rms_policy": "fail"}
+    args = ["--config", "stereo.max_rms_px=0.001", "--config", "stereo.rms_policy=fail"]
+
+    def workflow():
+        plan = _raw(s)()
+        frames = {
+            cam: {v: plan.frame("checkerboard", v, cam) for v in plan.checkerboard}
+            for cam in ("bg", "y")
+        }
+        calibrate_session(frames, _masters(s, plan), plan.rig, stereo)
+
+    return s, args, workflow
+
+
+def test_check_warns_of_the_rms_as_the_rule_does(inputs, capsys):
+    session, _ = inputs
+    code, out = _run(["check", session, "--config", "stereo.max_rms_px=0.001"], capsys)
+    assert code == 0 and "no problem" in out, out
+    assert "warning: " in out and "exceeds stereo.max_rms_px = 0.001" in out, out
+
+
 def _bad_rig_value(s: Path, db: Path):
     rig = (s / "rig.yaml").read_text().replace("bit_depth: 12", "bit_depth: 20")
     (s / "rig.yaml").write_text(rig.replace("layout: IMX250MYR", "layout: IMX999"))
@@ -236,12 +313,7 @@ def _boards_missing(s: Path, db: Path):
     for i in range(N_VIEWS - 2):  # the board found in 2 views only
         _frame(s / "checkerboard" / "bg" / f"v{i}.tif", 1500)
     plan = _raw(s)()
-    masters = {}
-    for cam in ("bg", "y"):
-        dark = master_dark(read_raw_stack(plan.dark[cam], 12), "eari", "IMX250MYR", 12)
-        white = master_white(read_raw_stack(plan.white[cam], 12), dark, 0.98)
-        masters[cam] = s.parent / f"master_{cam}.zarr"
-        write_zarr(white, masters[cam])
+    masters = _masters(s, plan)
     frames = {
         cam: {v: plan.frame("checkerboard", v, cam) for v in plan.checkerboard}
         for cam in ("bg", "y")
@@ -302,6 +374,8 @@ CASES = {
     "bad rig.yaml values (bit depth, left camera, layout, board)": _bad_rig_value,
     "bad reference.csv (wavelengths, values)": _bad_reference,
     "checkerboard not found in some views": _boards_missing,
+    "chart patch window leaves the fused chart cube": _patch_window_leaves_the_cube,
+    "stereo RMS above `stereo.max_rms_px`": _rms_above_the_threshold,
 }
 
 

@@ -9,7 +9,7 @@ import xarray as xr
 
 from spectropol.core.constants import ANGLES_DEG, CHANNELS, COLOURS
 from spectropol.stereo import disparity, from_rig, fuse, raw_to_fused, rectify, search_range
-from spectropol.stereo.fuse import FUSION_FLAGS, inner_rectangle
+from spectropol.stereo.fuse import FUSION_FLAGS, fused_frame, inner_rectangle
 from spectropol.stereo.rectify import rectify_maps, rectify_points, right_margin
 from spectropol.synth.stereo_toy import layered_pair, relative_pose, texture
 from spectropol.synth.stereo_toy import make_pinhole_rig as make_rig
@@ -190,6 +190,22 @@ def test_raw_to_fused_matches_rectification_maps():
     )
     fused = raw_to_fused(raw, p, crop_origin=[7, 90])
     np.testing.assert_allclose(fused, rect - [90, 7], atol=0.02)
+
+
+def test_fused_frame_is_where_fuse_crops():
+    """From the calibration alone, the crop origin and shape the fused cube of finite cubes
+    gets (a verged, distorted rig)."""
+    k = np.array([[150.0, 0, 84], [0, 150.0, 60], [0, 0, 1]])
+    dist = np.array([-0.25, 0.08, 0.0, 0.0, 0.0])
+    rot = cv2.Rodrigues(np.array([0.01, 0.07, 0.02]))[0]
+    p = from_rig(k, dist, k, dist, rot, [-80.0, 2.0, 0.0], (160, 128))
+    img = texture((128, 160), seed=3)
+    cube = (img[:, :, None, None] * np.ones((1, 1, 3, 4))).astype(np.float32)
+    cubes = {"bg": cube, "y": cube}
+    ds = fuse(cubes, p, method="sgbm", disparity_map=np.full((128, 160), 4.0, np.float32))
+    origin, shape = fused_frame(p)
+    assert origin == ds.attrs["crop_origin"]
+    assert shape == (ds.sizes["y"], ds.sizes["x"])
 
 
 def test_search_range_from_depth():

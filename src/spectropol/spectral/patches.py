@@ -190,6 +190,47 @@ def _mask_window(mask: xr.DataArray | np.ndarray | None, rs: slice, cs: slice) -
     return arr.reshape(-1, *arr.shape[-2:]).any(axis=0)
 
 
+def window_leaves(
+    name: str,
+    centre_rc: tuple[float, float],
+    window: int,
+    shape: tuple[int, int],
+    path: str | Path | None = None,
+) -> InputError:
+    """The error of a patch window leaving an image: patch ``name`` at ``centre_rc`` (row, col)
+    px with a ``window``-px window in a ``shape`` (rows, columns) image; one source for the
+    message of ``measure_patches`` and of ``spectropol check``."""
+    (row, col), (height, width) = centre_rc, shape
+    return InputError(
+        f"patch {name!r} at (row {row:.1f}, col {col:.1f}) with a {window}-px window "
+        f"leaves the {height}x{width} image",
+        path=path,
+        fix="check the patch centres (patches.csv, u=column v=row) or the window size",
+    )
+
+
+def window_outside(
+    name: str, centre_rc: tuple[float, float], shape: tuple[int, int], path: str | Path | None
+) -> str:
+    """The warning of a patch window leaving a fused cube (the patch is dropped): one source
+    for ``measure_patches`` and ``spectropol check``."""
+    (row, col), (height, width) = centre_rc, shape
+    where = f"patch {name!r} at (row {row:.1f}, col {col:.1f})"
+    return f"{where} is outside the {height}x{width} cube {path or ''}"
+
+
+def windows_inside(centres_rc: np.ndarray, window: int, shape: tuple[int, int]) -> np.ndarray:
+    """(N,) bool: the ``window``-px window at each centre (N, 2) (row, col) px lies inside a
+    ``shape`` (rows, columns) image (the bounds of :func:`window_bounds`)."""
+    centres = np.asarray(centres_rc, dtype=np.float64).reshape(-1, 2)
+    inside = np.ones(len(centres), bool)
+    for k, centre in enumerate(centres):
+        for value, size in zip(centre, shape, strict=True):
+            start, stop = window_bounds(value, window)
+            inside[k] &= start >= 0 and stop <= size
+    return inside
+
+
 def measure_patches(
     per_angle: np.ndarray | xr.DataArray,
     centres_rc: np.ndarray,
@@ -257,28 +298,16 @@ def measure_patches(
         raise InputError(f"window of {window} px", fix="set spectral.window_px >= 1")
     means = np.full((n_ch, centres.shape[0]), np.nan)
     counts = np.zeros(centres.shape[0], dtype=np.int64)
+    inside = windows_inside(centres, window, (height, width))
     for k, (row, col) in enumerate(centres):
         r0, r1 = window_bounds(row, window)
         c0, c1 = window_bounds(col, window)
-        if r0 < 0 or c0 < 0 or r1 > height or c1 > width:
+        if not inside[k]:
             label = names[k] if names else str(k)
             if outside == "nan":
-                LOG.warning(
-                    "patch %r at (row %.1f, col %.1f) is outside the %dx%d cube %s",
-                    label,
-                    row,
-                    col,
-                    height,
-                    width,
-                    path or "",
-                )
+                LOG.warning("%s", window_outside(label, (row, col), (height, width), path))
                 continue
-            raise InputError(
-                f"patch {label!r} at (row {row:.1f}, col {col:.1f}) with a {window}-px window "
-                f"leaves the {height}x{width} image",
-                path=path,
-                fix="check the patch centres (patches.csv, u=column v=row) or the window size",
-            )
+            raise window_leaves(label, (row, col), window, (height, width), path)
         rs, cs = slice(r0, r1), slice(c0, c1)
         block = np.asarray(per_angle[:, :, rs, cs], dtype=np.float32)
         good = np.all(np.isfinite(block), axis=(0, 1))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -33,11 +34,16 @@ from .detect import DetectionError, detect_grid
 from .patches import ChartCapture, grey_image, measure_capture
 from .reference import read_patch_centres
 
+if TYPE_CHECKING:
+    from ..stereo.params import StereoParams
+
 LOG = logging.getLogger(__name__)
 SOURCES: tuple[str, ...] = ("auto", "csv", "truth", "detect")
 
 
-def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[int]) -> np.ndarray:
+def raw_to_fused(
+    uv: np.ndarray, stereo_json: str | Path | StereoParams, crop_origin: Sequence[int]
+) -> np.ndarray:
     """Left-camera raw pixels (N, 2) as (u=col, v=row) -> fused-cube (row, col).
 
     ``spectropol.stereo.raw_to_fused`` with its (x, y) output swapped to (row, col).
@@ -46,8 +52,8 @@ def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[
     ----------
     uv : array_like
         (N, 2) left-camera raw pixel coordinates (u = column, v = row), px.
-    stereo_json : str or pathlib.Path
-        The stereo calibration record.
+    stereo_json : str, pathlib.Path or StereoParams
+        The stereo calibration record (or the loaded calibration).
     crop_origin : sequence of int
         The fused cube's ``crop_origin`` [row, col], rectified-left px.
 
@@ -58,7 +64,8 @@ def raw_to_fused(uv: np.ndarray, stereo_json: str | Path, crop_origin: Sequence[
     """
     from ..stereo import raw_to_fused as stereo_raw_to_fused  # noqa: PLC0415 - fused input only
 
-    xy = np.asarray(stereo_raw_to_fused(uv, str(stereo_json), list(crop_origin)))
+    params = str(stereo_json) if isinstance(stereo_json, (str, Path)) else stereo_json
+    xy = np.asarray(stereo_raw_to_fused(uv, params, list(crop_origin)))
     return xy[:, ::-1].astype(np.float64)
 
 

@@ -181,6 +181,19 @@ def inner_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
     raise InputError("no common rectified area", fix="check the calibration")
 
 
+def fused_frame(
+    params: StereoParams | Mapping[str, Any] | str,
+) -> tuple[list[int], tuple[int, int]]:
+    """Where the fused cube of finite per-camera cubes lies: its ``crop_origin`` [row, col]
+    (rectified-left px) and shape (rows, columns), from the calibration alone (``fuse`` crops
+    to the :func:`inner_rectangle` of the rectified left view's coverage).  ``spectropol check``
+    places the chart patch windows with it before any cube exists."""
+    p = load_params(params)
+    covered = np.isfinite(rectify(np.ones(p.shape, np.float32), p, "left"))
+    r0, r1, c0, c1 = inner_rectangle(covered)
+    return [r0, c0], (r1 - r0, c1 - c0)
+
+
 def _fill_channels(img: np.ndarray, holes: np.ndarray) -> np.ndarray:
     """Replace NaN values at ``holes`` pixels (H, W) of (H, W, C) by nearby finite ones."""
     if not holes.any():

@@ -12,15 +12,17 @@ The same functions, so the same messages:
    published - each scene's pair (``PublishedScene``: pages, layouts, sizes) and the Misc files
    (``read_misc``).
 
-4. raw, when step 3 passes: the checkerboard in every view as ``stereo_calibration`` detects
-   it (``_boards``): views where either camera misses the board are listed, and fewer usable
-   views than ``stereo.min_views`` is a problem with the rule's message.
+4. raw, when step 3 passes: the checkerboard in every view as ``checkerboard_corners``
+   detects it and the solve as ``stereo_calibration`` runs it (``_boards``): views where
+   either camera misses the board are listed; too few usable views, or (``rms_policy:
+   fail``) an RMS above ``stereo.max_rms_px``, is a problem with the rule's message, and with
+   ``warn`` the RMS is the rule's warning;
+5. raw, with that calibration: each chart's patch windows in the fused cube it implies
+   (``_chart_windows``): a window leaving it is the rule's warning (the rule drops the patch).
 
 Problems of step 3 are collected per frame set, scene and Misc file, so every one is listed.
 Step 3 runs only when step 2 passes, as in the workflow (which reads no pixel before).
-Checks that need calibration results (the stereo RMS; chart patch windows leaving the fused,
-rectified chart cube) are made by the calibration rules; ``spectropol info`` prints the RMS
-against ``stereo.max_rms_px`` after a build.
+``spectropol info`` prints the RMS against ``stereo.max_rms_px`` after a build too.
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..core.constants import CAMERAS
 from ..core.errors import InputError
@@ -43,6 +47,7 @@ class CheckReport:
     source: str
     problems: list[InputError] = field(default_factory=list)
     checked: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -115,45 +120,93 @@ def _raw_pixels(plan: Plan, config: Mapping[str, Any], report: CheckReport) -> N
             _collect(problems, lambda p=path, s=shape: read_raw_frame(p, bit_depth, s))
         report.checked.append(f"{cam}: {len(frames)} capture frames")
     if not problems:
-        _boards(plan, config, masters, report)
+        params = _boards(plan, config, masters, report)
+        if params is not None:
+            _collect(problems, lambda: _chart_windows(plan, config, params, report))
 
 
 def _boards(
     plan: Plan, config: Mapping[str, Any], masters: Mapping[str, Any], report: CheckReport
-) -> None:
-    """The checkerboard in every view, as ``stereo_calibration`` finds it: each frame
-    flat-fielded with its camera's master (``board_image``), corners by ``detect_views`` (the
-    calibration's detector, at full resolution as the calibration runs it), and fewer usable
-    views than ``stereo.min_views`` reported with the rule's message.  One view at a time, so
-    memory stays at two grey frames."""
+) -> Any:
+    """The checkerboard in every view, and the calibration solve, as ``checkerboard_corners``
+    and ``stereo_calibration`` run them: each frame flat-fielded with its camera's master
+    (``board_image``), corners by ``detect_view`` at full resolution, then
+    ``calibrate_views`` (too few usable views, or an RMS above ``stereo.max_rms_px`` with
+    ``rms_policy: fail``, is a problem with the rule's message; with ``warn`` the RMS is a
+    warning).  One view at a time, so memory stays at two grey frames.  Returns the
+    calibration (StereoParams) or None."""
     from ..stereo.board import board_from_rig
-    from ..stereo.calibrate import detect_views, too_few_views
-    from ..stereo.stage import board_image
+    from ..stereo.calibrate import detect_view, usable_views
+    from ..stereo.stage import board_image, calibrate_views
 
     left, right = plan.rig["left"], plan.rig["right"]
     board = _collect(report.problems, lambda: board_from_rig(plan.rig))
     if board is None or not plan.checkerboard:
-        return
-    usable: list[str] = []
-    skipped: dict[str, str] = {}
+        return None
+    views: dict[str, dict] = {}
     for view in plan.checkerboard:
         grey = {
-            cam: {view: board_image(plan.frame("checkerboard", view, cam), masters[cam])}
+            cam: board_image(plan.frame("checkerboard", view, cam), masters[cam])
             for cam in (left, right)
         }
-        found, _, why = detect_views([view], grey[left], grey[right], board, left, right)
-        usable += list(found)
-        skipped.update(why)
-    min_views = int(config.get("stereo", {}).get("min_views", 8))
-    too_few = too_few_views(usable, min_views, skipped)
-    if too_few is not None:  # the rule names the checkerboard folder (calibrate_session)
-        folder = Path(plan.frame("checkerboard", plan.checkerboard[0], left)).parents[1]
-        report.problems.append(InputError(too_few.what, path=folder, fix=too_few.fix))
+        views[view] = detect_view(grey[left], grey[right], board, left=left, right=right)
+    found, _, skipped = usable_views({v: r["corners"] for v, r in views.items()}, left, right)
+    folder = Path(plan.frame("checkerboard", plan.checkerboard[0], left)).parents[1]
+    stereo_cfg = config.get("stereo", {})
+    n_problems = len(report.problems)
+    params = _collect(report.problems, lambda: calibrate_views(views, plan.rig, stereo_cfg, folder))
     note = f"; skipped (as the calibration will): {skipped}" if skipped else ""
     report.checked.append(
-        f"checkerboard: board found in both cameras in {len(usable)} of "
+        f"checkerboard: board found in both cameras in {len(found)} of "
         f"{len(plan.checkerboard)} views{note}"
     )
+    if params is not None:
+        report.checked.append(f"stereo calibration: RMS {params.rms:.3f} px")
+        if "rms_warning" in params.extra:
+            report.warnings.append(f"{folder}: {params.extra['rms_warning']}")
+    elif len(report.problems) == n_problems:
+        return None
+    return params
+
+
+def _chart_windows(plan: Plan, config: Mapping[str, Any], params: Any, report: CheckReport) -> None:
+    """Each chart's patch windows in its fused cube, as ``spectral_calibration`` measures them:
+    the ``patches.csv`` centres (left raw px) mapped by ``raw_to_fused`` into the cube that
+    ``fuse`` will make (``fused_frame``: its crop and shape from the calibration alone), with
+    ``spectral.window_px``.  A window leaving the cube is the rule's warning (the rule drops
+    that patch), naming the patches.csv to fix.  Only for ``spectral.patches`` ``csv``/``auto``
+    with a patches.csv (``truth`` and ``detect`` centres exist only after a build)."""
+    from ..io.chart_tables import read_patch_centres, read_reference
+    from ..io.paths import RawLayout
+    from ..spectral.patches import window_outside, windows_inside
+    from ..spectral.positions import raw_to_fused
+    from ..stereo.fuse import fused_frame
+
+    spectral = config.get("spectral", {})
+    if spectral.get("patches", "auto") not in ("auto", "csv"):
+        return
+    window = int(spectral.get("window_px", 10))
+    origin, shape = fused_frame(params)
+    layout = RawLayout(plan.raw_dir)
+    n_charts = 0
+    for chart in plan.charts:
+        patches = layout.patches(chart)
+        if not patches.is_file():
+            continue
+        names = [str(n) for n in read_reference(layout.reference(chart))["patch"].values]
+        table = read_patch_centres(patches, names)
+        uv = table[["u", "v"]].to_numpy()
+        rc = raw_to_fused(uv, params, origin)
+        inside = windows_inside(rc, window, shape)
+        for k in np.flatnonzero(~inside):
+            name = str(table.index[k])
+            report.warnings.append(window_outside(name, tuple(rc[k]), shape, patches))
+        n_charts += 1
+    if n_charts:
+        report.checked.append(
+            f"chart patch windows ({window} px) in the {shape[0]}x{shape[1]} fused cube: "
+            f"{n_charts} chart(s)"
+        )
 
 
 def _published_pixels(plan: Plan, scenes: Sequence[str], report: CheckReport) -> None:

@@ -56,6 +56,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     )
     for line in report.checked:
         print(f"checked: {line}")
+    for warning in report.warnings:
+        print(f"warning: {warning}")
     for problem in report.problems:
         print(f"problem: {problem}")
     n = len(report.problems)
