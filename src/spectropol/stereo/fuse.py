@@ -62,6 +62,12 @@ that agree (a smooth surface; labelled *interpolated*); matched pixels have 1, p
 the specular scene's backdrop; ``epipolar_fill`` pixels 3-64 %."""
 
 
+def _in_order(da: xr.DataArray, labels: Mapping[str, list]) -> xr.DataArray:
+    """``da`` with its ``labels`` coordinates in that order (selected only when they differ)."""
+    wrong = {dim: want for dim, want in labels.items() if list(da[dim].values) != want}
+    return da.sel(wrong) if wrong else da
+
+
 def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]:
     """(H, W, 3, 4) float32 intensity and (H, W) bool valid of a per-camera cube."""
     valid = None
@@ -71,11 +77,12 @@ def cube_arrays(cube: Cube, name: str = "cube") -> tuple[np.ndarray, np.ndarray]
         valid = cube["valid"].values.astype(bool) if "valid" in cube else None
         cube = cube["intensity"]
     if isinstance(cube, xr.DataArray):
-        cube = (
-            cube.transpose("y", "x", "colour", "angle")
-            .sel(colour=list(COLOURS), angle=list(ANGLES_DEG))
-            .values
-        )
+        cube = _in_order(cube, {"colour": list(COLOURS), "angle": list(ANGLES_DEG)})
+        # loaded in the stored (colour, angle, y, x) layout, then one transposed copy: indexing
+        # a lazily opened store in another layout costs several times the array
+        stored = cube.transpose("colour", "angle", "y", "x").values
+        cube = np.ascontiguousarray(np.moveaxis(stored, (0, 1), (2, 3)), dtype=np.float32)
+        del stored
     arr = np.asarray(cube, np.float32)
     if arr.ndim != 4 or arr.shape[2:] != (3, 4):
         raise InputError(f"{name} has shape {arr.shape}, expected (y, x, 3 colours, 4 angles)")
@@ -125,13 +132,12 @@ def _separated_parts(
     specular = np.empty((len(cams), h, w), np.float32)
     for k, cam in enumerate(cams):
         ds = cubes[cam]
-        parts = np.concatenate(
-            [
-                ds["diffuse"].transpose("y", "x", "colour").sel(colour=list(COLOURS)).values,
-                ds["specular"].transpose("y", "x").values[..., None],
-            ],
-            axis=-1,
-        ).astype(np.float32)
+        diffuse_cam = _in_order(ds["diffuse"], {"colour": list(COLOURS)})
+        stored = diffuse_cam.transpose("colour", "y", "x").values  # the stored layout
+        parts = np.empty(stored.shape[1:] + (len(COLOURS) + 1,), np.float32)
+        parts[..., : len(COLOURS)] = np.moveaxis(stored, 0, -1)
+        del stored
+        parts[..., len(COLOURS)] = ds["specular"].transpose("y", "x").values
         warped = rectify(parts, p, "left") if k == 0 else remap(parts, *maps)
         sub = np.ascontiguousarray(warped[crop])
         sub = _fill_channels(sub, ~np.isfinite(sub).all(-1) & ~outside[crop])
@@ -331,6 +337,7 @@ def fuse(
         sub = _fill_channels(sub, holes).reshape(r1 - r0, c1 - c0, len(COLOURS), -1)
         first = CHANNELS.index(channel_labels(cam)[0])
         out[first : first + len(COLOURS)] = np.moveaxis(sub, (2, 3), (0, 1))
+    del rect_l, warped_r, sub  # the separated parts below need neither
     separated = _separated_parts(cubes, p, crop, (mx, my), outside)
     d_crop, v_crop = d[crop], valid[crop]
     units = getattr(cubes[p.left], "attrs", {}).get("units", "flat-fielded, full scale")

@@ -136,7 +136,8 @@ def fuse_files(
 ) -> xr.Dataset:
     """Fuse the cube stores ``cubes[camera]`` with ``stereo.json`` (config ``stereo``)."""
     params = load_params(stereo_json)
-    data = {cam: read_zarr(path, ("intensity", "valid")) for cam, path in cubes.items()}
+    # lazily: fuse reads each array once, in the layout it needs (not a second in-memory copy)
+    data = {cam: read_zarr(path, ("intensity", "valid"), load=False) for cam, path in cubes.items()}
     depth = stereo_cfg.get("depth_range_mm", (350.0, 1000.0))
     ds = fuse(data, params, method=stereo_cfg.get("method"), depth_range_mm=tuple(depth))
     ds.attrs["sources"] = {cam: str(path) for cam, path in cubes.items()}
