@@ -16,6 +16,7 @@ from spectropol.publish import (
     export_published_layout,
     provenance,
     sha256_array,
+    sha256_lazy,
     write_catalog,
 )
 
@@ -68,17 +69,27 @@ def test_cmf_table_matches_published(published_misc):
 
 
 def test_catalog_hashes_values(tmp_path):
+    """The sha256 of the decoded values, also for a 4-D variable hashed plane by plane."""
     rng = np.random.default_rng(2)
     scene = tmp_path / "products" / "s1"
     da = xr.DataArray(rng.random((2, 3), dtype=np.float32), dims=("y", "x"), name="S0")
     write_zarr(da, scene / "stokes.zarr")
+    cube = xr.DataArray(
+        rng.random((2, 3, 5, 4), dtype=np.float32), dims=("source", "wavelength", "y", "x")
+    )
+    cube.values[1, 2, 3, 1] = np.nan
+    write_zarr(cube.to_dataset(name="reflectance"), scene / "reflectance.zarr")
     write_png(scene / "srgb.png", np.zeros((3, 4, 3), np.uint8))
     table = write_catalog(tmp_path, ["s1"])
     again = pd.read_csv(tmp_path / "catalog.csv")
-    assert list(again["product"]) == ["srgb", "stokes/S0"]
+    assert list(again["product"]) == ["reflectance/reflectance", "srgb", "stokes/S0"]
     row = again.set_index("product").loc["stokes/S0"]
     assert row["shape"] == "2x3" and row["dtype"] == "float32"
     assert row["sha256"] == sha256_array(da.values)
+    row = again.set_index("product").loc["reflectance/reflectance"]
+    assert row["shape"] == "2x3x5x4" and row["sha256"] == sha256_array(cube.values)
+    for budget in (4, 80, 500, 10**6):  # planes, blocks of planes, slabs, the whole array
+        assert sha256_lazy(cube, budget) == sha256_array(cube.values)
     assert table.loc[table["product"] == "srgb", "shape"].item() == "3x4x3"
 
 

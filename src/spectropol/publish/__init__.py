@@ -12,6 +12,7 @@ from .stage import (
     provenance,
     release_readme,
     sha256_array,
+    sha256_lazy,
     write_catalog,
     write_release_readme,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "provenance",
     "release_readme",
     "sha256_array",
+    "sha256_lazy",
     "write_catalog",
     "write_release_readme",
 ]

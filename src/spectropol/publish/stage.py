@@ -39,6 +39,30 @@ def sha256_array(values: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(values).tobytes()).hexdigest()
 
 
+SHA_BLOCK_BYTES = 768 * 2**20
+"""Most bytes :func:`sha256_lazy` reads at once (the full-size 36-band cube of one source is
+720 MB: its chunks, which hold whole spectra, are decoded once)."""
+
+
+def sha256_lazy(da: xr.DataArray, block_bytes: int = SHA_BLOCK_BYTES) -> str:
+    """:func:`sha256_array` of a (lazily opened) variable, read in C-order slabs of at most
+    ``block_bytes``: the C-order bytes of the array are those of consecutive blocks along its
+    leading axes, so the digest is the same and memory stays at one slab."""
+    shape, item = da.shape, da.dtype.itemsize
+    lead = 0  # leading axes to iterate over, so that one slab of the rest fits the budget
+    while lead < len(shape) and int(np.prod(shape[lead:])) * item > block_bytes:
+        lead += 1
+    if lead == 0:
+        return sha256_array(da.values)
+    step = max(1, block_bytes // (int(np.prod(shape[lead:])) * item))
+    digest = hashlib.sha256()
+    for index in np.ndindex(*shape[: lead - 1]):
+        for start in range(0, shape[lead - 1], step):
+            block = da[(*index, slice(start, start + step))].values
+            digest.update(np.ascontiguousarray(block).tobytes())
+    return digest.hexdigest()
+
+
 def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
     """One row per product of each scene in a release: every zarr variable, image and other
     file of ``products/<scene>/`` (viewer.html, points.ply) and the scene's ENVI files under
@@ -56,17 +80,16 @@ def catalog(release_dir: str | Path, scenes: Iterable[str]) -> pd.DataFrame:
         for item in sorted(folder.iterdir()):
             rel = item.relative_to(root).as_posix()
             if item.suffix == ".zarr":
-                ds = read_zarr(item)
+                ds = read_zarr(item, load=False)  # a slab at a time (sha256_lazy)
                 for var in sorted(ds.data_vars):
-                    values = ds[var].values
                     rows.append(
                         dict(
                             scene=scene,
                             product=f"{item.stem}/{var}",
                             path=rel,
-                            shape="x".join(map(str, values.shape)),
-                            dtype=str(values.dtype),
-                            sha256=sha256_array(values),
+                            shape="x".join(map(str, ds[var].shape)),
+                            dtype=str(ds[var].dtype),
+                            sha256=sha256_lazy(ds[var]),
                         )
                     )
             elif item.suffix == ".png":
