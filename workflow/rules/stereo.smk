@@ -2,10 +2,29 @@
 STEREO_JSON = str(RESULTS.stereo_json)
 
 
+rule board_flatfield:
+    input:
+        str(RESULTS.flatfield("{camera}")),
+    output:
+        temp(directory(str(RESULTS.board_flat("{camera}")))),
+    log:
+        "results/logs/board_flatfield/{camera}.log",
+    benchmark:
+        "results/benchmarks/board_flatfield/{camera}.tsv"
+    conda:
+        "../envs/spectropol.yaml"
+    threads: 1
+    resources:
+        mem_mb=lambda wc: mem_mb("board_flatfield"),
+        runtime=lambda wc: runtime_min("board_flatfield"),
+    script:
+        "../scripts/board_flatfield.py"
+
+
 rule checkerboard_corners:
     input:
         frames=lambda wc: [PLAN.frame("checkerboard", wc.view, cam) for cam in CAMERAS],
-        flatfield=[str(RESULTS.flatfield(cam)) for cam in CAMERAS],
+        flat=[str(RESULTS.board_flat(cam)) for cam in CAMERAS],
     output:
         str(RESULTS.checkerboard_corners("{view}")),
     log:

@@ -251,6 +251,10 @@ class ResultsLayout:
         """Figure of the per-view reprojection errors."""
         return self.calibration / "stereo_errors.png"
 
+    def board_flat(self, camera: str) -> Path:
+        """One camera's flat-field master reduced for the board images (rule board_flatfield)."""
+        return self.calibration / "checkerboard" / f"flat_{camera}.zarr"
+
     def checkerboard_corners(self, view: str) -> Path:
         """Both cameras' board corners of one checkerboard view (rule checkerboard_corners)."""
         return self.calibration / "checkerboard" / f"{view}.json"

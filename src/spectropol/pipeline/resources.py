@@ -38,6 +38,7 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     # time is their CPU seconds, as the wall (195-261 s) was taken at load 12-15; small:
     # preprocess_capture's figures for two frames, not yet measured on its own)
     "checkerboard_corners": (1400, 245, 23.3, 6.4),
+    "board_flatfield": (981, 208, 10.3, 2.0),
     "fuse_capture": (1879, 286, 21.7, 6.4),
     "spectral_calibration": (388, 252, 3.0, 2.2),
     "spectral_evaluation": (378, 345, 7.9, 6.7),

@@ -33,6 +33,8 @@ from ..core.rig import Board
 
 REFINE_SIGMA_PX = 1.5
 """Gaussian blur (px) applied before the final sub-pixel corner refinement."""
+MOSAIC_SIGMA_PX = 1.0
+"""Gaussian blur (px) of a full-resolution image before detection when its coarse image fails."""
 OUTLIER_PX = 4.0
 """A corner farther than this from the board homography is re-seeded (then the view dropped)."""
 
@@ -138,18 +140,25 @@ def refine_corners(image: np.ndarray, corners: np.ndarray, board: Board) -> np.n
     return out.reshape(-1, 2)
 
 
-def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
+def find_corners(image: np.ndarray, board: Board, *, coarse: bool = False) -> np.ndarray | None:
     """Sub-pixel inner corners (N, 2) float32 (x, y) in canonical order, or None if not found.
 
     Detection, refinement, the homography check and the canonical order are the module
-    docstring's.
+    docstring's.  With ``coarse``, the board is detected (and ordered) on the image's 2 x 2
+    block means, a quarter of the pixels, and the corners, mapped to full resolution
+    (``x = 2 x' + 0.5``: a block's centre lies between its four pixels), are refined and checked
+    on the full image; where the coarse image shows no board, detection runs on the full image
+    blurred by ``MOSAIC_SIGMA_PX`` (a flat-fielded mosaic's pixel pattern), refinement on it.
 
     Parameters
     ----------
     image : numpy.ndarray
-        Grey image (H, W), any real dtype and scale (stretched robustly; NaN read as 0).
+        Grey image (H, W), any real dtype and scale (stretched robustly; NaN read as 0); with
+        ``coarse``, H and W even.
     board : Board
         The board to find (``board.size`` inner corners).
+    coarse : bool
+        Detect at half resolution first (for 5-MP frames: the detector's time falls about 4x).
 
     Returns
     -------
@@ -175,6 +184,17 @@ def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
     True
     """
     stretched = _stretch(image)
+    if coarse:
+        h, w = stretched.shape
+        blocks = stretched.reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3))
+        found = find_corners(blocks, board)
+        if found is not None:
+            found = 2 * found + np.float32(0.5)
+        else:  # the mosaic's pixel-to-pixel pattern blurred away for the detector
+            found = find_corners(cv2.GaussianBlur(stretched, (0, 0), MOSAIC_SIGMA_PX), board)
+        if found is None:
+            return None
+        return consistent_corners(stretched, refine_corners(stretched, found, board), board)
     img8 = stretched.astype(np.uint8)
     found, corners = cv2.findChessboardCornersSB(
         img8, board.size, flags=cv2.CALIB_CB_NORMALIZE_IMAGE

@@ -247,8 +247,11 @@ def detect_view(
     *,
     left: str = "bg",
     right: str = "y",
+    coarse: bool = False,
 ) -> dict:
     """Corners of one checkerboard view in both cameras (the per-view job).
+
+    ``coarse``: detect at half resolution, refine at full (``find_corners``).
 
     Returns
     -------
@@ -265,7 +268,10 @@ def detect_view(
     h, w = next(iter(shapes))
     return {
         "image_size": [int(w), int(h)],
-        "corners": {left: find_corners(left_image, board), right: find_corners(right_image, board)},
+        "corners": {
+            left: find_corners(left_image, board, coarse=coarse),
+            right: find_corners(right_image, board, coarse=coarse),
+        },
     }
 
 
@@ -329,13 +335,14 @@ def detect_views(
     board: Board,
     left: str,
     right: str,
+    coarse: bool = False,
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, str]]:
-    """Board corners of each view in both cameras (``find_corners``), as the calibration finds
-    them: corners of the left and right camera by view, and the skipped views with the reason
-    (``board not found in <cameras>``)."""
+    """Board corners of each view in both cameras (``find_corners``, ``coarse`` as there), as
+    the calibration finds them: corners of the left and right camera by view, and the skipped
+    views with the reason (``board not found in <cameras>``)."""
     corners = {
-        view: {left: find_corners(left_images[view], board),
-               right: find_corners(right_images[view], board)}
+        view: {left: find_corners(left_images[view], board, coarse=coarse),
+               right: find_corners(right_images[view], board, coarse=coarse)}
         for view in names
     }  # fmt: skip
     return usable_views(corners, left, right)

@@ -1,9 +1,10 @@
 """File-level entry points of the stereo stage (used by the workflow scripts).
 
 ``detect_view_files`` turns one checkerboard view's raw frames of both cameras into grey images -
-each frame demosaicked and flat-fielded with its camera's master (``preprocess.flatfield``), then
-G averaged over the four angles (S0 / 2 of G, free of polarization) - and finds the board's
-corners (one job per view: a new view detects only that view); ``calibrate_views`` solves the
+each raw pixel flat-fielded with its own channel's master (``stereo.board_image``: no demosaic;
+the master reduced once per camera by ``board_flat``, rule ``board_flatfield``) - and finds the
+board's corners, detected at half resolution and refined at full (``find_corners(coarse=True)``;
+one job per view: a new view detects only that view); ``calibrate_views`` solves the
 calibration from every view's corners; ``calibrate_session`` does both in one process.
 ``fuse_files`` reads the per-camera cubes and the calibration and fuses one capture.
 """
@@ -22,6 +23,7 @@ from ..core.errors import InputError
 from ..io import read_zarr
 from ..io.provenance import flag_attrs, provenance_attrs
 from .board import board_from_rig
+from .board_image import BOARD_FLAT_VARIABLES, board_flat, board_image
 from .calibrate import detect_view, solve
 from .fuse import fuse
 from .params import StereoParams, load_params
@@ -31,17 +33,36 @@ log = logging.getLogger(__name__)
 FUSED_VARIABLES = ("intensity", "disparity", "valid")
 
 
-def board_image(frame: str | Path, master: xr.Dataset) -> np.ndarray:
-    """Grey calibration image (H, W) float32: flat-fielded G averaged over the angles."""
-    from ..preprocess.flatfield import preprocess_frame
+def read_board_image(frame: str | Path, flat: xr.Dataset) -> np.ndarray:
+    """Grey calibration image (H, W) float32 of one raw frame (``board_image.board_image``).
 
-    cube = preprocess_frame(frame, master)
-    return cube["intensity"].sel(colour="G").mean("angle").values.astype(np.float32)
+    Parameters
+    ----------
+    frame : str or pathlib.Path
+        The raw frame (TIFF) in DN.
+    flat : xarray.Dataset
+        The camera's ``board_flat`` (its ``bit_depth`` and frame size are the frame's).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W) float32 reflectance relative to the white target, NaN where the master is
+        invalid.
+    """
+    from ..io import read_raw_frame
+
+    raw = read_raw_frame(frame, int(flat.attrs["bit_depth"]), flat["gain"].shape)
+    return board_image(raw, flat, str(frame))
+
+
+def read_board_flat(path: str | Path) -> xr.Dataset:
+    """A camera's board flat (rule ``board_flatfield``), validated and loaded."""
+    return read_zarr(path, BOARD_FLAT_VARIABLES)
 
 
 def detect_view_files(
     frames: Mapping[str, str | Path],
-    flatfields: Mapping[str, str | Path],
+    flats: Mapping[str, xr.Dataset],
     rig: Mapping[str, Any],
 ) -> dict[str, Any]:
     """Corners of one checkerboard view (the ``checkerboard_corners`` rule), JSON-ready.
@@ -50,8 +71,9 @@ def detect_view_files(
     ----------
     frames
         The view's raw frame path by camera.
-    flatfields
-        Flat-field master path by camera.
+    flats
+        Board flat by camera (``board_image.board_flat`` of the camera's flat-field master;
+        ``read_board_flat``).
     rig
         Rig facts (``left``, ``right``, ``checkerboard``).
 
@@ -62,11 +84,10 @@ def detect_view_files(
         where the board is not found} (``calibrate.detect_view``); ``frames`` {camera: path}.
     """
     left, right = rig["left"], rig["right"]
-    images = {}
-    for cam in (left, right):
-        master = read_zarr(flatfields[cam], ("dark", "white", "valid"))
-        images[cam] = board_image(frames[cam], master)
-    found = detect_view(images[left], images[right], board_from_rig(rig), left=left, right=right)
+    images = {cam: read_board_image(frames[cam], flats[cam]) for cam in (left, right)}
+    found = detect_view(
+        images[left], images[right], board_from_rig(rig), left=left, right=right, coarse=True
+    )
     corners = {
         cam: None if c is None else np.asarray(c, float).round(4).tolist()
         for cam, c in found["corners"].items()
@@ -114,8 +135,9 @@ def calibrate_session(
     rig: Mapping[str, Any],
     stereo_cfg: Mapping[str, Any],
 ) -> StereoParams:
-    """Calibrate from ``frames[camera][view]`` raw paths and ``flatfields[camera]`` masters
-    in one process: :func:`detect_view_files` per view, then :func:`calibrate_views`."""
+    """Calibrate from ``frames[camera][view]`` raw paths and ``flatfields[camera]`` master
+    paths in one process: each master reduced once (``board_flat``), :func:`detect_view_files`
+    per view, then :func:`calibrate_views`."""
     left, right = rig["left"], rig["right"]
     if sorted(frames[left]) != sorted(frames[right]):
         only = sorted(set(frames[left]) ^ set(frames[right]))
@@ -123,8 +145,12 @@ def calibrate_session(
             f"checkerboard views {only} exist in one camera only",
             fix="keep the same view names for both cameras",
         )
+    flats = {
+        cam: board_flat(read_zarr(flatfields[cam], ("dark", "white", "dark_raw", "valid")))
+        for cam in (left, right)
+    }
     views = {
-        v: detect_view_files({c: frames[c][v] for c in (left, right)}, flatfields, rig)
+        v: detect_view_files({c: frames[c][v] for c in (left, right)}, flats, rig)
         for v in sorted(frames[left])
     }
     folder = Path(next(iter(frames[left].values()))).parents[1] if frames[left] else None

@@ -130,26 +130,30 @@ def _boards(
 ) -> Any:
     """The checkerboard in every view, and the calibration solve, as ``checkerboard_corners``
     and ``stereo_calibration`` run them: each frame flat-fielded with its camera's master
-    (``board_image``), corners by ``detect_view`` at full resolution, then
+    (``read_board_image``), corners by ``detect_view`` as the rule runs it, then
     ``calibrate_views`` (too few usable views, or an RMS above ``stereo.max_rms_px`` with
     ``rms_policy: fail``, is a problem with the rule's message; with ``warn`` the RMS is a
     warning).  One view at a time, so memory stays at two grey frames.  Returns the
     calibration (StereoParams) or None."""
     from ..stereo.board import board_from_rig
+    from ..stereo.board_image import board_flat
     from ..stereo.calibrate import detect_view, usable_views
-    from ..stereo.stage import board_image, calibrate_views
+    from ..stereo.stage import calibrate_views, read_board_image
 
     left, right = plan.rig["left"], plan.rig["right"]
     board = _collect(report.problems, lambda: board_from_rig(plan.rig))
     if board is None or not plan.checkerboard:
         return None
     views: dict[str, dict] = {}
+    flats = {cam: board_flat(masters[cam]) for cam in (left, right)}
     for view in plan.checkerboard:
         grey = {
-            cam: board_image(plan.frame("checkerboard", view, cam), masters[cam])
+            cam: read_board_image(plan.frame("checkerboard", view, cam), flats[cam])
             for cam in (left, right)
         }
-        views[view] = detect_view(grey[left], grey[right], board, left=left, right=right)
+        views[view] = detect_view(
+            grey[left], grey[right], board, left=left, right=right, coarse=True
+        )
     found, _, skipped = usable_views({v: r["corners"] for v, r in views.items()}, left, right)
     folder = Path(plan.frame("checkerboard", plan.checkerboard[0], left)).parents[1]
     stereo_cfg = config.get("stereo", {})
