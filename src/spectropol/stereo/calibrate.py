@@ -335,14 +335,13 @@ def detect_views(
     board: Board,
     left: str,
     right: str,
-    coarse: bool = False,
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, str]]:
-    """Board corners of each view in both cameras (``find_corners``, ``coarse`` as there), as
-    the calibration finds them: corners of the left and right camera by view, and the skipped
-    views with the reason (``board not found in <cameras>``)."""
+    """Board corners of each view in both cameras (``find_corners``), as the calibration finds
+    them: corners of the left and right camera by view, and the skipped views with the reason
+    (``board not found in <cameras>``)."""
     corners = {
-        view: {left: find_corners(left_images[view], board, coarse=coarse),
-               right: find_corners(right_images[view], board, coarse=coarse)}
+        view: {left: find_corners(left_images[view], board),
+               right: find_corners(right_images[view], board)}
         for view in names
     }  # fmt: skip
     return usable_views(corners, left, right)
