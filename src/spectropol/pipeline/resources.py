@@ -33,18 +33,17 @@ MEASURED: dict[str, tuple[float, float, float, float]] = {
     "master_dark": (711, 133, 4.7, 2.3),
     "master_white": (981, 208, 10.3, 2.0),
     "preprocess_capture": (1319, 245, 15.3, 3.2),
-    "stereo_calibration": (2172, 320, 109, 9.0),
-    # issue 16, measured 2026-12-18 (full: benchmark: files of 3 full-size jobs, max_rss; the
-    # time is their CPU seconds, as the wall (195-261 s) was taken at load 12-15; small:
-    # preprocess_capture's figures for two frames, not yet measured on its own)
-    "checkerboard_corners": (1400, 245, 23.3, 6.4),
-    "board_flatfield": (981, 208, 10.3, 2.0),
     "fuse_capture": (1879, 286, 21.7, 6.4),
     "spectral_calibration": (388, 252, 3.0, 2.2),
     "spectral_evaluation": (378, 345, 7.9, 6.7),
     "scene_products": (1297, 473, 12.7, 3.1),
     "flatfield_figure": (754, 225, 4.9, 6.3),
     "publish_release": (1200, 571, 62.6, 3.6),
+    # issue 16 (calib4), measured 2026-12-18 with benchmarks/bench_calibration.py (benchmark:
+    # files, max over the jobs; full: load ~5, small: load ~6): the board image without demosaic
+    "board_flatfield": (1050, 230, 8.7, 4.7),
+    "checkerboard_corners": (578, 212, 10.6, 5.1),
+    "stereo_calibration": (195, 196, 1.6, 2.2),
     # issue 18, measured 2026-12-18 (load ~5): small = the benchmark: files of a small build
     # (max of 4 scenes); full = the rule's function alone under /usr/bin/time on a full-size
     # product of random values (the viewer's worst case: PNG layers compress worst)
