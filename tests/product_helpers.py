@@ -11,6 +11,7 @@ import xarray as xr
 from spectropol import products
 from spectropol.core.constants import ANGLES_DEG, CHANNELS, WAVELENGTHS_NM
 from spectropol.io import write_zarr
+from spectropol.products import open_reflectance
 
 
 def make_products(root: Path, scene: str = "tiny", shape=(40, 56), seed: int = 3) -> Path:
@@ -48,7 +49,7 @@ def add_optional_variables(folder: Path, seed: int = 5, per_band: bool = True) -
     h, w = refl.sizes["y"], refl.sizes["x"]
     fusion = rng.integers(0, 4, (h, w)).astype(np.uint8)
     confidence = rng.random((h, w)).astype(np.float32)
-    r = refl["reflectance"]
+    r = open_reflectance(folder).load().drop_vars(["stored", "precision"])  # I, U (and D)
     if "D" in r["source"].values:  # products carry D (products.separation) already
         r3 = r
     else:
@@ -72,6 +73,7 @@ def add_optional_variables(folder: Path, seed: int = 5, per_band: bool = True) -
                 {"units": "1"},
             ),
             **labels,
+            **({"M": refl["M"]} if "M" in refl else {}),  # r' = M U rebuilt on read
         },
         attrs=attrs,
     )

@@ -24,6 +24,7 @@ from spectropol.io.published import PublishedScene
 from spectropol.pipeline.config import load_config
 from spectropol.pipeline.plan import resolve_plan
 from spectropol.preprocess.flatfield import master_dark, master_white, preprocess_frame
+from spectropol.products import open_reflectance
 from spectropol.publish import cmf_table
 from spectropol.spectral.chart import measure_chart
 from spectropol.stereo import Board
@@ -445,7 +446,7 @@ def test_export_writes_envi_that_spy_reads(tmp_path, capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         cube = np.asarray(img.load())
-    want = read_zarr(folder / "reflectance.zarr")["reflectance"].sel(source="U")
+    want = open_reflectance(folder).sel(source="U")
     np.testing.assert_array_equal(cube, want.transpose("y", "x", "wavelength").values)
     assert img.bands.centers[0] == 380.0 and img.bands.centers[-1] == 730.0
     code, out = _run(["export", tmp_path, "-o", tmp_path / "e2", "--scene", "nope"], capsys)

@@ -79,8 +79,11 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
     for var, want in (("S0", s0), ("S1", s1), ("S2", s2), ("U", s0 - pol), ("DoLP", dolp)):
         got = st[var].values
         assert np.isnan(got[:, ~valid]).all(), var  # outside valid: NaN in every float product
-        step = STORED["stokes"][var].step  # stored rounded: within half a step (+ float32)
-        np.testing.assert_allclose(got[:, valid], want[:, valid], rtol=2e-6, atol=1e-6 + step / 2)
+        kept = STORED["stokes"][var]  # stored rounded: within half a step (+ float32)
+        g, x = got[:, valid], want[:, valid]
+        ref = s0[:, valid] if kept.reference else None
+        bound = np.maximum(kept.error_bound(x, ref), kept.error_bound(g, ref))
+        assert (np.abs(g - x) <= 1e-6 + 2e-6 * np.abs(x) + bound).all(), var
     aolp = np.degrees(0.5 * np.arctan2(s2, s1))
     atol = 1e-4 + STORED["stokes"]["AoLP"].step / 2
     np.testing.assert_allclose(st["AoLP"].values[:, valid], aolp[:, valid], atol=atol)
@@ -88,24 +91,34 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
     np.testing.assert_array_equal(st["defined"].values, np.broadcast_to(ok, s0.shape))
     assert st["AoLP"].attrs["units"] == "deg" and st["DoLP"].attrs["units"] == "1"
 
-    refl = read_zarr(out["reflectance"])["reflectance"]
+    store = read_zarr(out["reflectance"])
+    assert list(store["source"].values) == ["I"]  # storage.reflectance_sources default: r only
+    np.testing.assert_array_equal(store["M"].values, m.astype(np.float32))  # M as used
+    refl = products.open_reflectance(Path(out["reflectance"]).parent)
     assert list(refl["source"].values) == ["I", "U", "D"]  # D: r_d = M D (products.separation)
+    assert refl["stored"].values.tolist() == [True, False, False]
     np.testing.assert_array_equal(refl["wavelength"].values, WAVELENGTHS_NM)
     assert refl["wavelength"].attrs["units"] == "nm"
     r = np.einsum("lc,cyx->lyx", m, s0)
     rp = np.einsum("lc,cyx->lyx", m, s0 - pol)
     half = STORED["reflectance"]["reflectance"].step / 2  # stored within 4.9e-4 (REFLECTANCE)
-    for source, want in (("I", r), ("U", rp)):
-        got = refl.sel(source=source).values[:, valid]
-        np.testing.assert_allclose(got, want[:, valid], rtol=1e-5, atol=half)
-        assert np.abs(got - want[:, valid]).max() > half / 4  # stored rounded, as documented
+    got = refl.sel(source="I").values[:, valid]
+    np.testing.assert_allclose(got, r[:, valid], rtol=1e-5, atol=half)
+    assert np.abs(got - r[:, valid]).max() > half / 4  # stored rounded, as documented
+    # r' = M U from stokes.zarr's U: within |M| x U's rounding bound of the formula
+    u_bound = STORED["stokes"]["U"].error_bound(st["U"].values)
+    err = np.abs(refl.sel(source="U").values - rp)[:, valid]
+    assert (err <= 1e-5 + 1e-5 * np.abs(rp[:, valid]) + (np.abs(m) @ u_bound[:, valid])).all()
+    np.testing.assert_allclose(  # and exactly M times the stored U
+        refl.sel(source="U").values, np.einsum("lc,cyx->lyx", m, st["U"].values), rtol=1e-5,
+        atol=1e-6,
+    )  # fmt: skip
     diffuse = st["diffuse"].values  # separated here from the cube's halves (no diffuse in it)
-    tol = 1e-7 + STORED["stokes"]["diffuse"].step  # both stored rounded
-    assert (diffuse[:, valid] <= s0[:, valid] * (1 + 1e-6) + tol).all()  # no negative specular
+    tol = 1e-7 + 2 * STORED["stokes"]["diffuse"].error_bound(diffuse)  # both stored rounded
+    assert (diffuse[:, valid] <= s0[:, valid] * (1 + 1e-6) + tol[:, valid]).all()
     r_d = np.einsum("lc,cyx->lyx", m, diffuse)
-    atol = 1e-6 + half + np.abs(m).sum(axis=1).max() * STORED["stokes"]["diffuse"].step / 2
     np.testing.assert_allclose(
-        refl.sel(source="D").values[:, valid], r_d[:, valid], rtol=1e-4, atol=atol
+        refl.sel(source="D").values[:, valid], r_d[:, valid], rtol=1e-5, atol=1e-6
     )
 
     # standard recipe, independently: colour-science weights under D65, XYZ_to_sRGB (Bradford)
@@ -186,7 +199,8 @@ def test_noise_floor_masks_dolp_and_reports_the_measured_value_above_it(tmp_path
     dolp, aolp, defined = (st[v].values[..., ::6] for v in ("DoLP", "AoLP", "defined"))
     assert not defined[:, :, :2].any() and defined[:, :, 2:].all()
     assert np.isnan(dolp[:, :, :2]).all() and np.isnan(aolp[:, :, :2]).all()
-    half = {k: STORED["stokes"][k].step / 2 for k in ("DoLP", "AoLP", "S0")}  # stored rounded
+    half = {k: STORED["stokes"][k].step / 2 for k in ("DoLP", "AoLP")}  # stored rounded
+    half["S0"] = float(STORED["stokes"]["S0"].error_bound(np.float32(0.001)))
     np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6, atol=half["DoLP"])
     np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5 + half["AoLP"])
     np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5, atol=half["DoLP"])
@@ -331,8 +345,9 @@ def test_outputs_are_atomic_and_rerunnable(tmp_path, random_scene):
     folder = Path(out["srgb"]).parent
     assert sorted(p.name for p in folder.iterdir()) == sorted(products.PRODUCT_FILES.values())
     s0 = read_zarr(out["stokes"])["S0"].values[:, valid]
-    atol = STORED["stokes"]["S0"].step / 2  # stored rounded
-    np.testing.assert_allclose(s0, intensity.sum(axis=1)[:, valid], rtol=2e-6, atol=atol)
+    want = intensity.sum(axis=1)[:, valid]
+    atol = STORED["stokes"]["S0"].error_bound(want)  # stored rounded
+    assert (np.abs(s0 - want) <= 2e-6 * np.abs(want) + 1e-7 + atol).all()
 
 
 def _peak_bytes(tmp_path: Path, h: int, w: int) -> int:

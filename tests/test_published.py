@@ -12,6 +12,7 @@ import xarray as xr
 from spectropol import products
 from spectropol.core.errors import InputError
 from spectropol.io import published as pub
+from spectropol.products import open_reflectance
 
 from .conftest import PUBLISHED
 
@@ -215,7 +216,7 @@ def test_published_mode_conforms_to_float64_recipe(tmp_path, dtype):
     np.testing.assert_array_equal(np.isnan(dolp), np.isnan(ref["DoLP"]))
     _close(dolp, ref["DoLP"], rel=1e-5)
     assert st["AoLP"].attrs["units"] == "deg"
-    refl = xr.open_zarr(outputs["reflectance"])["reflectance"]
+    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # r stored, r' = M_s x U
     assert refl.dims == ("source", "wavelength", "y", "x")
     _close(refl.sel(source="I").transpose("y", "x", "wavelength").values, ref["r"], rel=5e-6)
     _close(refl.sel(source="U").transpose("y", "x", "wavelength").values, ref["rp"], rel=5e-6)

@@ -1,10 +1,13 @@
 """Diffuse/specular separation (spectropol.preprocess.separation) on pixel sets with known parts."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from spectropol.core.fresnel import diffuse_dolp, fresnel
 from spectropol.preprocess.separation import REFERENCE_WIDTH_PX, separate, unpolarized_baseline
+from spectropol.products import open_reflectance
 
 ANGLES = np.radians([0, 45, 90, 135])
 WHITE = np.array([0.7, 1.3, 0.6], np.float32)  # a camera's response to a white
@@ -309,7 +312,8 @@ def test_published_mode_writes_the_separation_products(tmp_path):
     assert np.median(err_d) < 0.3 * np.median(err_i)
     assert st["specular"].dims == ("camera", "y", "x")
     assert list(st["camera"].values) == ["bg", "y"]
-    refl = xr.open_zarr(outputs["reflectance"])["reflectance"]
+    assert list(xr.open_zarr(outputs["reflectance"])["source"].values) == ["I"]  # the default
+    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # U, D: M x stokes.zarr
     assert list(refl["source"].values) == ["I", "U", "D"]
     r_d = refl.sel(source="D").transpose("y", "x", "wavelength").values
     np.testing.assert_allclose(r_d, diffuse @ m_s.T, rtol=1e-4, atol=1e-6)

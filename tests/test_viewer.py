@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from spectropol.io import read_zarr
+from spectropol.products import open_reflectance
 from spectropol.viewer import MAX_PAGE_BYTES, build_viewer, data_step
 from spectropol.viewer.headless import chromium_path, run_page
 
@@ -47,13 +48,13 @@ def _open(page: Path, query: str, shot: Path) -> dict:
 
 
 def check_pixel(pick: dict, folder: Path, row: int, col: int, sources: list[str]) -> None:
-    refl = read_zarr(folder / "reflectance.zarr")
+    refl = open_reflectance(folder)  # stored or M x stokes.zarr
     st = read_zarr(folder / "stokes.zarr")
     assert (pick["row"], pick["col"]) == (row, col)
     labels = {"I": "r", "U": "r'", "D": "r_d"}
     assert sorted(pick["curves"]) == sorted(labels[s] for s in sources)
     for src in sources:
-        want = refl["reflectance"].sel(source=src, y=row, x=col).values
+        want = refl.sel(source=src, y=row, x=col).values
         got = np.array(pick["curves"][labels[src]], dtype=np.float64)
         np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4)  # float16 in the page
     for name in ("S0", "S1", "S2", "DoLP", "AoLP"):

@@ -22,8 +22,10 @@ import yaml
 
 from spectropol.io import read_zarr
 from spectropol.io.paths import PRODUCT_FILES
-from spectropol.io.zarrio import INTENSITY, REFLECTANCE
+from spectropol.io.zarrio import REFLECTANCE
+from spectropol.products import open_reflectance
 from spectropol.products.settings import load_matrix
+from spectropol.products.stores import STORE_PRECISION
 
 from .workflow_helpers import SMALL, planned_jobs, snakemake, snakemake_cmd
 
@@ -204,33 +206,36 @@ def test_published_round_trip(built, tmp_path):
         direct = read_zarr(built / "results" / "products" / scene / "stokes.zarr")
         again = read_zarr(workdir / "results" / "products" / scene / "stokes.zarr")
         valid = np.isfinite(direct["S0"].values)
-        for var in ("S0", "S1", "S2", "U"):  # direct: stored at INTENSITY's precision
-            np.testing.assert_allclose(
-                again[var].values[valid],
-                direct[var].values[valid],
-                rtol=1e-5,
-                atol=1e-6 + INTENSITY.step / 2,
-                err_msg=f"{scene} {var}",
-            )
-        r_direct = read_zarr(built / "results" / "products" / scene / "reflectance.zarr")
-        r_again = read_zarr(workdir / "results" / "products" / scene / "reflectance.zarr")
+        s0_direct = direct["S0"].values[valid]
+        for var in ("S0", "S1", "S2", "U"):  # direct: stored noise-matched (STORE_PRECISION)
+            kept = STORE_PRECISION["stokes"][var]
+            a, b = direct[var].values[valid], again[var].values[valid]
+            bound = 2 * kept.error_bound(a, s0_direct if kept.reference else None)
+            assert (np.abs(b - a) <= 1e-6 + 1e-5 * np.abs(a) + bound).all(), f"{scene} {var}"
+        r_direct = open_reflectance(built / "results" / "products" / scene)
+        r_again = open_reflectance(workdir / "results" / "products" / scene)
         for refl in (r_direct, r_again):
             assert [str(v) for v in refl["source"].values] == ["I", "U", "D"]
-        a = r_direct["reflectance"].sel(source=["I", "U"]).values
-        b = r_again["reflectance"].sel(source=["I", "U"]).values
+        a = r_direct.sel(source="I").values
+        b = r_again.sel(source="I").values
         both = np.isfinite(a)
         atol = 1e-5 + REFLECTANCE.step / 2  # the direct build's stored precision
         np.testing.assert_allclose(b[both], a[both], rtol=1e-4, atol=atol, err_msg=scene)
+        u_bound = 2 * STORE_PRECISION["stokes"]["U"].error_bound(direct["U"].values)
+        a, b = r_direct.sel(source="U").values, r_again.sel(source="U").values
+        both = np.isfinite(a)
+        tol = 1e-5 + 1e-4 * np.abs(a) + np.einsum("lc,cyx->lyx", np.abs(m), u_bound)
+        assert (np.abs(b - a)[both] <= tol[both]).all(), scene  # M x U, U stored rounded
         px = valid.all(axis=0)
         for st, refl in ((direct, r_direct), (again, r_again)):
             s0, dif = st["S0"].values[:, px], st["diffuse"].values[:, px]
             assert np.isfinite(dif).all(), scene
             # specular >= 0 (survives the fusion's linear warp); both stored rounded
-            tol = 1e-6 + 1e-5 * np.abs(s0) + INTENSITY.step
+            kept = STORE_PRECISION["stokes"]["diffuse"]
+            tol = 1e-6 + 1e-5 * np.abs(s0) + 2 * kept.error_bound(np.maximum(s0, dif))
             assert (dif <= s0 + tol).all(), scene
-            r_d = refl["reflectance"].sel(source="D").values[:, px]
-            atol = 1e-5 + REFLECTANCE.step / 2 + np.abs(m).sum(axis=1).max() * INTENSITY.step / 2
-            np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=atol, err_msg=scene)
+            r_d = refl.sel(source="D").values[:, px]  # M x the stored diffuse part
+            np.testing.assert_allclose(r_d, m @ dif, rtol=1e-4, atol=1e-5, err_msg=scene)
 
 
 def test_killed_build_resumes_to_identical_outputs(built, tmp_path):

@@ -35,6 +35,8 @@ rule scene_products:
         products=config.get("products", {}),
         source=PLAN.source,
         spectral_intensity=config.get("spectral", {}).get("intensity"),
+        # reflectance_sources: the sources reflectance.zarr stores as cubes
+        storage=config.get("storage", {}),
     script:
         "../scripts/scene_products.py"
 

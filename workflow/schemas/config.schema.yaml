@@ -149,6 +149,17 @@ properties:
           deleted once their fused cube (and spectral stage) no longer needs them
         type: boolean
         default: false
+      reflectance_sources:
+        description: >-
+          reflectance sources stored in reflectance.zarr as 36-band cubes (I: r = M S0, U:
+          r' = M U, D: r_d = M diffuse); the others are M (stored beside them) times the
+          stokes.zarr variable, computed on read by spectropol.products.open_reflectance
+        type: array
+        items:
+          type: string
+          enum: [I, U, D]
+        uniqueItems: true
+        default: [I]
     additionalProperties: false
 required: [source]
 additionalProperties: false

@@ -16,6 +16,7 @@ summary = build_scene_products(
     sm.wildcards.scene,
     sm.params.spectral_intensity,
     sm.threads,
+    sm.params.storage,
 )
 for store in (sm.output.stokes, sm.output.reflectance):
     annotate_store(store)

@@ -19,9 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import InputError
 from .atomic import atomic_path, write_text
-from .zarrio import read_zarr
 
 ENVI_FLOAT32 = 4
 """ENVI ``data type`` code of 32-bit IEEE float."""
@@ -112,18 +110,19 @@ def export_reflectance(
     sources: Sequence[str] | None = None,
     tile_rows: int = 256,
 ) -> list[Path]:
-    """ENVI files of every reflectance source of one scene's ``reflectance.zarr``.
+    """ENVI files of every reflectance source of one scene (stored in ``reflectance.zarr`` or
+    M times its ``stokes.zarr`` variable: ``products.reflectance.open_reflectance``).
 
     Parameters
     ----------
     reflectance_zarr
-        ``results/products/<scene>/reflectance.zarr``.
+        ``results/products/<scene>/reflectance.zarr`` (or the scene's folder).
     out_dir
         Folder of the files ``<scene>_<label>.{img,hdr}`` (label: ``SOURCE_LABELS``).
     scene
         Scene name (file names and description).
     sources
-        Sources to export (default: every source of the store).
+        Sources to export (default: every source the scene has).
     tile_rows
         Rows read and written at a time (bounds memory: 36 x tile_rows x width float32).
 
@@ -132,17 +131,11 @@ def export_reflectance(
     list of Path
         The ``.hdr`` files written.
     """
-    ds = read_zarr(reflectance_zarr, ("reflectance",), load=False)
-    var = ds["reflectance"].transpose("source", "wavelength", "y", "x")
-    have = [str(s) for s in var["source"].values]
-    wanted = list(sources or have)
-    unknown = [s for s in wanted if s not in have]
-    if unknown:
-        raise InputError(
-            f"reflectance sources {unknown} are not in the store (it has {have})",
-            path=reflectance_zarr,
-            fix=f"choose from {have}",
-        )
+    from ..products.reflectance import open_reflectance
+
+    var = open_reflectance(reflectance_zarr, list(sources) if sources else None)
+    ds = var  # crop_origin in its attrs
+    wanted = [str(s) for s in var["source"].values]
     wavelengths = [float(v) for v in var["wavelength"].values]
     bands, h, w = var.sizes["wavelength"], var.sizes["y"], var.sizes["x"]
     written = []

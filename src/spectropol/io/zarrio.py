@@ -3,10 +3,11 @@
 Every store is zarr 3 with one fast compressor (``compressors``: Blosc zstd level 1 with bit
 shuffle, which keeps up with two cores and packs the zero low bits of rounded floats).
 A variable can be stored at a stated precision (:class:`Precision`): rounded to multiples of
-a power of two (an absolute error bound) and / or in a narrower dtype (``float16``); its attrs
-then say so (``stored_precision``).  Which variable of which store gets which precision is
-stated where the store is written (``FUSED_PRECISION`` below, ``products.stores``) and
-documented in config/README.md.
+a power of two (an absolute error bound), to a noise-matched power-of-two grid
+(:class:`NoiseGrid`: the rounding a fixed fraction of the pixel's noise) and / or in a narrower
+dtype (``float16``); its attrs then say so (``stored_precision``).  Which variable of which
+store gets which precision is stated where the store is written (``FUSED_PRECISION`` below,
+``products.stores``) and documented in config/README.md.
 """
 
 from __future__ import annotations
@@ -33,13 +34,86 @@ def compressors() -> tuple:
 
 
 @dataclass(frozen=True)
+class NoiseGrid:
+    """Noise-matched rounding: a power-of-two step that follows the pixel's noise.
+
+    The step at a value is the largest power of two <= ``sqrt(12) * fraction * sigma``, with
+    ``sigma^2 = read^2 + shot * max(signal, 0)`` the temporal noise of the stored quantity at
+    ``signal`` (the value itself, or the ``reference`` variable at the same pixel: S1 and S2
+    have the noise of their pixel's S0), so the rounding (uniform, std ``step / sqrt(12)``) has
+    a std of at most ``fraction`` of the noise everywhere: an absolute grid where read noise
+    dominates, a grid growing as sqrt(signal) where shot noise does (FITS tile compression's
+    quantisation at a fraction of sigma).  Where ``|value| <= 1`` the step is also at most
+    2^-``cap_bits`` (absolute error <= 2^-(cap_bits+1)).  The stored values are plain float32
+    with few significant bits (the zero low bits are what the bit-shuffling compressor packs).
+
+    Parameters
+    ----------
+    read
+        Noise std at zero signal (units of the variable).
+    shot
+        Noise variance per unit of signal (units of the variable).
+    reference
+        Variable whose value at the pixel is the signal (None: the value itself).
+    fraction
+        Largest rounding std as a fraction of the noise std.
+    cap_bits
+        Step <= 2^-cap_bits wherever ``|value| <= 1``.
+    """
+
+    read: float
+    shot: float
+    reference: str | None = None
+    fraction: float = 0.25
+    cap_bits: int = 9
+
+    def sigma(self, signal: np.ndarray) -> np.ndarray:
+        """Noise std (float32) at ``signal`` (negative or NaN signal counts as 0)."""
+        signal = np.fmax(np.asarray(signal, np.float32), np.float32(0))
+        return np.sqrt(np.float32(self.read**2) + np.float32(self.shot) * signal)
+
+    def steps(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+        """Rounding step (float32 powers of two) of each of ``values`` (``signal``: the
+        reference variable's values, same shape; default ``values``)."""
+        values = np.asarray(values, np.float32)
+        sigma = self.sigma(values if signal is None else signal)
+        exponent = np.floor(np.log2(np.float32(np.sqrt(12.0) * self.fraction) * sigma))
+        step = np.exp2(exponent).astype(np.float32)
+        cap = np.float32(2.0**-self.cap_bits)
+        return np.where(np.abs(values) <= 1, np.minimum(step, cap), step)
+
+    def round(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+        """``values`` (float32) rounded to their steps; NaN stays NaN."""
+        values = np.asarray(values, np.float32)
+        if self.reference is not None and signal is None:
+            raise ValueError(f"noise-matched rounding needs the {self.reference} values")
+        step = self.steps(values, signal)
+        return np.round(values / step) * step  # powers of two: exact in float32
+
+    def describe(self, units: str = "") -> str:
+        """The kept precision in words."""
+        unit = f" {units}" if units and units != "1" else ""
+        of = f"{self.reference} at the pixel" if self.reference else "the value"
+        zero = 2.0 ** np.floor(np.log2(np.sqrt(12.0) * self.fraction * self.read)) / 2
+        return (
+            f"noise-matched: rounded to a power-of-two step <= sqrt(12) x {self.fraction:g} x "
+            f"sigma, sigma^2 = {self.read:.3g}^2 + {self.shot:.3g} x signal (signal: {of}; the "
+            f"temporal noise of the processed intensities), so the rounding std is <= "
+            f"{self.fraction:g} sigma; abs error <= {2.0 ** -(self.cap_bits + 1):.3g}{unit} "
+            f"where |value| <= 1 ({zero:.2g}{unit} at zero signal)"
+        )
+
+
+@dataclass(frozen=True)
 class Precision:
-    """How one variable is stored: rounded to multiples of 2^-``bits`` and / or cast to ``dtype``.
+    """How one variable is stored: rounded to multiples of 2^-``bits`` or to a noise-matched
+    grid (``noise``), and / or cast to ``dtype``.
 
     The rounding is numcodecs ``Quantize``'s (values rounded to a power-of-two grid, an absolute
-    error bound; NaN stays NaN), done with numpy before writing so the stores stay plain zarr 3
-    (no numcodecs filter in the metadata: every zarr implementation reads them); the zero low
-    mantissa bits it leaves are what the bit-shuffling compressor packs.
+    error bound; NaN stays NaN) or a :class:`NoiseGrid`, done with numpy before writing so the
+    stores stay plain zarr 3 (no numcodecs filter in the metadata: every zarr implementation
+    reads them); the zero low mantissa bits it leaves are what the bit-shuffling compressor
+    packs.
 
     Parameters
     ----------
@@ -49,33 +123,56 @@ class Precision:
     dtype
         Stored dtype (e.g. ``"float16"``: relative error <= 2^-11, read back in that dtype);
         None = the computed dtype.
+    noise
+        Noise-matched rounding instead of ``bits`` (:class:`NoiseGrid`).
     """
 
     bits: int | None = None
     dtype: str | None = None
+    noise: NoiseGrid | None = None
 
     @property
     def step(self) -> float | None:
-        """Spacing of the stored values (units of the variable), None when not rounded."""
+        """Spacing of the stored values (units of the variable), None when not on one
+        absolute grid."""
         return None if self.bits is None else 2.0**-self.bits
+
+    @property
+    def reference(self) -> str | None:
+        """The variable whose values set the rounding (``NoiseGrid.reference``), if any."""
+        return None if self.noise is None else self.noise.reference
 
     @property
     def lossless(self) -> bool:
         """True when the stored values are the computed ones."""
-        return self.bits is None and self.dtype is None
+        return self.bits is None and self.dtype is None and self.noise is None
 
-    def round(self, values: np.ndarray) -> np.ndarray:
-        """``values`` as stored: rounded to the grid (floats only), in the stored dtype."""
+    def round(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+        """``values`` as stored: rounded (floats only), in the stored dtype. ``signal``: the
+        ``reference`` variable's values (noise-matched rounding of S1, S2)."""
         values = np.asarray(values)
-        if self.bits is not None and values.dtype.kind == "f":
+        if self.noise is not None and values.dtype.kind == "f":
+            values = self.noise.round(values, signal).astype(values.dtype, copy=False)
+        elif self.bits is not None and values.dtype.kind == "f":
             scale = values.dtype.type(2.0**self.bits)  # a power of two: exact in any float
             values = np.round(values * scale) / scale
         return values if self.dtype is None else values.astype(self.dtype)
+
+    def error_bound(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+        """Largest |stored - computed| at each of ``values`` (float32; units of the variable):
+        half the rounding step (0 when not rounded; a ``dtype`` cast is not counted)."""
+        values = np.asarray(values, np.float32)
+        if self.noise is not None:
+            return self.noise.steps(values, signal) / np.float32(2)
+        half = 0.0 if self.bits is None else 2.0 ** -(self.bits + 1)
+        return np.full(values.shape, half, np.float32)
 
     def describe(self, units: str = "") -> str:
         """The kept precision in words, for the ``stored_precision`` attr."""
         unit = f" {units}" if units and units != "1" else ""
         parts = []
+        if self.noise is not None:
+            parts.append(self.noise.describe(units))
         if self.step is not None:
             parts.append(
                 f"rounded to multiples of 2^-{self.bits} (abs error <= {self.step / 2:.3g}{unit})"
@@ -85,22 +182,44 @@ class Precision:
             parts.append(f"stored as {self.dtype}" + (f" (rel error <= {eps:.3g})" if eps else ""))
         return "; ".join(parts) or "lossless (as computed)"
 
-    def apply(self, var: xr.DataArray) -> xr.DataArray:
+    def apply(self, var: xr.DataArray, signal: xr.DataArray | None = None) -> xr.DataArray:
         """``var`` as stored, with the ``stored_precision`` attr (unchanged when lossless or
-        not floating point)."""
+        not floating point); ``signal``: the ``reference`` variable."""
         if self.lossless or var.dtype.kind != "f":
             return var
-        out = var.copy(data=self.round(var.values))
+        ref = None if signal is None else signal.broadcast_like(var).transpose(*var.dims).values
+        out = var.copy(data=self.round(var.values, ref))
         out.attrs["stored_precision"] = self.describe(var.attrs.get("units", ""))
         return out
 
 
 LOSSLESS = Precision()
 INTENSITY = Precision(bits=13)
-"""Intensities (flat-fielded, Stokes; white ~ 1; flat-field white masters in full-scale units):
-step 2^-13 = 1.2e-4, error <= 6.1e-5 = 1/4 of a 12-bit DN; the rounding noise (std 3.5e-5 =
-0.14 DN) adds 1.9 % to the variance of the read noise alone (1.05 DN), the darkest pixels'
-noise; shot noise makes it less elsewhere."""
+"""Intensities on an absolute grid (the specular parts; flat-field white masters in full-scale
+units): step 2^-13 = 1.2e-4, error <= 6.1e-5 = 1/4 of a 12-bit DN."""
+INTENSITY_NOISE = NoiseGrid(read=6.0e-5, shot=8.0e-6)
+"""Temporal noise of one per-angle intensity of the fused cube (flat-fielded, demosaicked;
+units of the cube): the smallest over the 24 channels of the synthetic session's processed
+dark and white frames (std 6.2e-5 at zero signal, variance 8.2e-6 per unit;
+``python benchmarks/bench_storage.py BUILD --noise``).  The rig's raw samples are 4-5 x
+noisier (read 2.4 e-, full well 10500 e-, 2.6 e-/DN: 25 DN at 2000 DN), but the demosaicking
+averages neighbours, so the raw figures would overstate what the stored values hold."""
+S0_NOISE = NoiseGrid(read=1.05e-4, shot=1.25e-5)
+"""Temporal noise of S0 = (I0 + I45 + I90 + I135) / 2 (also U and the diffuse part): the
+smallest over the six channels (std 1.08e-4 at zero, 1.26e-5 per unit; the spectral
+calibration's own ``noise_read`` / ``noise_shot`` of ``M.zarr`` agree)."""
+S12_NOISE = NoiseGrid(read=3.7e-5, shot=1.5e-6, reference="S0")
+"""Temporal noise of S1 = I0 - I90 and S2 = I45 - I135 at their pixel's S0 (the angle
+differences cancel most of the demosaicked noise: std 3.8e-5 at zero, 1.5e-6 per unit S0)."""
+INTENSITY_GRID = Precision(noise=INTENSITY_NOISE)
+"""Fused per-angle intensities: rounding std <= 1/4 of their noise, abs error <= 9.8e-4 where
+|I| <= 1 (<= 1.5e-5 at zero)."""
+S0_GRID = Precision(noise=S0_NOISE)
+"""S0, U, diffuse parts: rounding std <= 1/4 of S0's noise, abs error <= 9.8e-4 where
+|value| <= 1 (<= 3.1e-5 at zero)."""
+S12_GRID = Precision(noise=S12_NOISE)
+"""S1, S2: rounding std <= 1/4 of their noise at the pixel's S0, abs error <= 9.8e-4 where
+|value| <= 1 (<= 1.5e-5 where S0 = 0)."""
 REFLECTANCE = Precision(bits=9)
 """Reflectance factor: step 2^-9, error <= 9.8e-4 (the issue's goal: 1e-3); the rounding noise
 (std 5.6e-4) adds <= 2 % to the variance of a pixel's own noise (robust pixel-to-pixel std
@@ -116,12 +235,14 @@ LENGTH_MM = Precision(bits=8)
 """Lengths in mm (depth X, Y, Z): step 2^-8 mm, error <= 0.002 mm."""
 
 FUSED_PRECISION: dict[str, Precision] = {
-    "intensity": INTENSITY,
-    "diffuse": INTENSITY,
+    "intensity": INTENSITY_GRID,
+    "diffuse": S0_GRID,
     "specular": INTENSITY,
 }
-"""Fused cube (``cubes/<kind>/<name>.zarr``); ``disparity``, ``confidence`` and labels
-lossless (the fusion's own outputs, read back by the products as computed)."""
+"""Fused cube (``cubes/<kind>/<name>.zarr``): intensities and the diffuse part noise-matched,
+the specular part (camera, y, x; illuminant units) on the 2^-13 grid; ``disparity``,
+``confidence`` and labels lossless (the fusion's own outputs, read back by the products as
+computed)."""
 
 MASTER_WHITE_PRECISION: dict[str, Precision] = {"white": INTENSITY}
 """Flat-field master (``calibration/flatfield/<camera>.zarr``): the demosaicked white
@@ -174,10 +295,13 @@ def write_zarr(
     for coord in ds.coords:
         if ds[coord].dtype.kind == "U":  # store labels as object/str, not fixed width
             ds[coord] = ds[coord].astype(object)
+    computed = ds.copy()  # the references (S0 of S1, S2) as computed, not as stored
     encoding = {}
     for var in ds.data_vars:
         enc: dict = {"compressors": compressors()}
-        ds[var] = (precision or {}).get(str(var), LOSSLESS).apply(ds[var])
+        kept = (precision or {}).get(str(var), LOSSLESS)
+        ref = computed[kept.reference] if kept.reference else None
+        ds[var] = kept.apply(ds[var], ref)
         if chunks:
             enc["chunks"] = tuple(
                 min(chunks.get(d, ds[var].sizes[d]), ds[var].sizes[d]) for d in ds[var].dims

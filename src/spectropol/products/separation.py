@@ -86,8 +86,13 @@ def add_to_stores(
     matrix: np.ndarray,
     block_rows: int = 256,
     precision: Mapping[str, Mapping[str, Precision]] | None = None,
+    store_d: bool = True,
 ) -> None:
     """Add the separation to a scene's open (not yet consolidated) product stores.
+
+    ``store_d`` (config ``storage.reflectance_sources`` holds ``D``): also store r_d = M D as a
+    reflectance.zarr source; otherwise it is M times stokes.zarr's ``diffuse`` on read
+    (``products.reflectance.open_reflectance``).
 
     ``precision``: by store (``stokes``, ``reflectance``) and variable, the stored
     :class:`~spectropol.io.zarrio.Precision` (default lossless): ``diffuse`` / ``specular``
@@ -127,7 +132,14 @@ def add_to_stores(
         "camera", shape=(len(parts.cameras),), dtype=str, dimension_names=("camera",)
     )
     cams[...] = np.array(parts.cameras, dtype=object)
+    if not store_d:
+        return
     rgroup = zarr.open_group(reflectance_path, mode="r+")
+    r_kept = kept["reflectance"].get("reflectance", LOSSLESS)
+    if "reflectance" not in rgroup:
+        _empty_reflectance(rgroup, h, w, comp)
+        if not r_kept.lossless:
+            rgroup["reflectance"].attrs["stored_precision"] = r_kept.describe()
     refl, src = rgroup["reflectance"], rgroup["source"]
     n = src.shape[0]
     labels = [str(v) for v in src[...]]
@@ -139,11 +151,23 @@ def add_to_stores(
     )
     m = np.asarray(matrix, np.float32)
     arr = refl.with_config({"write_empty_chunks": True})
-    r_kept = kept["reflectance"].get("reflectance", LOSSLESS)
     for r0 in range(0, h, block_rows):
         r1 = min(h, r0 + block_rows)
         block = m @ diffuse[:, r0:r1].reshape(6, -1)
         arr[n, :, r0:r1, :] = r_kept.round(block.reshape(len(m), r1 - r0, w))
+
+
+def _empty_reflectance(group: Any, h: int, w: int, compressors: Any) -> None:
+    """An empty ``reflectance`` (0 sources, wavelength, y, x) and ``source`` in ``group`` (no
+    I / U cube stored), for r_d to be appended to."""
+    bands = group["wavelength"].shape[0]
+    arr = group.create_array(
+        "reflectance", shape=(0, bands, h, w), dtype="float32",
+        chunks=(1, bands, *group["fusion"].chunks), compressors=compressors,
+        dimension_names=("source", "wavelength", "y", "x"), fill_value=np.nan,
+    )  # fmt: skip
+    arr.attrs.update({"units": "1", "long_name": "spectral reflectance factor"})
+    group.create_array("source", shape=(0,), dtype=str, dimension_names=("source",))
 
 
 DIFFUSE_ATTRS = {

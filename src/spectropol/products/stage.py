@@ -35,6 +35,7 @@ from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import FusionMarks, aolp_image, dolp_image, preview_image
 from .polarimetry import dolp_aolp
+from .reflectance import stored_sources
 from .separation import SceneParts, add_to_stores, fused_parts, published_parts, separation_images
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
@@ -54,11 +55,15 @@ def scene_products(
     uncertainty: ReflectanceUncertainty | None = None,
     separated: SceneParts | None = None,
     source_mode: str = "raw",
+    reflectance_sources: tuple[str, ...] | None = None,
 ) -> dict[str, Any]:
     """Compute and write every product of one scene to ``outputs`` (keys of PRODUCT_FILES).
 
     ``source_mode`` (``synthetic``, ``raw``, ``published``) chooses the stores' precision
     (``stores.store_precision``: published mode keeps the compared values lossless).
+    ``reflectance_sources`` (config ``storage.reflectance_sources``; None: ``I``): the sources
+    reflectance.zarr stores as 36-band cubes, beside M; the others are M times a stokes.zarr
+    variable (``products.reflectance.open_reflectance``).
 
     ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.  ``separated``
     (``products.separation.SceneParts`` on the source's grid): also the diffuse/specular
@@ -92,6 +97,10 @@ def scene_products(
         Adds ``reflectance_std``.
     separated : SceneParts, optional
         Diffuse/specular parts on the source's grid.
+    source_mode : str
+        ``synthetic``, ``raw`` or ``published`` (the stores' precision).
+    reflectance_sources : tuple of str, optional
+        Reflectance sources stored as cubes (``products.reflectance.stored_sources``).
 
     Returns
     -------
@@ -106,6 +115,7 @@ def scene_products(
     """
     t0 = time.perf_counter()
     h, w = source.shape
+    kept_sources = stored_sources(reflectance_sources)
     attrs = dict(
         dict(getattr(source, "attrs", {})) | dict(attrs or {}),
         intensity=settings.intensity,
@@ -130,7 +140,7 @@ def scene_products(
 
         def write(tile: Tile) -> None:
             st_store.write(stokes_dataset(tile, w, attrs, settings.min_s0, labels))
-            rf_store.write(reflectance_dataset(tile, w, attrs, labels))
+            rf_store.write(reflectance_dataset(tile, w, attrs, labels, kept_sources, matrix))
             n, k = product_completeness(tile)
             complete[0] += n
             complete[1] += k
@@ -146,7 +156,9 @@ def scene_products(
             pending.result()
         if separated is not None:
             kept = {k: store_precision(k, source_mode) for k in ("stokes", "reflectance")}
-            add_to_stores(st_path, rf_path, separated, matrix, precision=kept)
+            add_to_stores(
+                st_path, rf_path, separated, matrix, precision=kept, store_d="D" in kept_sources
+            )
         st_store.finish()
         rf_store.finish()
     spectra = keep.mean_spectra(matrix)
@@ -249,6 +261,7 @@ def build_scene_products(
     scene: str,
     spectral_intensity: str | None = None,
     threads: int | None = None,
+    storage_cfg: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``scene_products`` rule: open the inputs of ``source`` mode and write the products.
 
@@ -273,6 +286,8 @@ def build_scene_products(
         Config ``spectral.intensity``.
     threads : int, optional
         Compute threads.
+    storage_cfg : mapping, optional
+        Config ``storage:`` (``reflectance_sources``).
 
     Returns
     -------
@@ -287,6 +302,7 @@ def build_scene_products(
     from ..io import published
 
     settings = resolve_settings(products_cfg, source, spectral_intensity)
+    sources = stored_sources((storage_cfg or {}).get("reflectance_sources"))
     uncertainty = None
     if source == "published":
         misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
@@ -313,5 +329,6 @@ def build_scene_products(
         parts = fused_parts(inputs["cube"])
     attrs.update(scene=scene, source=source)
     return scene_products(
-        scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty, parts, source
-    )
+        scene_src, matrix, settings, outputs, recipe, attrs, threads, uncertainty, parts, source,
+        sources,
+    )  # fmt: skip

@@ -23,21 +23,27 @@ from ..io.zarrio import (
     INTENSITY,
     LOSSLESS,
     REFLECTANCE,
+    S0_GRID,
+    S12_GRID,
     Precision,
     compressors,
 )
 from .compute import Tile
 from .fusion import CONFIDENCE_ATTRS, FUSION_ATTRS
 from .polarimetry import AOLP_RANGE_DEG
+from .reflectance import SOURCE_DESCRIPTIONS
 
 STOKES_VARS: tuple[str, ...] = ("S0", "S1", "S2", "DoLP", "AoLP", "U")
 SOURCES: tuple[str, ...] = ("I", "U")
-"""Reflectance sources: ``I`` = r from S0, ``U`` = r' from the unpolarized part."""
+"""Reflectance sources of a tile: ``I`` = r from S0, ``U`` = r' from the unpolarized part."""
 
 
 STORE_PRECISION: dict[str, dict[str, Precision]] = {
     "stokes": {
-        **{v: INTENSITY for v in ("S0", "S1", "S2", "U", "diffuse", "specular")},
+        **{v: S0_GRID for v in ("S0", "U", "diffuse")},
+        "S1": S12_GRID,
+        "S2": S12_GRID,
+        "specular": INTENSITY,
         "DoLP": FRACTION,
         "AoLP": ANGLE_DEG,
     },
@@ -110,12 +116,14 @@ class TiledZarr:
         rows = slice(y0, y0 + ds.sizes["y"])
         for name, var in ds.data_vars.items():
             index = tuple(rows if d == "y" else slice(None) for d in var.dims)
-            self._arrays[name][index] = self.precision.get(name, LOSSLESS).round(var.values)
+            kept = self.precision.get(name, LOSSLESS)
+            ref = ds[kept.reference].values if kept.reference else None
+            self._arrays[name][index] = kept.round(var.values, ref)
 
     def _create(self, ds: xr.Dataset) -> None:
         import zarr
 
-        ds = ds.copy()
+        computed, ds = ds, ds.copy()
         enc = {}
         for v in ds.data_vars:
             enc[v] = {
@@ -123,7 +131,7 @@ class TiledZarr:
                 "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
             }
             kept = self.precision.get(str(v), LOSSLESS)
-            ds[v] = kept.apply(ds[v])
+            ds[v] = kept.apply(ds[v], computed[kept.reference] if kept.reference else None)
             if kept.dtype is not None:
                 enc[v]["dtype"] = kept.dtype
         with warnings.catch_warnings():
@@ -219,24 +227,33 @@ def reflectance_dataset(
     width: int,
     attrs: dict[str, Any],
     label_attrs: dict[str, dict[str, Any]] | None = None,
+    sources: tuple[str, ...] = SOURCES,
+    matrix: np.ndarray | None = None,
 ) -> xr.Dataset:
-    """The reflectance.zarr variables of ``tile``: r and r' (source, wavelength, y, x),
-    ``fusion`` and ``confidence`` (``label_variables``), and ``reflectance_std`` (y, x), the
-    per-pixel std of r, when the tile has it."""
+    """The reflectance.zarr variables of ``tile``: the ``sources`` of r and r' stored as
+    cubes (source, wavelength, y, x; none: no ``reflectance``), ``M`` (wavelength, channel)
+    when ``matrix`` is given, ``fusion`` and ``confidence`` (``label_variables``), and
+    ``reflectance_std`` (y, x), the per-pixel std of r, when the tile has it."""
     coords = _coords(tile, width)
-    del coords["channel"]
-    coords["source"] = (
-        "source",
-        np.array(SOURCES, dtype=object),
-        {"description": "I: r = M S0; U: r' = M U (polarization-filtered)"},
-    )
+    kept = [k for k, s in enumerate(SOURCES) if s in sources]
     coords["wavelength"] = ("wavelength", WAVELENGTHS_NM, {"units": "nm"})
-    var = xr.Variable(
-        ("source", "wavelength", "y", "x"),
-        tile.reflectance,
-        {"units": "1", "long_name": "spectral reflectance factor"},
-    )
-    data = {"reflectance": var} | label_variables(tile, label_attrs)
+    data: dict[str, xr.Variable] = {}
+    if kept:
+        coords["source"] = (
+            "source",
+            np.array([SOURCES[k] for k in kept], dtype=object),
+            {"description": "; ".join(SOURCE_DESCRIPTIONS[SOURCES[k]] for k in kept)},
+        )
+        data["reflectance"] = xr.Variable(
+            ("source", "wavelength", "y", "x"),
+            tile.reflectance[kept] if len(kept) < len(SOURCES) else tile.reflectance,
+            {"units": "1", "long_name": "spectral reflectance factor"},
+        )
+    if matrix is None:
+        del coords["channel"]
+    else:
+        data["M"] = xr.Variable(("wavelength", "channel"), np.asarray(matrix, np.float32), M_ATTRS)
+    data |= label_variables(tile, label_attrs)
     if tile.reflectance_std is not None:
         data["reflectance_std"] = xr.Variable(
             ("y", "x"),
@@ -249,6 +266,15 @@ def reflectance_dataset(
             },
         )
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+M_ATTRS: dict[str, str] = {
+    "units": "1",
+    "long_name": "reconstruction matrix M: reflectance per unit intensity (float32, as used)",
+    "reconstruct": "reflectance of a source = xr.dot(M, stokes.zarr[var], dim='channel') "
+    "with var S0 (I), U (U) or diffuse (D); spectropol.products.open_reflectance does it "
+    "for the sources not stored here",
+}
 
 
 def _coords(tile: Tile, width: int) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from ..core.errors import InputError
 from ..io.zarrio import read_zarr
 from ..products.images import colour_map
 from ..products.polarimetry import AOLP_RANGE_DEG, dolp_aolp
+from ..products.reflectance import open_reflectance
 
 MAX_DISPLAY_PX: int = 1024
 """Longest side (px) of the embedded layer images."""
@@ -232,16 +233,17 @@ def viewer_data(
     """
     folder = Path(products_dir)
     stokes = read_zarr(folder / "stokes.zarr", ("S0", "S1", "S2"), load=False)
-    refl = read_zarr(folder / "reflectance.zarr", ("reflectance",), load=False)
+    refl = read_zarr(folder / "reflectance.zarr", load=False)
+    cube = open_reflectance(folder)  # every source, stored or M x Stokes
     h, w = stokes.sizes["y"], stokes.sizes["x"]
-    sources = [str(s) for s in refl["source"].values]
+    sources = [str(s) for s in cube["source"].values]
     unc_name = uncertainty_variable(refl)
     unc = refl[unc_name] if unc_name else None
     unc_sources = (
         [str(s) for s in unc["source"].values] if unc is not None and "source" in unc.dims else []
     )
     labels = [v for v in ("fusion", "confidence") if v in stokes or v in refl]
-    n_bands = refl.sizes["wavelength"]
+    n_bands = cube.sizes["wavelength"]
     n_unc = 0 if unc is None else max(1, len(unc_sources))
     unc_bands = n_bands if unc is not None and "wavelength" in unc.dims else 1
     bpp = 2 * (n_bands * len(sources) + unc_bands * n_unc + 3 * len(CHANNELS)) + 3 * len(labels)
@@ -256,10 +258,10 @@ def viewer_data(
     rows, cols = slice(step // 2, None, step), slice(step // 2, None, step)
     data_rows = np.arange(h)[rows]
     data_cols = np.arange(w)[cols]
-    wavelengths = [float(v) for v in refl["wavelength"].values]
+    wavelengths = [float(v) for v in cube["wavelength"].values]
     yxw = ("y", "x", "wavelength")
     for k, src in enumerate(sources):
-        values = _sample(refl["reflectance"].isel(source=k), rows, cols, yxw)
+        values = _sample(cube.isel(source=k), rows, cols, yxw)
         out.arrays[f"refl_{src}"] = values.astype(np.float16)
     unc_curves: dict[str, str] = {}
     if unc is not None:
