@@ -396,3 +396,40 @@ def test_scene_inputs_follow_the_source(tmp_path):
     }
     with pytest.raises(InputError, match="scene 'nope' is not in the raw session"):
         products.scene_inputs(Plan("raw", tmp_path, {}, scenes=["pens"]), "nope")
+
+
+@pytest.mark.parametrize("stored", [[], ["D"], ["U", "D"]])
+def test_reflectance_sources_not_stored_read_back_as_stored(tmp_path, random_scene, stored):
+    """storage.reflectance_sources only chooses what is a cube on disk: open_reflectance gives
+    the same labelled values whichever sources are stored (r' and r_d: M x stokes.zarr)."""
+    intensity, valid, m = random_scene
+    _write_cube(tmp_path / "scene.zarr", intensity, valid)
+    _write_matrix(tmp_path / "M.csv", m)
+    inputs = {"cube": str(tmp_path / "scene.zarr"), "matrix": str(tmp_path / "M.csv")}
+    got = {}
+    for name, sources in (("all", ["I", "U", "D"]), ("some", stored)):
+        out = products.product_paths(name, tmp_path / name)
+        storage = {"reflectance_sources": sources}
+        products.build_scene_products(inputs, out, {"tile_rows": 16}, "raw", name, None, 1, storage)
+        store = read_zarr(out["reflectance"])
+        assert [str(s) for s in store["source"].values] == sources if sources else (
+            "reflectance" not in store
+        )  # fmt: skip
+        got[name] = products.open_reflectance(Path(out["reflectance"]).parent).load()
+    a, b = got["all"], got["some"]
+    assert a.dims == b.dims == ("source", "wavelength", "y", "x")
+    assert list(b["source"].values) == ["I", "U", "D"]
+    assert b["stored"].values.tolist() == [s in stored for s in ("I", "U", "D")]
+    st = read_zarr(Path(out["stokes"]))
+    for k, src in enumerate(("I", "U", "D")):
+        var = {"I": "S0", "U": "U", "D": "diffuse"}[src]
+        bound = np.abs(m) @ STORED["stokes"][var].error_bound(st[var].values).reshape(6, -1)
+        bound = bound.reshape(a.shape[1:]) + 1e-5 + STORED["reflectance"]["reflectance"].step
+        diff = np.abs(a.values[k] - b.values[k])
+        np.testing.assert_array_equal(np.isnan(a.values[k]), np.isnan(b.values[k]))
+        assert (diff[np.isfinite(diff)] <= bound[np.isfinite(diff)]).all(), src
+    assert b.attrs["units"] == "1"
+    with pytest.raises(InputError, match="unknown reflectance sources"):
+        products.build_scene_products(
+            inputs, out, {"tile_rows": 16}, "raw", "x", None, 1, {"reflectance_sources": ["Q"]}
+        )

@@ -100,3 +100,60 @@ def test_published_mode_keeps_the_compared_values_lossless():
         for name in names:
             assert not raw[name].lossless, name
     assert Precision().describe() == "lossless (as computed)"
+
+
+def test_noise_matched_grid_follows_the_noise_and_bounds_the_error(tmp_path):
+    """S0_GRID: rounding std <= 1/4 of the noise at every level, <= 9.8e-4 where |v| <= 1,
+    steps are powers of two (plain float32 with few significant bits), NaN kept."""
+    from spectropol.io.zarrio import S0_GRID, S0_NOISE
+
+    v = np.concatenate([np.linspace(-0.05, 1, 200_001), np.geomspace(1, 6, 5001)])
+    v = v.astype(np.float32)
+    got = S0_GRID.round(v)
+    step = S0_NOISE.steps(v)
+    np.testing.assert_array_equal(np.log2(step), np.round(np.log2(step)))  # powers of two
+    assert (np.abs(got - v) <= step / 2).all()
+    assert np.abs(got - v)[np.abs(v) <= 1].max() <= 2.0**-10  # 9.8e-4: the goal's 1e-3
+    assert (step / np.sqrt(12) <= 0.25 * S0_NOISE.sigma(v) * (1 + 1e-6)).all()
+    # the grid widens with the shot noise: bright values keep fewer bits than dark ones
+    assert step[np.argmin(np.abs(v - 0.9))] >= 8 * step[np.argmin(np.abs(v))]
+    on_grid = got / step
+    np.testing.assert_array_equal(on_grid, np.round(on_grid))
+    # the rounding is unbiased noise: std as a uniform error of the local step
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0.4, 0.45, 200_000).astype(np.float32)  # one step size here
+    err = S0_GRID.round(x) - x
+    s = S0_NOISE.steps(x)[0]
+    assert abs(err.mean()) < 0.01 * s and abs(err.std() - s / np.sqrt(12)) < 0.02 * s
+    nan = S0_GRID.round(np.array([np.nan, 0.5], np.float32))
+    assert np.isnan(nan[0]) and np.isfinite(nan[1])
+    ds = xr.Dataset({"S0": (("c", "x"), v.reshape(1, -1), {"units": "1"})})
+    write_zarr(ds, tmp_path / "s.zarr", precision={"S0": S0_GRID})
+    back = read_zarr(tmp_path / "s.zarr")["S0"]
+    np.testing.assert_array_equal(back.values[0], got)
+    assert "noise-matched" in back.attrs["stored_precision"]
+
+
+def test_s1_is_rounded_by_the_noise_of_its_pixels_s0(tmp_path):
+    """S12_GRID: the step follows S0 at the pixel (the noise of I0 - I90), not |S1|; without
+    S0 it refuses; TiledZarr and write_zarr give the same values."""
+    from spectropol.io.zarrio import S12_GRID, S12_NOISE
+
+    rng = np.random.default_rng(5)
+    s0 = rng.uniform(0, 1.5, (2, 16, 20)).astype(np.float32)
+    s1 = (s0 * rng.uniform(-0.3, 0.3, s0.shape)).astype(np.float32)
+    want = S12_GRID.round(s1, s0)
+    step = S12_NOISE.steps(s1, s0)
+    assert (np.abs(want - s1) <= step / 2).all()
+    bright = s0 > 1.0
+    assert (step[bright] > S12_NOISE.steps(s1, np.zeros_like(s0))[bright]).all()
+    with pytest.raises(ValueError, match="S0"):
+        S12_GRID.round(s1)
+    ds = xr.Dataset({"S0": (("c", "y", "x"), s0), "S1": (("c", "y", "x"), s1)})
+    write_zarr(ds, tmp_path / "w.zarr", precision={"S1": S12_GRID})
+    np.testing.assert_array_equal(read_zarr(tmp_path / "w.zarr")["S1"].values, want)
+    store = TiledZarr(tmp_path / "t.zarr", {"c": 2, "y": 8, "x": 20}, 16, {"S1": S12_GRID})
+    for y0 in (0, 8):
+        store.write(ds.isel(y=slice(y0, y0 + 8)).assign_coords(y=np.arange(y0, y0 + 8)))
+    store.finish()
+    np.testing.assert_array_equal(xr.open_zarr(tmp_path / "t.zarr")["S1"].values, want)
