@@ -66,8 +66,8 @@ def restore(
         if select and str(var) in select:
             values = values.sel(select[str(var)])
         out = tmp / f"{store.name}_{var}.zarr"
-        ref = table.get(str(var), Precision()).reference
-        extra = {ref: ds[ref].load()} if ref else {}  # S1, S2 are rounded by S0's noise
+        refs = table.get(str(var), Precision()).reference
+        extra = {r: ds[r].load() for r in refs}  # S1, S2, DoLP, AoLP: rounded by S0's noise
         write_zarr(values.to_dataset(name=str(var)).assign(extra), out, precision=table)
         back = xr.open_zarr(out)[var].values
         err = 0.0
@@ -159,7 +159,7 @@ def rounding_ratio(kept: Precision, read_std: float, shot: float) -> float:
     signal = np.concatenate([np.linspace(0, 1 / 16, 4001), np.geomspace(1 / 16, 4, 8001)])
     signal = signal.astype(np.float32)
     sigma = np.sqrt(read_std**2 + shot * signal)
-    step = 2 * kept.error_bound(signal, signal if kept.reference else None)
+    step = 2 * kept.error_bound(signal, *([signal] if kept.reference else []))
     return float((step / np.sqrt(12) / sigma).max())
 
 

@@ -81,12 +81,14 @@ def test_fused_cube_products_match_formulas(tmp_path, random_scene):
         assert np.isnan(got[:, ~valid]).all(), var  # outside valid: NaN in every float product
         kept = STORED["stokes"][var]  # stored rounded: within half a step (+ float32)
         g, x = got[:, valid], want[:, valid]
-        ref = s0[:, valid] if kept.reference else None
-        bound = np.maximum(kept.error_bound(x, ref), kept.error_bound(g, ref))
+        refs = [s0[:, valid], dolp[:, valid]][: len(kept.reference)]
+        bound = np.maximum(kept.error_bound(x, *refs), kept.error_bound(g, *refs))
         assert (np.abs(g - x) <= 1e-6 + 2e-6 * np.abs(x) + bound).all(), var
     aolp = np.degrees(0.5 * np.arctan2(s2, s1))
-    atol = 1e-4 + STORED["stokes"]["AoLP"].step / 2
-    np.testing.assert_allclose(st["AoLP"].values[:, valid], aolp[:, valid], atol=atol)
+    bound = STORED["stokes"]["AoLP"].error_bound(aolp, s0, dolp)  # noise-matched to DoLP S0
+    err = np.abs(st["AoLP"].values - aolp)[:, valid]
+    err = np.minimum(err, 180 - err)  # the angle wraps at +-90 deg
+    assert (err <= 1e-4 + 2 * bound[:, valid]).all()
     np.testing.assert_array_equal(st["valid"].values, valid)
     np.testing.assert_array_equal(st["defined"].values, np.broadcast_to(ok, s0.shape))
     assert st["AoLP"].attrs["units"] == "deg" and st["DoLP"].attrs["units"] == "1"
@@ -199,14 +201,17 @@ def test_noise_floor_masks_dolp_and_reports_the_measured_value_above_it(tmp_path
     dolp, aolp, defined = (st[v].values[..., ::6] for v in ("DoLP", "AoLP", "defined"))
     assert not defined[:, :, :2].any() and defined[:, :, 2:].all()
     assert np.isnan(dolp[:, :, :2]).all() and np.isnan(aolp[:, :, :2]).all()
-    half = {k: STORED["stokes"][k].step / 2 for k in ("DoLP", "AoLP")}  # stored rounded
-    half["S0"] = float(STORED["stokes"]["S0"].error_bound(np.float32(0.001)))
-    np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6, atol=half["DoLP"])
-    np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5 + half["AoLP"])
-    np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5, atol=half["DoLP"])
-    np.testing.assert_allclose(aolp[:, :, 3], 45.0, atol=1e-4 + half["AoLP"])
+
+    def half(var: str, *values: float) -> float:  # stored noise-matched: half the step here
+        return float(STORED["stokes"][var].error_bound(*np.float32(values)))
+
+    np.testing.assert_allclose(dolp[:, :, 2], 0.6, rtol=1e-6, atol=half("DoLP", 0.6, 1.0))
+    np.testing.assert_allclose(aolp[:, :, 2], 0.0, atol=1e-5 + half("AoLP", 0, 1, 0.6))
+    np.testing.assert_allclose(dolp[:, :, 3], 1.25, rtol=1e-5, atol=half("DoLP", 1.25, 0.004))
+    np.testing.assert_allclose(aolp[:, :, 3], 45.0, atol=1e-4 + half("AoLP", 45, 0.004, 1.25))
+    assert half("AoLP", 0, 1, 0.6) < half("AoLP", 45, 0.004, 1.25) <= 8  # the angle's noise
     s0 = st["S0"].values[:, :, 0]  # S0 as computed (to its stored precision)
-    np.testing.assert_allclose(s0, 0.001, rtol=1e-5, atol=half["S0"])
+    np.testing.assert_allclose(s0, 0.001, rtol=1e-5, atol=half("S0", 0.001))
     # broadband: six channels summed, floor sqrt(6) x 0.0015 = 0.0037: S0 0.006 is above it
     assert summary["broadband_dolp_defined"] == 0.75
     assert (_png(out["dolp"])[:h, 6:12] == 128).all()  # undefined: plain mid grey, not black

@@ -157,3 +157,28 @@ def test_s1_is_rounded_by_the_noise_of_its_pixels_s0(tmp_path):
         store.write(ds.isel(y=slice(y0, y0 + 8)).assign_coords(y=np.arange(y0, y0 + 8)))
     store.finish()
     np.testing.assert_array_equal(xr.open_zarr(tmp_path / "t.zarr")["S1"].values, want)
+
+
+def test_dolp_and_aolp_grids_follow_the_noise_of_the_polarized_part():
+    """DoLP within 9.8e-4 everywhere; AoLP's step follows (90/pi) s(S0) / (DoLP S0): fine
+    where the light is strongly polarized, coarse (<= 16 deg) where the angle is noise."""
+    from spectropol.io.zarrio import AOLP_GRID, DOLP_GRID
+
+    rng = np.random.default_rng(6)
+    s0 = rng.uniform(0.002, 1.2, 100_000).astype(np.float32)
+    dolp = rng.uniform(0, 1, s0.size).astype(np.float32)
+    aolp = rng.uniform(-90, 90, s0.size).astype(np.float32)
+    d = DOLP_GRID.round(dolp, s0)
+    assert np.abs(d - dolp).max() <= 2.0**-10
+    a = AOLP_GRID.round(aolp, s0, dolp)
+    noise = AOLP_GRID.noise
+    step = noise.steps(aolp, s0, dolp)
+    assert (np.abs(a - aolp) <= step / 2).all() and step.max() <= 16
+    sigma = noise.sigma(aolp, s0, dolp)
+    assert (step / np.sqrt(12) <= 0.25 * sigma * (1 + 1e-6)).all()
+    strong = (dolp > 0.5) & (s0 > 1)
+    weak = dolp * s0 < 1e-3
+    assert np.abs(a - aolp)[strong].max() < 0.05  # degrees: a polarized surface keeps its angle
+    assert np.median(step[weak]) >= 2  # the angle of nearly unpolarized light is noise
+    with pytest.raises(ValueError, match="DoLP"):
+        AOLP_GRID.round(aolp, s0)

@@ -210,7 +210,7 @@ def test_published_round_trip(built, tmp_path):
         for var in ("S0", "S1", "S2", "U"):  # direct: stored noise-matched (STORE_PRECISION)
             kept = STORE_PRECISION["stokes"][var]
             a, b = direct[var].values[valid], again[var].values[valid]
-            bound = 2 * kept.error_bound(a, s0_direct if kept.reference else None)
+            bound = 2 * kept.error_bound(a, *([s0_direct] if kept.reference else []))
             assert (np.abs(b - a) <= 1e-6 + 1e-5 * np.abs(a) + bound).all(), f"{scene} {var}"
         r_direct = open_reflectance(built / "results" / "products" / scene)
         r_again = open_reflectance(workdir / "results" / "products" / scene)

@@ -38,70 +38,98 @@ class NoiseGrid:
     """Noise-matched rounding: a power-of-two step that follows the pixel's noise.
 
     The step at a value is the largest power of two <= ``sqrt(12) * fraction * sigma``, with
-    ``sigma^2 = read^2 + shot * max(signal, 0)`` the temporal noise of the stored quantity at
-    ``signal`` (the value itself, or the ``reference`` variable at the same pixel: S1 and S2
-    have the noise of their pixel's S0), so the rounding (uniform, std ``step / sqrt(12)``) has
-    a std of at most ``fraction`` of the noise everywhere: an absolute grid where read noise
-    dominates, a grid growing as sqrt(signal) where shot noise does (FITS tile compression's
-    quantisation at a fraction of sigma).  Where ``|value| <= 1`` the step is also at most
-    2^-``cap_bits`` (absolute error <= 2^-(cap_bits+1)).  The stored values are plain float32
-    with few significant bits (the zero low bits are what the bit-shuffling compressor packs).
+    sigma the temporal noise of the stored quantity at that pixel, so the rounding (uniform,
+    std ``step / sqrt(12)``) has a std of at most ``fraction`` of the noise everywhere: an
+    absolute grid where read noise dominates, a grid growing as sqrt(signal) where shot noise
+    does (FITS tile compression's quantisation at a fraction of sigma).  The intensity noise is
+    ``s^2 = read^2 + shot * max(signal, 0)``, ``signal`` the value itself or the first
+    ``reference`` (S1 and S2 have the noise of their pixel's S0); ``quantity`` ``dolp``:
+    sigma = s(S0) / S0, ``aolp``: sigma = (90 / pi) s(S0) / (DoLP S0) degrees (references S0,
+    DoLP; the noise of the polarized part over the part).  Where ``|value| <= 1`` the step is at
+    most 2^-``cap_bits`` (absolute error <= 2^-(cap_bits+1)) and everywhere at most
+    ``max_step``.  The stored values are plain float32 with few significant bits (the zero low
+    bits are what the bit-shuffling compressor packs).
 
     Parameters
     ----------
     read
-        Noise std at zero signal (units of the variable).
+        Intensity noise std at zero signal (intensity units).
     shot
-        Noise variance per unit of signal (units of the variable).
+        Intensity noise variance per unit of signal.
     reference
-        Variable whose value at the pixel is the signal (None: the value itself).
+        Variables whose values at the pixel give the noise (``()``: the value itself).
     fraction
         Largest rounding std as a fraction of the noise std.
     cap_bits
-        Step <= 2^-cap_bits wherever ``|value| <= 1``.
+        Step <= 2^-cap_bits wherever ``|value| <= 1`` (None: no such cap).
+    max_step
+        Largest step anywhere (units of the variable; None: no limit).
+    quantity
+        ``value`` (an intensity), ``dolp`` or ``aolp`` (degrees).
     """
 
     read: float
     shot: float
-    reference: str | None = None
+    reference: tuple[str, ...] = ()
     fraction: float = 0.25
-    cap_bits: int = 9
+    cap_bits: int | None = 9
+    max_step: float | None = None
+    quantity: str = "value"
 
-    def sigma(self, signal: np.ndarray) -> np.ndarray:
-        """Noise std (float32) at ``signal`` (negative or NaN signal counts as 0)."""
-        signal = np.fmax(np.asarray(signal, np.float32), np.float32(0))
-        return np.sqrt(np.float32(self.read**2) + np.float32(self.shot) * signal)
+    def sigma(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
+        """Noise std (float32) of ``values`` given the ``reference`` variables' values
+        (negative or NaN intensities count as 0; no polarized part: infinite AoLP noise)."""
+        source = np.asarray(signals[0] if signals else values, np.float32)
+        s = np.sqrt(
+            np.float32(self.read**2) + np.float32(self.shot) * np.fmax(source, np.float32(0))
+        )
+        if self.quantity == "dolp":
+            return s / np.fmax(source, np.float32(1e-30))
+        if self.quantity == "aolp":
+            pol = np.fmax(np.abs(np.asarray(signals[1], np.float32)) * source, np.float32(1e-30))
+            return np.float32(90 / np.pi) * s / pol
+        return s
 
-    def steps(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
-        """Rounding step (float32 powers of two) of each of ``values`` (``signal``: the
-        reference variable's values, same shape; default ``values``)."""
+    def steps(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
+        """Rounding step (float32 powers of two) of each of ``values`` (``signals``: the
+        ``reference`` variables' values, same shape)."""
         values = np.asarray(values, np.float32)
-        sigma = self.sigma(values if signal is None else signal)
-        exponent = np.floor(np.log2(np.float32(np.sqrt(12.0) * self.fraction) * sigma))
-        step = np.exp2(exponent).astype(np.float32)
-        cap = np.float32(2.0**-self.cap_bits)
-        return np.where(np.abs(values) <= 1, np.minimum(step, cap), step)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            sigma = self.sigma(values, *signals)
+            exponent = np.floor(np.log2(np.float32(np.sqrt(12.0) * self.fraction) * sigma))
+        step = np.exp2(np.minimum(exponent, 60)).astype(np.float32)
+        if self.max_step is not None:
+            step = np.minimum(step, np.float32(self.max_step))
+        if self.cap_bits is not None:
+            cap = np.float32(2.0**-self.cap_bits)
+            step = np.where(np.abs(values) <= 1, np.minimum(step, cap), step)
+        return step
 
-    def round(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+    def round(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
         """``values`` (float32) rounded to their steps; NaN stays NaN."""
         values = np.asarray(values, np.float32)
-        if self.reference is not None and signal is None:
+        if len(signals) < len(self.reference):
             raise ValueError(f"noise-matched rounding needs the {self.reference} values")
-        step = self.steps(values, signal)
+        step = self.steps(values, *signals)
         return np.round(values / step) * step  # powers of two: exact in float32
 
     def describe(self, units: str = "") -> str:
         """The kept precision in words."""
         unit = f" {units}" if units and units != "1" else ""
-        of = f"{self.reference} at the pixel" if self.reference else "the value"
-        zero = 2.0 ** np.floor(np.log2(np.sqrt(12.0) * self.fraction * self.read)) / 2
-        return (
-            f"noise-matched: rounded to a power-of-two step <= sqrt(12) x {self.fraction:g} x "
-            f"sigma, sigma^2 = {self.read:.3g}^2 + {self.shot:.3g} x signal (signal: {of}; the "
-            f"temporal noise of the processed intensities), so the rounding std is <= "
-            f"{self.fraction:g} sigma; abs error <= {2.0 ** -(self.cap_bits + 1):.3g}{unit} "
-            f"where |value| <= 1 ({zero:.2g}{unit} at zero signal)"
+        noise = f"s^2 = {self.read:.3g}^2 + {self.shot:.3g} x " + (
+            f"{self.reference[0]}" if self.reference else "value"
         )
+        sigma = {"value": "s", "dolp": "s / S0", "aolp": "(90/pi) s / (DoLP S0) deg"}[self.quantity]
+        out = (
+            f"noise-matched: rounded to a power-of-two step <= sqrt(12) x {self.fraction:g} x "
+            f"sigma, sigma = {sigma}, {noise} (the temporal noise of the processed "
+            f"intensities at the pixel), so the rounding std is <= {self.fraction:g} sigma"
+        )
+        if self.cap_bits is not None:
+            out += f"; abs error <= {2.0 ** -(self.cap_bits + 1):.3g}{unit} where |value| <= 1"
+        if self.max_step is not None:
+            out += f"; abs error <= {self.max_step / 2:.3g}{unit} everywhere"
+        return out
 
 
 @dataclass(frozen=True)
@@ -138,32 +166,32 @@ class Precision:
         return None if self.bits is None else 2.0**-self.bits
 
     @property
-    def reference(self) -> str | None:
-        """The variable whose values set the rounding (``NoiseGrid.reference``), if any."""
-        return None if self.noise is None else self.noise.reference
+    def reference(self) -> tuple[str, ...]:
+        """The variables whose values set the rounding (``NoiseGrid.reference``; () if none)."""
+        return () if self.noise is None else self.noise.reference
 
     @property
     def lossless(self) -> bool:
         """True when the stored values are the computed ones."""
         return self.bits is None and self.dtype is None and self.noise is None
 
-    def round(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
-        """``values`` as stored: rounded (floats only), in the stored dtype. ``signal``: the
-        ``reference`` variable's values (noise-matched rounding of S1, S2)."""
+    def round(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
+        """``values`` as stored: rounded (floats only), in the stored dtype. ``signals``: the
+        ``reference`` variables' values (noise-matched rounding of S1, S2, DoLP, AoLP)."""
         values = np.asarray(values)
         if self.noise is not None and values.dtype.kind == "f":
-            values = self.noise.round(values, signal).astype(values.dtype, copy=False)
+            values = self.noise.round(values, *signals).astype(values.dtype, copy=False)
         elif self.bits is not None and values.dtype.kind == "f":
             scale = values.dtype.type(2.0**self.bits)  # a power of two: exact in any float
             values = np.round(values * scale) / scale
         return values if self.dtype is None else values.astype(self.dtype)
 
-    def error_bound(self, values: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
+    def error_bound(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
         """Largest |stored - computed| at each of ``values`` (float32; units of the variable):
         half the rounding step (0 when not rounded; a ``dtype`` cast is not counted)."""
         values = np.asarray(values, np.float32)
         if self.noise is not None:
-            return self.noise.steps(values, signal) / np.float32(2)
+            return self.noise.steps(values, *signals) / np.float32(2)
         half = 0.0 if self.bits is None else 2.0 ** -(self.bits + 1)
         return np.full(values.shape, half, np.float32)
 
@@ -182,13 +210,13 @@ class Precision:
             parts.append(f"stored as {self.dtype}" + (f" (rel error <= {eps:.3g})" if eps else ""))
         return "; ".join(parts) or "lossless (as computed)"
 
-    def apply(self, var: xr.DataArray, signal: xr.DataArray | None = None) -> xr.DataArray:
+    def apply(self, var: xr.DataArray, *signals: xr.DataArray) -> xr.DataArray:
         """``var`` as stored, with the ``stored_precision`` attr (unchanged when lossless or
-        not floating point); ``signal``: the ``reference`` variable."""
+        not floating point); ``signals``: the ``reference`` variables."""
         if self.lossless or var.dtype.kind != "f":
             return var
-        ref = None if signal is None else signal.broadcast_like(var).transpose(*var.dims).values
-        out = var.copy(data=self.round(var.values, ref))
+        refs = [s.broadcast_like(var).transpose(*var.dims).values for s in signals]
+        out = var.copy(data=self.round(var.values, *refs))
         out.attrs["stored_precision"] = self.describe(var.attrs.get("units", ""))
         return out
 
@@ -208,7 +236,7 @@ S0_NOISE = NoiseGrid(read=1.05e-4, shot=1.25e-5)
 """Temporal noise of S0 = (I0 + I45 + I90 + I135) / 2 (also U and the diffuse part): the
 smallest over the six channels (std 1.08e-4 at zero, 1.26e-5 per unit; the spectral
 calibration's own ``noise_read`` / ``noise_shot`` of ``M.zarr`` agree)."""
-S12_NOISE = NoiseGrid(read=3.7e-5, shot=1.5e-6, reference="S0")
+S12_NOISE = NoiseGrid(read=3.7e-5, shot=1.5e-6, reference=("S0",))
 """Temporal noise of S1 = I0 - I90 and S2 = I45 - I135 at their pixel's S0 (the angle
 differences cancel most of the demosaicked noise: std 3.8e-5 at zero, 1.5e-6 per unit S0)."""
 INTENSITY_GRID = Precision(noise=INTENSITY_NOISE)
@@ -220,6 +248,19 @@ S0_GRID = Precision(noise=S0_NOISE)
 S12_GRID = Precision(noise=S12_NOISE)
 """S1, S2: rounding std <= 1/4 of their noise at the pixel's S0, abs error <= 9.8e-4 where
 |value| <= 1 (<= 1.5e-5 where S0 = 0)."""
+DOLP_GRID = Precision(
+    noise=NoiseGrid(read=3.7e-5, shot=1.5e-6, reference=("S0",), quantity="dolp", cap_bits=None,
+                    max_step=2.0**-9)
+)  # fmt: skip
+"""DoLP = sqrt(S1^2 + S2^2) / S0: rounding std <= 1/4 of s(S0) / S0 (the S1/S2 noise over S0,
+a lower bound of the DoLP noise), abs error <= 9.8e-4 everywhere."""
+AOLP_GRID = Precision(
+    noise=NoiseGrid(read=3.7e-5, shot=1.5e-6, reference=("S0", "DoLP"), quantity="aolp",
+                    cap_bits=None, max_step=16.0)
+)  # fmt: skip
+"""AoLP (deg): rounding std <= 1/4 of (90/pi) s(S0) / (DoLP S0), the angle noise of the
+polarized part; abs error <= 8 deg where the angle is noise (DoLP S0 near the noise: std
+>= 30 deg), <= 0.004 deg where the light is strongly polarized."""
 REFLECTANCE = Precision(bits=9)
 """Reflectance factor: step 2^-9, error <= 9.8e-4 (the issue's goal: 1e-3); the rounding noise
 (std 5.6e-4) adds <= 2 % to the variance of a pixel's own noise (robust pixel-to-pixel std
@@ -300,8 +341,7 @@ def write_zarr(
     for var in ds.data_vars:
         enc: dict = {"compressors": compressors()}
         kept = (precision or {}).get(str(var), LOSSLESS)
-        ref = computed[kept.reference] if kept.reference else None
-        ds[var] = kept.apply(ds[var], ref)
+        ds[var] = kept.apply(ds[var], *(computed[r] for r in kept.reference))
         if chunks:
             enc["chunks"] = tuple(
                 min(chunks.get(d, ds[var].sizes[d]), ds[var].sizes[d]) for d in ds[var].dims

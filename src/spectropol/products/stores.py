@@ -17,8 +17,9 @@ import xarray as xr
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..io.provenance import flag_attrs
 from ..io.zarrio import (
-    ANGLE_DEG,
+    AOLP_GRID,
     COMPLETE_ATTR,
+    DOLP_GRID,
     FRACTION,
     INTENSITY,
     LOSSLESS,
@@ -44,8 +45,8 @@ STORE_PRECISION: dict[str, dict[str, Precision]] = {
         "S1": S12_GRID,
         "S2": S12_GRID,
         "specular": INTENSITY,
-        "DoLP": FRACTION,
-        "AoLP": ANGLE_DEG,
+        "DoLP": DOLP_GRID,
+        "AoLP": AOLP_GRID,
     },
     "reflectance": {"reflectance": REFLECTANCE, "reflectance_std": FRACTION},
 }
@@ -117,8 +118,8 @@ class TiledZarr:
         for name, var in ds.data_vars.items():
             index = tuple(rows if d == "y" else slice(None) for d in var.dims)
             kept = self.precision.get(name, LOSSLESS)
-            ref = ds[kept.reference].values if kept.reference else None
-            self._arrays[name][index] = kept.round(var.values, ref)
+            refs = [ds[r].values for r in kept.reference]
+            self._arrays[name][index] = kept.round(var.values, *refs)
 
     def _create(self, ds: xr.Dataset) -> None:
         import zarr
@@ -131,7 +132,7 @@ class TiledZarr:
                 "chunks": tuple(self.chunks.get(d, ds[v].sizes[d]) for d in ds[v].dims),
             }
             kept = self.precision.get(str(v), LOSSLESS)
-            ds[v] = kept.apply(ds[v], computed[kept.reference] if kept.reference else None)
+            ds[v] = kept.apply(ds[v], *(computed[r] for r in kept.reference))
             if kept.dtype is not None:
                 enc[v]["dtype"] = kept.dtype
         with warnings.catch_warnings():
