@@ -173,12 +173,15 @@ def test_dolp_and_aolp_grids_follow_the_noise_of_the_polarized_part():
     a = AOLP_GRID.round(aolp, s0, dolp)
     noise = AOLP_GRID.noise
     step = noise.steps(aolp, s0, dolp)
-    assert (np.abs(a - aolp) <= step / 2).all() and step.max() <= 16
+    err = np.abs(a - aolp)
+    err = np.minimum(err, 180 - err)  # an angle: the error is mod 180 deg
+    assert (err <= step / 2).all() and step.max() <= 16
+    assert ((a >= -90) & (a < 90)).all()  # still in the AoLP interval [-90, 90)
     sigma = noise.sigma(aolp, s0, dolp)
     assert (step / np.sqrt(12) <= 0.25 * sigma * (1 + 1e-6)).all()
     strong = (dolp > 0.5) & (s0 > 1)
     weak = dolp * s0 < 1e-3
-    assert np.abs(a - aolp)[strong].max() < 0.05  # degrees: a polarized surface keeps its angle
+    assert err[strong].max() < 0.05  # degrees: a polarized surface keeps its angle
     assert np.median(step[weak]) >= 2  # the angle of nearly unpolarized light is noise
     with pytest.raises(ValueError, match="DoLP"):
         AOLP_GRID.round(aolp, s0)

@@ -111,7 +111,11 @@ class NoiseGrid:
         if len(signals) < len(self.reference):
             raise ValueError(f"noise-matched rounding needs the {self.reference} values")
         step = self.steps(values, *signals)
-        return np.round(values / step) * step  # powers of two: exact in float32
+        out = np.round(values / step) * step  # powers of two: exact in float32
+        if self.quantity == "aolp":  # back into [-90, 90) deg: the error bound holds mod 180
+            out = np.where(out >= 90, out - np.float32(180), out)
+            out = np.where(out < -90, out + np.float32(180), out)
+        return out
 
     def describe(self, units: str = "") -> str:
         """The kept precision in words."""
