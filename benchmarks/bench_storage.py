@@ -74,7 +74,10 @@ def restore(
         if values.dtype.kind == "f":
             both = np.isfinite(values.values) & np.isfinite(back)
             if both.any():
-                err = float(np.abs(back[both].astype(np.float64) - values.values[both]).max())
+                diff = np.abs(back[both].astype(np.float64) - values.values[both])
+                if values.attrs.get("units") == "deg":  # an angle in [-90, 90): mod 180
+                    diff = np.minimum(diff, 180 - diff)
+                err = float(diff.max())
             assert (np.isfinite(values.values) == np.isfinite(back)).all(), var
         rows.append(
             {
@@ -88,9 +91,10 @@ def restore(
     return rows
 
 
-def derived_errors(refl_store: Path, tmp: Path, matrix: np.ndarray) -> dict[str, float]:
-    """Per source the build stored but the default does not: the largest |stored r - M x the
-    rewritten stokes.zarr variable| (finite values), computed in row blocks."""
+def derived_errors(refl_store: Path, tmp: Path, matrix: np.ndarray) -> dict[str, dict]:
+    """Per source the build stored but the default does not: the largest and the 99th
+    percentile of |stored r - M x the rewritten stokes.zarr variable| (finite values; the
+    percentile over row blocks' own 99th percentiles), computed in row blocks."""
     ds = xr.open_zarr(refl_store, consolidated=None)
     m = np.asarray(matrix, np.float32)
     errors = {}
@@ -100,15 +104,17 @@ def derived_errors(refl_store: Path, tmp: Path, matrix: np.ndarray) -> dict[str,
         var = SOURCE_STOKES[src]
         stokes = xr.open_zarr(tmp / f"stokes.zarr_{var}.zarr")[var]
         stored = ds["reflectance"].sel(source=src)
-        worst = 0.0
+        worst, p99 = 0.0, []
         for y0 in range(0, stored.sizes["y"], 256):
             rows = slice(y0, y0 + 256)
             want = stored.isel(y=rows).values
             got = np.einsum("lc,cyx->lyx", m, stokes.isel(y=rows).values)
             both = np.isfinite(want) & np.isfinite(got)
             if both.any():
-                worst = max(worst, float(np.abs(got[both] - want[both]).max()))
-        errors[src] = worst
+                diff = np.abs(got[both] - want[both])
+                worst = max(worst, float(diff.max()))
+                p99.append(float(np.quantile(diff, 0.99)))
+        errors[src] = {"max": worst, "p99": float(np.median(p99)) if p99 else 0.0}
     return errors
 
 
@@ -219,7 +225,10 @@ def main() -> None:
             derived = derived_errors(stores["reflectance"][0], tmp, m)
             report.setdefault("derived_max_abs_error", {})[scene] = derived
             for src, err in derived.items():
-                print(f"{scene:12s} reflectance {src} = M x stokes: max |diff| {err:.2e}")
+                print(
+                    f"{scene:12s} reflectance {src} = M x stokes: |diff| max {err['max']:.2e}, "
+                    f"p99 {err['p99']:.2e}"
+                )
             cams = list((results / "cubes" / "scenes" / scene).glob("*.zarr"))
             rows["camera_cubes"] = [
                 {
