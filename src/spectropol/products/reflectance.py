@@ -5,19 +5,24 @@ Each reflectance source is M (36 x 6) times one six-channel quantity of ``stokes
 sources of config ``storage.reflectance_sources`` (default ``I``) as ``reflectance`` (source,
 wavelength, y, x) and M itself as ``M`` (wavelength, channel), so every other source is one
 product away: :func:`open_reflectance` returns any of them, stored or not, as the same labelled
-lazy DataArray (plain xarray: ``xr.dot(refl.M, stokes.U, dim="channel")``).
+lazy DataArray (plain xarray: ``xr.dot(refl.M, stokes.U, dim="channel")``).  Lazy without
+dask: an xarray backend array (``_SourcesArray``) reads, for the rows and columns asked, the
+stored cube or the Stokes variable and multiplies by M, so a viewer or an export that reads
+row blocks holds one block at a time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from xarray.backends import BackendArray
+from xarray.core import indexing
 
 from ..core.errors import InputError
-
-if TYPE_CHECKING:
-    import xarray as xr
 
 SOURCE_STOKES: dict[str, str] = {"I": "S0", "U": "U", "D": "diffuse"}
 """The ``stokes.zarr`` variable (channel, y, x) each reflectance source is M times."""
@@ -100,8 +105,6 @@ def open_reflectance(
     InputError
         Missing or incomplete stores, or a source the scene cannot give.
     """
-    import xarray as xr
-
     from ..io import read_zarr
 
     folder = _scene_folder(scene_dir)
@@ -126,29 +129,69 @@ def open_reflectance(
     attrs = dict(refl["reflectance"].attrs) if stored else {
         "units": "1", "long_name": "spectral reflectance factor"
     }  # fmt: skip
-    attrs.pop("stored_precision", None)  # stated per source below
+    attrs.pop("stored_precision", None)  # stated per source (coordinate ``precision``)
     if "crop_origin" in refl.attrs:
         attrs["crop_origin"] = refl.attrs["crop_origin"]
-    parts = []
+    parts: list[tuple[xr.Variable, np.ndarray | None]] = []
+    how = []
     for src in wanted:
         if src in stored:
-            one = refl["reflectance"].sel(source=src, drop=True)
-            how = refl["reflectance"].attrs.get("stored_precision", "as computed")
+            one = refl["reflectance"].sel(source=src, drop=True).transpose("wavelength", "y", "x")
+            parts.append((one.variable, None))
+            how.append(str(refl["reflectance"].attrs.get("stored_precision", "as computed")))
         else:
-            m = refl["M"].astype("float32")
-            one = xr.dot(m, stokes[SOURCE_STOKES[src]], dim="channel").transpose(
-                "wavelength", "y", "x"
-            )
-            how = f"not stored: M x stokes.zarr {SOURCE_STOKES[src]} (as stored there)"
-        one = one.drop_vars([c for c in one.coords if c not in ("wavelength", "y", "x")])
-        parts.append(one.expand_dims(source=[src]).assign_coords(precision=("source", [how])))
-    out = xr.concat(parts, dim="source", coords="minimal", compat="override")
-    out = out.assign_coords(
-        stored=("source", [s in stored for s in wanted]),
-        source=("source", wanted, {"description": "; ".join(
-            f"{s}: {SOURCE_DESCRIPTIONS[s]}" for s in wanted
-        )}),
-    )  # fmt: skip
+            var = stokes[SOURCE_STOKES[src]].transpose("channel", "y", "x")
+            m = refl["M"].sel(channel=var["channel"].values).transpose("wavelength", "channel")
+            parts.append((var.variable, np.asarray(m.values, np.float32)))
+            how.append(f"not stored: M x stokes.zarr {SOURCE_STOKES[src]} (as stored there)")
+    wavelengths = refl["wavelength"]
+    shape = (len(wanted), wavelengths.size, refl.sizes["y"], refl.sizes["x"])
+    lazy = indexing.LazilyIndexedArray(_SourcesArray(parts, shape))
+    description = "; ".join(f"{s}: {SOURCE_DESCRIPTIONS[s]}" for s in wanted)
+    out = xr.DataArray(
+        xr.Variable(("source", "wavelength", "y", "x"), lazy),
+        coords={
+            "source": ("source", wanted, {"description": description}),
+            "wavelength": wavelengths.variable,
+            "y": refl["y"].variable,
+            "x": refl["x"].variable,
+            "stored": ("source", [s in stored for s in wanted]),
+            "precision": ("source", how),
+        },
+    )
     out.name = "reflectance"
     out.attrs = attrs
-    return out.transpose("source", "wavelength", "y", "x")
+    return out
+
+
+class _SourcesArray(BackendArray):
+    """(source, wavelength, y, x) float32 of stored cubes (wavelength, y, x) and of M times
+    Stokes variables (channel, y, x), read for the region asked only (basic indexing)."""
+
+    def __init__(self, parts: list[tuple[Any, np.ndarray | None]], shape: tuple[int, ...]):
+        self.parts = parts
+        self.shape = shape
+        self.dtype = np.dtype(np.float32)
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        return indexing.explicit_indexing_adapter(
+            key, self.shape, indexing.IndexingSupport.BASIC, self._read
+        )
+
+    def _read(self, key: tuple) -> np.ndarray:
+        squeeze = [i for i, k in enumerate(key) if isinstance(k, (int, np.integer))]
+        k_src, k_band, k_y, k_x = (
+            slice(int(k), int(k) + 1) if isinstance(k, (int, np.integer)) else k for k in key
+        )
+        blocks = []
+        for var, m in self.parts[k_src]:
+            if m is None:
+                block = np.asarray(var[k_band, k_y, k_x].values, np.float32)
+            else:
+                values = np.asarray(var[:, k_y, k_x].values, np.float32)
+                block = np.einsum("lc,cyx->lyx", m[k_band], values).astype(np.float32, copy=False)
+            blocks.append(block)
+        bands = len(range(self.shape[1])[k_band])
+        rows, cols = len(range(self.shape[2])[k_y]), len(range(self.shape[3])[k_x])
+        out = np.stack(blocks) if blocks else np.empty((0, bands, rows, cols), np.float32)
+        return out.squeeze(axis=tuple(squeeze)) if squeeze else out
