@@ -189,7 +189,8 @@ class _SourcesArray(BackendArray):
                 block = np.asarray(var[k_band, k_y, k_x].values, np.float32)
             else:
                 values = np.asarray(var[:, k_y, k_x].values, np.float32)
-                block = np.einsum("lc,cyx->lyx", m[k_band], values).astype(np.float32, copy=False)
+                mk = m[k_band]  # (bands, 6) @ (6, pixels): one BLAS product
+                block = (mk @ values.reshape(len(values), -1)).reshape(len(mk), *values.shape[1:])
             blocks.append(block)
         bands = len(range(self.shape[1])[k_band])
         rows, cols = len(range(self.shape[2])[k_y]), len(range(self.shape[3])[k_x])
