@@ -213,15 +213,16 @@ def main() -> None:
                 if store.is_dir():
                     rows[name] = restore(store, table, tmp, kept if name == "reflectance" else None)
             m = load_matrix(results / "calibration" / "spectral" / "M.csv")
-            rows["reflectance"].append(  # M, stored beside the kept sources
-                {
-                    "variable": "M",
-                    "before_bytes": 0,
-                    "after_bytes": m.size * 4,
-                    "max_abs_error": 0.0,
-                    "stored": "lossless float32",
-                }
-            )
+            if all(r["variable"] != "M" for r in rows["reflectance"]):
+                rows["reflectance"].append(  # M, stored beside the kept sources
+                    {
+                        "variable": "M",
+                        "before_bytes": 0,
+                        "after_bytes": m.size * 4,
+                        "max_abs_error": 0.0,
+                        "stored": "lossless float32",
+                    }
+                )
             derived = derived_errors(stores["reflectance"][0], tmp, m)
             report.setdefault("derived_max_abs_error", {})[scene] = derived
             for src, err in derived.items():
