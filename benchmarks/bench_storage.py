@@ -149,11 +149,11 @@ def measure_noise(raw: Path, flatfield: Path, crop: int = 256, margin: int = 8) 
                 )
             stats[kind] = {k: np.stack([f[k] for f in frames]) for k in frames[0]}
         for k in out:
-            var_d = stats["dark"][k].var(axis=0, ddof=1).mean(axis=(1, 2))
-            var_w = stats["white"][k].var(axis=0, ddof=1).mean(axis=(1, 2))
+            var_d = np.nanmean(stats["dark"][k].var(axis=0, ddof=1), axis=(1, 2))  # NaN: masked
+            var_w = np.nanmean(stats["white"][k].var(axis=0, ddof=1), axis=(1, 2))
             sig = "I" if k == "I" else "S0"  # S1, S2: noise per unit of the pixel's S0
-            level = stats["white"][sig].mean(axis=(0, 2, 3)) - stats["dark"][sig].mean(
-                axis=(0, 2, 3)
+            level = np.nanmean(stats["white"][sig], axis=(0, 2, 3)) - np.nanmean(
+                stats["dark"][sig], axis=(0, 2, 3)
             )
             out[k]["read_std"] += np.sqrt(var_d).tolist()
             out[k]["shot_var_per_unit"] += ((var_w - var_d) / level).tolist()
