@@ -34,6 +34,7 @@ import numpy as np
 import xarray as xr
 
 from spectropol.core.constants import COLOURS
+from spectropol.io.reflectance import DEFAULT_STORED_SOURCES, SOURCE_STOKES
 from spectropol.io.zarrio import (
     FUSED_PRECISION,
     LENGTH_MM,
@@ -41,7 +42,6 @@ from spectropol.io.zarrio import (
     Precision,
     write_zarr,
 )
-from spectropol.products.reflectance import DEFAULT_STORED_SOURCES, SOURCE_STOKES
 from spectropol.products.settings import load_matrix
 from spectropol.products.stores import STORE_PRECISION
 

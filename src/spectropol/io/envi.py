@@ -111,7 +111,7 @@ def export_reflectance(
     tile_rows: int = 256,
 ) -> list[Path]:
     """ENVI files of every reflectance source of one scene (stored in ``reflectance.zarr`` or
-    M times its ``stokes.zarr`` variable: ``products.reflectance.open_reflectance``).
+    M times its ``stokes.zarr`` variable: ``io.reflectance.open_reflectance``).
 
     Parameters
     ----------
@@ -131,7 +131,7 @@ def export_reflectance(
     list of Path
         The ``.hdr`` files written.
     """
-    from ..products.reflectance import open_reflectance
+    from .reflectance import open_reflectance
 
     var = open_reflectance(reflectance_zarr, list(sources) if sources else None)
     ds = var  # crop_origin in its attrs

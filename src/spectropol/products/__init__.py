@@ -6,15 +6,15 @@ cube zarr) or ``spectropol.io.published.PublishedScene`` (the published Data TIF
 
 Modules, one job each: ``settings`` (config ``products:``, recipe, M), ``sources`` (tile
 sources), ``compute`` (Stokes, reflectance, XYZ per tile, block by block), ``stores`` (the zarr
-stores, written tile by tile), ``reflectance`` (every reflectance source of a scene, stored
-or rebuilt from Stokes), ``images`` (DoLP/AoLP colour maps, preview), ``stage`` (one scene end
-to end: the ``scene_products`` rule).
+stores, written tile by tile), ``open_reflectance`` (``io.reflectance``: every reflectance
+source of a scene, stored or rebuilt from Stokes), ``images`` (DoLP/AoLP colour maps,
+preview), ``stage`` (one scene end to end: the ``scene_products`` rule).
 """
 
 from ..io.paths import PRODUCT_FILES, product_paths
+from ..io.reflectance import open_reflectance
 from .compute import BLOCK_PIXELS, GEMM_PIXELS, SceneArrays, Tile, iter_tiles
 from .images import aolp_image, colour_map, dolp_image, preview_image, with_colour_bar
-from .reflectance import open_reflectance
 from .settings import (
     DEFAULT_MIN_S0,
     ProductSettings,

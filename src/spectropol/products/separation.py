@@ -92,7 +92,7 @@ def add_to_stores(
 
     ``store_d`` (config ``storage.reflectance_sources`` holds ``D``): also store r_d = M D as a
     reflectance.zarr source; otherwise it is M times stokes.zarr's ``diffuse`` on read
-    (``products.reflectance.open_reflectance``).
+    (``io.reflectance.open_reflectance``).
 
     ``precision``: by store (``stokes``, ``reflectance``) and variable, the stored
     :class:`~spectropol.io.zarrio.Precision` (default lossless): ``diffuse`` / ``specular``

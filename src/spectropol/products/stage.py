@@ -31,11 +31,11 @@ import numpy as np
 from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
 from ..io.provenance import provenance_attrs
+from ..io.reflectance import stored_sources
 from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import FusionMarks, aolp_image, dolp_image, preview_image
 from .polarimetry import dolp_aolp
-from .reflectance import stored_sources
 from .separation import SceneParts, add_to_stores, fused_parts, published_parts, separation_images
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
 from .sources import FusedCube, TileSource
@@ -63,7 +63,7 @@ def scene_products(
     (``stores.store_precision``: published mode keeps the compared values lossless).
     ``reflectance_sources`` (config ``storage.reflectance_sources``; None: ``I``): the sources
     reflectance.zarr stores as 36-band cubes, beside M; the others are M times a stokes.zarr
-    variable (``products.reflectance.open_reflectance``).
+    variable (``io.reflectance.open_reflectance``).
 
     ``uncertainty``: also write ``reflectance_std`` into reflectance.zarr.  ``separated``
     (``products.separation.SceneParts`` on the source's grid): also the diffuse/specular
@@ -100,7 +100,7 @@ def scene_products(
     source_mode : str
         ``synthetic``, ``raw`` or ``published`` (the stores' precision).
     reflectance_sources : tuple of str, optional
-        Reflectance sources stored as cubes (``products.reflectance.stored_sources``).
+        Reflectance sources stored as cubes (``io.reflectance.stored_sources``).
 
     Returns
     -------

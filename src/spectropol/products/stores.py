@@ -16,6 +16,7 @@ import xarray as xr
 
 from ..core.constants import CHANNELS, WAVELENGTHS_NM
 from ..io.provenance import flag_attrs
+from ..io.reflectance import SOURCE_DESCRIPTIONS
 from ..io.zarrio import (
     AOLP_GRID,
     COMPLETE_ATTR,
@@ -32,7 +33,6 @@ from ..io.zarrio import (
 from .compute import Tile
 from .fusion import CONFIDENCE_ATTRS, FUSION_ATTRS
 from .polarimetry import AOLP_RANGE_DEG
-from .reflectance import SOURCE_DESCRIPTIONS
 
 STOKES_VARS: tuple[str, ...] = ("S0", "S1", "S2", "DoLP", "AoLP", "U")
 SOURCES: tuple[str, ...] = ("I", "U")

@@ -31,10 +31,10 @@ import xarray as xr
 
 from ..core.constants import CHANNELS
 from ..core.errors import InputError
+from ..io.reflectance import open_reflectance
 from ..io.zarrio import read_zarr
 from ..products.images import colour_map
 from ..products.polarimetry import AOLP_RANGE_DEG, dolp_aolp
-from ..products.reflectance import open_reflectance
 
 MAX_DISPLAY_PX: int = 1024
 """Longest side (px) of the embedded layer images."""

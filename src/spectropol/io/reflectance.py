@@ -1,4 +1,7 @@
-"""Reading a scene's reflectance: the stored 36-band cubes, and the others rebuilt from Stokes.
+"""A scene's reflectance: the stored 36-band cubes, and the others rebuilt from Stokes.
+
+``spectropol.products.open_reflectance`` is :func:`open_reflectance` (here, in ``io``, so that
+the ENVI export can use it).
 
 Each reflectance source is M (36 x 6) times one six-channel quantity of ``stokes.zarr``:
 ``I``: r = M S0, ``U``: r' = M U, ``D``: r_d = M diffuse.  ``reflectance.zarr`` stores the
@@ -105,7 +108,7 @@ def open_reflectance(
     InputError
         Missing or incomplete stores, or a source the scene cannot give.
     """
-    from ..io import read_zarr
+    from .zarrio import read_zarr
 
     folder = _scene_folder(scene_dir)
     refl = read_zarr(folder / "reflectance.zarr", load=False)
