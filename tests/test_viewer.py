@@ -14,6 +14,7 @@ import pytest
 
 from spectropol.io import read_zarr
 from spectropol.products import open_reflectance
+from spectropol.products.polarimetry import dolp_aolp
 from spectropol.viewer import MAX_PAGE_BYTES, build_viewer, data_step
 from spectropol.viewer.headless import chromium_path, run_page
 
@@ -57,10 +58,15 @@ def check_pixel(pick: dict, folder: Path, row: int, col: int, sources: list[str]
         want = refl.sel(source=src, y=row, x=col).values
         got = np.array(pick["curves"][labels[src]], dtype=np.float64)
         np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4)  # float16 in the page
-    for name in ("S0", "S1", "S2", "DoLP", "AoLP"):
-        want = st[name].sel(y=row, x=col).values
+    # the page shows the stored S0 S1 S2 and DoLP / AoLP computed from them (as the products
+    # compute them: stokes.zarr's own DoLP / AoLP are on coarser, noise-matched grids)
+    at = {k: st[k].sel(y=row, x=col).values for k in ("S0", "S1", "S2")}
+    dolp, aolp, _ = dolp_aolp(at["S0"], at["S1"], at["S2"], float(st.attrs.get("min_s0", 0.0)))
+    for name, want in (*at.items(), ("DoLP", dolp), ("AoLP", aolp)):
         got = np.array([np.nan if v is None else v for v in pick["stokes"][name]], np.float64)
         tol = {"AoLP": 0.2, "DoLP": 2e-3}.get(name, 1e-3)
+        if name == "AoLP":  # angles compare modulo 180 deg
+            got = want + (got - want + 90.0) % 180.0 - 90.0
         np.testing.assert_allclose(got, want, atol=tol, rtol=2e-3, err_msg=name)
 
 
