@@ -136,6 +136,10 @@ class NoiseGrid:
         return out
 
 
+ROUND_BLOCK = 1 << 22
+"""Values rounded at a time by a noise-matched :class:`Precision` (16 MB of float32)."""
+
+
 @dataclass(frozen=True)
 class Precision:
     """How one variable is stored: rounded to multiples of 2^-``bits`` or to a noise-matched
@@ -184,11 +188,22 @@ class Precision:
         ``reference`` variables' values (noise-matched rounding of S1, S2, DoLP, AoLP)."""
         values = np.asarray(values)
         if self.noise is not None and values.dtype.kind == "f":
-            values = self.noise.round(values, *signals).astype(values.dtype, copy=False)
+            values = self._noise_round(values, signals)
         elif self.bits is not None and values.dtype.kind == "f":
             scale = values.dtype.type(2.0**self.bits)  # a power of two: exact in any float
             values = np.round(values * scale) / scale
         return values if self.dtype is None else values.astype(self.dtype)
+
+    def _noise_round(self, values: np.ndarray, signals: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:meth:`NoiseGrid.round` in blocks of ``ROUND_BLOCK`` values, so that its float32
+        temporaries stay a few tens of MB for a 5-MP, 24-channel cube."""
+        flat = np.ascontiguousarray(values).reshape(-1)
+        refs = [np.ascontiguousarray(np.broadcast_to(s, values.shape)).reshape(-1) for s in signals]
+        out = np.empty(flat.shape, values.dtype)
+        for start in range(0, flat.size, ROUND_BLOCK):
+            part = slice(start, start + ROUND_BLOCK)
+            out[part] = self.noise.round(flat[part], *(r[part] for r in refs))
+        return out.reshape(values.shape)
 
     def error_bound(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
         """Largest |stored - computed| at each of ``values`` (float32; units of the variable):
@@ -340,7 +355,9 @@ def write_zarr(
     for coord in ds.coords:
         if ds[coord].dtype.kind == "U":  # store labels as object/str, not fixed width
             ds[coord] = ds[coord].astype(object)
-    computed = ds.copy()  # the references (S0 of S1, S2) as computed, not as stored
+    # the references (S0 of S1, S2, ...) as computed, not as stored; only those are kept
+    needed = {ref for kept in (precision or {}).values() for ref in kept.reference}
+    computed = {ref: ds[ref] for ref in needed if ref in ds}
     encoding = {}
     for var in ds.data_vars:
         enc: dict = {"compressors": compressors()}
