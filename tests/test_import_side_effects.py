@@ -54,3 +54,22 @@ def test_non_figure_modules_do_not_import_matplotlib():
         "print('matplotlib' in sys.modules)\n"
     )
     assert _python(code).strip() == "False"
+
+
+def test_checkerboard_jobs_do_not_load_the_matcher():
+    """A checkerboard job (``stereo.stage``'s detection) loads neither numba nor the fusion;
+    the package's ``fuse`` and ``disparity`` stay the functions whichever way they load."""
+    code = (
+        "import sys\n"
+        "import spectropol.stereo.stage, spectropol.stereo.calibrate\n"
+        "print('numba' in sys.modules, 'spectropol.stereo.fuse' in sys.modules)\n"
+        "import spectropol.stereo.fuse, spectropol.stereo.disparity\n"  # submodules first
+        "from spectropol import stereo\n"
+        "from spectropol.stereo import DEFAULT_METHOD, disparity, fuse\n"
+        "print(callable(fuse), callable(disparity), stereo.fuse is fuse, DEFAULT_METHOD)\n"
+        "print(fuse is sys.modules['spectropol.stereo.fuse'].fuse)\n"
+    )
+    first, second, third = _python(code).splitlines()
+    assert first == "False False"
+    assert second == "True True True robust"
+    assert third == "True"

@@ -14,10 +14,9 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from ..core.errors import InputError
 from ..io import read_zarr
@@ -25,8 +24,10 @@ from ..io.provenance import flag_attrs, provenance_attrs
 from .board import board_from_rig
 from .board_image import BOARD_FLAT_VARIABLES, board_flat, board_image
 from .calibrate import detect_view, solve
-from .fuse import fuse
 from .params import StereoParams, load_params
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 log = logging.getLogger(__name__)
 
@@ -161,6 +162,8 @@ def fuse_files(
     cubes: Mapping[str, str | Path], stereo_json: str | Path, stereo_cfg: Mapping[str, Any]
 ) -> xr.Dataset:
     """Fuse the cube stores ``cubes[camera]`` with ``stereo.json`` (config ``stereo``)."""
+    from .fuse import fuse  # noqa: PLC0415 - matching loads numba: not for checkerboard jobs
+
     params = load_params(stereo_json)
     # lazily: fuse reads each array once, in the layout it needs (not a second in-memory copy)
     data = {cam: read_zarr(path, ("intensity", "valid"), load=False) for cam, path in cubes.items()}
