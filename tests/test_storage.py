@@ -185,3 +185,36 @@ def test_dolp_and_aolp_grids_follow_the_noise_of_the_polarized_part():
     assert np.median(step[weak]) >= 2  # the angle of nearly unpolarized light is noise
     with pytest.raises(ValueError, match="DoLP"):
         AOLP_GRID.round(aolp, s0)
+
+
+def test_in_place_write_stores_the_same_values_without_a_second_cube(tmp_path):
+    """write_zarr(in_place=True): the same stored values as a copying write, rounded in the
+    caller's own buffers (no second cube), except a reference variable, kept as computed."""
+    from spectropol.io.zarrio import S0_GRID, S12_GRID
+
+    rng = np.random.default_rng(7)
+    s0 = rng.uniform(0, 1.5, (2, 16, 20)).astype(np.float32)
+    s1 = (s0 * rng.uniform(-0.3, 0.3, s0.shape)).astype(np.float32)
+    r = rng.uniform(0, 1, (2, 16, 20)).astype(np.float32)
+    precision = {"S0": S0_GRID, "S1": S12_GRID, "r": REFLECTANCE}
+
+    def dataset() -> xr.Dataset:
+        dims = ("c", "y", "x")
+        return xr.Dataset({"S0": (dims, s0.copy()), "S1": (dims, s1.copy()), "r": (dims, r.copy())})
+
+    write_zarr(dataset(), tmp_path / "copy.zarr", precision=precision)
+    ds = dataset()
+    buffers = {v: ds[v].values for v in ds.data_vars}
+    write_zarr(ds, tmp_path / "own.zarr", precision=precision, in_place=True)
+    copied, owned = read_zarr(tmp_path / "copy.zarr"), read_zarr(tmp_path / "own.zarr")
+    for var in ("S0", "S1", "r"):
+        np.testing.assert_array_equal(owned[var].values, copied[var].values)
+    # S1 and r were rounded in the caller's arrays; S0 (S1's reference) kept as computed
+    np.testing.assert_array_equal(buffers["S1"], copied["S1"].values)
+    np.testing.assert_array_equal(buffers["r"], copied["r"].values)
+    assert not np.array_equal(buffers["r"], r)
+    np.testing.assert_array_equal(buffers["S0"], s0)
+    # the copying write leaves the caller's values as computed
+    ds2 = dataset()
+    write_zarr(ds2, tmp_path / "again.zarr", precision=precision)
+    np.testing.assert_array_equal(ds2["r"].values, r)

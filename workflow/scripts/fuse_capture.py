@@ -14,7 +14,8 @@ job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
 cubes = dict(zip(sm.params.cameras, sm.input.cubes, strict=True))
 fused = fuse_files(cubes, sm.input.stereo, sm.params.stereo)
-write_zarr(fused, sm.output.cube, chunks={"y": 256}, precision=FUSED_PRECISION)
+# rounded in place: the cube is not held twice; the lossless labels read below are unchanged
+write_zarr(fused, sm.output.cube, chunks={"y": 256}, precision=FUSED_PRECISION, in_place=True)
 annotate_store(sm.output.cube, {"stereo.json": sm.input.stereo})
 check_fused(fused, sm.output.cube)
 labels = cube_labels(fused)  # fusion / confidence, or their rule for cubes without them

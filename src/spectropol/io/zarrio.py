@@ -183,27 +183,42 @@ class Precision:
         """True when the stored values are the computed ones."""
         return self.bits is None and self.dtype is None and self.noise is None
 
-    def round(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
+    def round(self, values: np.ndarray, *signals: np.ndarray, in_place: bool = False) -> np.ndarray:
         """``values`` as stored: rounded (floats only), in the stored dtype. ``signals``: the
-        ``reference`` variables' values (noise-matched rounding of S1, S2, DoLP, AoLP)."""
+        ``reference`` variables' values (noise-matched rounding of S1, S2, DoLP, AoLP).
+        ``in_place``: round into ``values``' own buffer when it is a writeable C-contiguous
+        array and the dtype is kept (no second copy of a large cube); else a new array."""
         values = np.asarray(values)
-        if self.noise is not None and values.dtype.kind == "f":
-            values = self._noise_round(values, signals)
-        elif self.bits is not None and values.dtype.kind == "f":
+        if values.dtype.kind != "f" or (self.noise is None and self.bits is None):
+            return values if self.dtype is None else values.astype(self.dtype)
+        own = (
+            in_place
+            and self.dtype in (None, values.dtype.name)
+            and values.flags.c_contiguous
+            and values.flags.writeable
+        )
+        out = values if own else np.empty_like(values, order="C")
+        if self.noise is not None:
+            self._noise_round(values, signals, out)
+        else:
             scale = values.dtype.type(2.0**self.bits)  # a power of two: exact in any float
-            values = np.round(values * scale) / scale
-        return values if self.dtype is None else values.astype(self.dtype)
+            np.multiply(values, scale, out=out)
+            np.round(out, out=out)
+            np.divide(out, scale, out=out)
+        return out if self.dtype is None else out.astype(self.dtype, copy=False)
 
-    def _noise_round(self, values: np.ndarray, signals: tuple[np.ndarray, ...]) -> np.ndarray:
-        """:meth:`NoiseGrid.round` in blocks of ``ROUND_BLOCK`` values, so that its float32
-        temporaries stay a few tens of MB for a 5-MP, 24-channel cube."""
+    def _noise_round(
+        self, values: np.ndarray, signals: tuple[np.ndarray, ...], out: np.ndarray
+    ) -> None:
+        """:meth:`NoiseGrid.round` into ``out`` (C-contiguous, ``values``' shape; may be
+        ``values`` itself) in blocks of ``ROUND_BLOCK`` values, so that its float32 temporaries
+        stay a few tens of MB for a 5-MP, 24-channel cube."""
         flat = np.ascontiguousarray(values).reshape(-1)
         refs = [np.ascontiguousarray(np.broadcast_to(s, values.shape)).reshape(-1) for s in signals]
-        out = np.empty(flat.shape, values.dtype)
+        target = out.reshape(-1)
         for start in range(0, flat.size, ROUND_BLOCK):
             part = slice(start, start + ROUND_BLOCK)
-            out[part] = self.noise.round(flat[part], *(r[part] for r in refs))
-        return out.reshape(values.shape)
+            target[part] = self.noise.round(flat[part], *(r[part] for r in refs))
 
     def error_bound(self, values: np.ndarray, *signals: np.ndarray) -> np.ndarray:
         """Largest |stored - computed| at each of ``values`` (float32; units of the variable):
@@ -229,13 +244,16 @@ class Precision:
             parts.append(f"stored as {self.dtype}" + (f" (rel error <= {eps:.3g})" if eps else ""))
         return "; ".join(parts) or "lossless (as computed)"
 
-    def apply(self, var: xr.DataArray, *signals: xr.DataArray) -> xr.DataArray:
+    def apply(
+        self, var: xr.DataArray, *signals: xr.DataArray, in_place: bool = False
+    ) -> xr.DataArray:
         """``var`` as stored, with the ``stored_precision`` attr (unchanged when lossless or
-        not floating point); ``signals``: the ``reference`` variables."""
+        not floating point); ``signals``: the ``reference`` variables; ``in_place``: as
+        :meth:`round` (``var``'s own array then holds the stored values)."""
         if self.lossless or var.dtype.kind != "f":
             return var
         refs = [s.broadcast_like(var).transpose(*var.dims).values for s in signals]
-        out = var.copy(data=self.round(var.values, *refs))
+        out = var.copy(data=self.round(var.values, *refs, in_place=in_place))
         out.attrs["stored_precision"] = self.describe(var.attrs.get("units", ""))
         return out
 
@@ -317,6 +335,7 @@ def write_zarr(
     chunks: dict[str, int] | None = None,
     name: str = "data",
     precision: Mapping[str, Precision] | None = None,
+    in_place: bool = False,
 ) -> None:
     """Write a Dataset (or named DataArray) to a zarr store atomically.
 
@@ -339,6 +358,11 @@ def write_zarr(
     precision : dict of str to Precision, optional
         :class:`Precision` by variable name (default: every variable lossless); a variable
         stored lossy gets a ``stored_precision`` attr.
+    in_place : bool
+        Round ``obj``'s own float arrays (``Precision.round``) instead of copies, so a large
+        cube is not held twice while it is written: ``obj`` then holds the stored values.
+        Variables that set another's rounding (``Precision.reference``) keep their computed
+        values in any case.
 
     Examples
     --------
@@ -362,7 +386,8 @@ def write_zarr(
     for var in ds.data_vars:
         enc: dict = {"compressors": compressors()}
         kept = (precision or {}).get(str(var), LOSSLESS)
-        ds[var] = kept.apply(ds[var], *(computed[r] for r in kept.reference))
+        own = in_place and str(var) not in needed
+        ds[var] = kept.apply(ds[var], *(computed[r] for r in kept.reference), in_place=own)
         if chunks:
             enc["chunks"] = tuple(
                 min(chunks.get(d, ds[var].sizes[d]), ds[var].sizes[d]) for d in ds[var].dims
