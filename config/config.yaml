@@ -60,3 +60,4 @@ products:
 storage:
   keep_camera_cubes: false # true: keep the per-camera cubes (default: temporary, deleted after fusion)
   reflectance_sources: [I] # stored as 36-band cubes; the others (U, D) = M x stokes.zarr on read
+  published_reflectance_sources: [] # published mode: none stored (r = M_s x the lossless S0 on read)

@@ -216,8 +216,11 @@ def test_published_mode_conforms_to_float64_recipe(tmp_path, dtype):
     np.testing.assert_array_equal(np.isnan(dolp), np.isnan(ref["DoLP"]))
     _close(dolp, ref["DoLP"], rel=1e-5)
     assert st["AoLP"].attrs["units"] == "deg"
-    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # r stored, r' = M_s x U
+    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # r = M_s S0, r' = M_s U
     assert refl.dims == ("source", "wavelength", "y", "x")
+    # published mode stores no reflectance cube by default: every source is M_s x lossless Stokes
+    assert not refl["stored"].values.any()
+    assert "reflectance" not in xr.open_zarr(outputs["reflectance"]).data_vars
     _close(refl.sel(source="I").transpose("y", "x", "wavelength").values, ref["r"], rel=5e-6)
     _close(refl.sel(source="U").transpose("y", "x", "wavelength").values, ref["rp"], rel=5e-6)
     for key in ("srgb", "srgb_unpolarized"):

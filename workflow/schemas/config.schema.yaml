@@ -160,6 +160,17 @@ properties:
           enum: [I, U, D]
         uniqueItems: true
         default: [I]
+      published_reflectance_sources:
+        description: >-
+          the same for published mode (source published), default none: r = M_s S0 is computed
+          on read from the lossless S0, so the products stay float32 values of the recipe and
+          about 0.65 x the size of the input TIFFs (a stored r cube alone is 1.05-1.1 x)
+        type: array
+        items:
+          type: string
+          enum: [I, U, D]
+        uniqueItems: true
+        default: []
     additionalProperties: false
 required: [source]
 additionalProperties: false

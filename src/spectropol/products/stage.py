@@ -287,7 +287,8 @@ def build_scene_products(
     threads : int, optional
         Compute threads.
     storage_cfg : mapping, optional
-        Config ``storage:`` (``reflectance_sources``).
+        Config ``storage:`` (``reflectance_sources``; published mode
+        ``published_reflectance_sources``, default none).
 
     Returns
     -------
@@ -302,7 +303,11 @@ def build_scene_products(
     from ..io import published
 
     settings = resolve_settings(products_cfg, source, spectral_intensity)
-    sources = stored_sources((storage_cfg or {}).get("reflectance_sources"))
+    storage = storage_cfg or {}
+    if source == "published":  # lossless inputs: a stored r cube would be the largest product
+        sources = stored_sources(storage.get("published_reflectance_sources", ()))
+    else:
+        sources = stored_sources(storage.get("reflectance_sources"))
     uncertainty = None
     if source == "published":
         misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
