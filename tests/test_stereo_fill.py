@@ -191,3 +191,20 @@ def test_impossible_blob_is_dropped_and_a_true_occluder_is_kept():
     true_occluder[:, 90:120] = np.nan  # background the island hides: no match there
     kept = drop_impossible_blobs(true_occluder)
     np.testing.assert_array_equal(np.isnan(kept), np.isnan(true_occluder))
+
+
+def test_edge_weights_are_the_guide_formula_in_one_pass():
+    """w = max(exp(-sum_c |dg| / sigma), 1e-4) between x and y neighbours, 0 past the last
+    column / row, for a colour guide and a grey one (the numba pass against numpy)."""
+    from spectropol.stereo.fill import MIN_EDGE_WEIGHT, _edge_weights
+
+    rng = np.random.default_rng(3)
+    for guide in (rng.normal(0, 3, (23, 31, 3)).astype(np.float32), rng.normal(0, 3, (17, 9))):
+        g = np.asarray(guide, np.float64).reshape(*guide.shape[:2], -1)
+        want_x = np.maximum(np.exp(-np.abs(np.diff(g, axis=1)).sum(-1) / 0.7), MIN_EDGE_WEIGHT)
+        want_y = np.maximum(np.exp(-np.abs(np.diff(g, axis=0)).sum(-1) / 0.7), MIN_EDGE_WEIGHT)
+        wx, wy = _edge_weights(guide, 0.7)
+        np.testing.assert_allclose(wx[:, :-1], want_x, rtol=1e-14, atol=0)
+        np.testing.assert_allclose(wy[:-1], want_y, rtol=1e-14, atol=0)
+        assert (wx[:, -1] == 0).all() and (wy[-1] == 0).all()
+        assert wx.min() == 0 and (wx[:, :-1] >= MIN_EDGE_WEIGHT).all()

@@ -267,16 +267,45 @@ def _relax(u, fixed, wx, wy, iters):  # pragma: no cover - numba
                     u[y, x] = num / den
 
 
+MIN_EDGE_WEIGHT = 1e-4
+"""Smallest neighbour weight of :func:`harmonic_fill` (a strong guide edge still passes a
+little, so no pixel is cut off from every known one)."""
+
+
+@nb.njit(cache=True, parallel=True)
+def _edge_weight_planes(g, sigma, wx, wy):  # pragma: no cover - numba
+    """wx[y, x] = w(x, x+1), wy[y, x] = w(y, y+1); 0 past the last column / row."""
+    h, w, c = g.shape
+    for y in nb.prange(h):
+        for x in range(w):
+            if x < w - 1:
+                s = 0.0
+                for k in range(c):
+                    s += abs(np.float64(g[y, x + 1, k]) - np.float64(g[y, x, k]))
+                wx[y, x] = max(np.exp(-s / sigma), MIN_EDGE_WEIGHT)
+            else:
+                wx[y, x] = 0.0
+            if y < h - 1:
+                s = 0.0
+                for k in range(c):
+                    s += abs(np.float64(g[y + 1, x, k]) - np.float64(g[y, x, k]))
+                wy[y, x] = max(np.exp(-s / sigma), MIN_EDGE_WEIGHT)
+            else:
+                wy[y, x] = 0.0
+
+
 def _edge_weights(guide: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Neighbour weights exp(-|g_i - g_j| / sigma) along x (H, W-1) and y (H-1, W), float64."""
-    g = np.asarray(guide, np.float64)
-    if g.ndim == 3:
-        wx = np.exp(-np.abs(np.diff(g, axis=1)).sum(-1) / sigma)
-        wy = np.exp(-np.abs(np.diff(g, axis=0)).sum(-1) / sigma)
-    else:
-        wx = np.exp(-np.abs(np.diff(g, axis=1)) / sigma)
-        wy = np.exp(-np.abs(np.diff(g, axis=0)) / sigma)
-    return np.maximum(wx, 1e-4), np.maximum(wy, 1e-4)
+    """Neighbour weights max(exp(-sum_c |g_i - g_j| / sigma), ``MIN_EDGE_WEIGHT``) of a guide
+    (H, W[, C]), float64 (H, W): along x (0 in the last column) and along y (0 in the last
+    row).  One pass without temporaries (the guide of a 5-MP frame would otherwise take
+    ~1 GB of float64 differences)."""
+    g = np.asarray(guide)
+    g = g if g.dtype in (np.float32, np.float64) else g.astype(np.float64)
+    g = np.ascontiguousarray(g[..., None] if g.ndim == 2 else g)
+    wx = np.empty(g.shape[:2], np.float64)
+    wy = np.empty(g.shape[:2], np.float64)
+    _edge_weight_planes(g, float(sigma), wx, wy)
+    return wx, wy
 
 
 def harmonic_fill(
@@ -311,8 +340,6 @@ def harmonic_fill(
     u = np.where(holes, np.nan_to_num(start, nan=float(np.nanmean(d[~holes]))), d)
     u = u.astype(np.float64)
     wx, wy = _edge_weights(guide, sigma)
-    wx = np.ascontiguousarray(np.pad(wx, ((0, 0), (0, 1))))
-    wy = np.ascontiguousarray(np.pad(wy, ((0, 1), (0, 0))))
     _relax(u, np.ascontiguousarray(~holes), wx, wy, iters)
     return u.astype(np.float32)
 
