@@ -73,3 +73,20 @@ def test_checkerboard_jobs_do_not_load_the_matcher():
     assert first == "False False"
     assert second == "True True True robust"
     assert third == "True"
+
+
+def test_depth_and_viewer_jobs_do_not_load_colour_science():
+    """``spectropol.products`` loads its modules on first use: the depth and viewer rules
+    (which compute no colour) import neither colour-science nor matplotlib, and the package's
+    public names still resolve to their modules' objects."""
+    code = (
+        "import sys\n"
+        "import spectropol.products.depth, spectropol.viewer\n"
+        "print('colour' in sys.modules, 'matplotlib' in sys.modules)\n"
+        "from spectropol import products\n"
+        "from spectropol.products.stage import build_scene_products\n"
+        "print(products.build_scene_products is build_scene_products, 'colour' in sys.modules)\n"
+    )
+    first, second = _python(code).splitlines()
+    assert first == "False False"
+    assert second == "True True"

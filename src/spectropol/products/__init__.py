@@ -11,20 +11,43 @@ source of a scene, stored or rebuilt from Stokes), ``images`` (DoLP/AoLP colour 
 preview), ``stage`` (one scene end to end: the ``scene_products`` rule).
 """
 
-from ..io.paths import PRODUCT_FILES, product_paths
-from ..io.reflectance import open_reflectance
-from .compute import BLOCK_PIXELS, GEMM_PIXELS, SceneArrays, Tile, iter_tiles
-from .images import aolp_image, colour_map, dolp_image, preview_image, with_colour_bar
-from .settings import (
-    DEFAULT_MIN_S0,
-    ProductSettings,
-    load_matrix,
-    make_recipe,
-    resolve_settings,
-)
-from .sources import FusedCube, TileSource, row_slices
-from .stage import build_scene_products, scene_products, write_images
-from .stores import SOURCES, STOKES_VARS, TiledZarr
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY: dict[str, str] = {
+    "PRODUCT_FILES": "..io.paths",
+    "product_paths": "..io.paths",
+    "open_reflectance": "..io.reflectance",
+    "BLOCK_PIXELS": ".compute",
+    "GEMM_PIXELS": ".compute",
+    "SceneArrays": ".compute",
+    "Tile": ".compute",
+    "iter_tiles": ".compute",
+    "aolp_image": ".images",
+    "colour_map": ".images",
+    "dolp_image": ".images",
+    "preview_image": ".images",
+    "with_colour_bar": ".images",
+    "DEFAULT_MIN_S0": ".settings",
+    "ProductSettings": ".settings",
+    "load_matrix": ".settings",
+    "make_recipe": ".settings",
+    "resolve_settings": ".settings",
+    "FusedCube": ".sources",
+    "TileSource": ".sources",
+    "row_slices": ".sources",
+    "build_scene_products": ".stage",
+    "scene_products": ".stage",
+    "write_images": ".stage",
+    "SOURCES": ".stores",
+    "STOKES_VARS": ".stores",
+    "TiledZarr": ".stores",
+}
+"""Public name -> the module that defines it, imported on first use (PEP 562): a rule that
+needs one product module (``depth``, the viewer) does not load colour-science and matplotlib
+through ``compute`` (issue 16)."""
 
 __all__ = [
     "BLOCK_PIXELS",
@@ -55,3 +78,16 @@ __all__ = [
     "with_colour_bar",
     "write_images",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name's module on first use."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
