@@ -222,7 +222,9 @@ def with_colour_bar(
     return np.concatenate([image, strip], axis=0)
 
 
-def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray:
+def dolp_image(
+    dolp: np.ndarray, marks: FusionMarks | None = None, base: np.ndarray | None = None
+) -> np.ndarray:
     """DoLP 0..1 on viridis with ``marks`` and a colour bar (NaN mid grey).
 
     Parameters
@@ -231,6 +233,8 @@ def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray
         (H, W) degree of linear polarization, 1 (0..1; NaN where undefined).
     marks : FusionMarks, optional
         Pixels to mark (``outside``, low confidence).
+    base : numpy.ndarray, optional
+        ``colour_map(dolp, 0, 1, "viridis")`` when already made (one image, several marks).
 
     Returns
     -------
@@ -246,7 +250,7 @@ def dolp_image(dolp: np.ndarray, marks: FusionMarks | None = None) -> np.ndarray
     >>> image.shape[1:], image[0, 0].tolist(), bool((image[1, 1] == mid).all())
     ((256, 3), [128, 128, 128], True)
     """
-    img = colour_map(dolp, 0.0, 1.0, "viridis")
+    img = colour_map(dolp, 0.0, 1.0, "viridis") if base is None else base
     img = img if marks is None else marks.apply(img)
     return with_colour_bar(img, "viridis", ["0", "0.25", "0.5", "0.75", "1"], "DoLP")
 
@@ -283,11 +287,26 @@ def aolp_dolp_colours(
     return cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
 
 
+def aolp_colours(
+    aolp: np.ndarray, dolp: np.ndarray | None = None, dolp_full: float = AOLP_DOLP_FULL
+) -> np.ndarray:
+    """The image of :func:`aolp_image` without marks or key: (H, W, 3) uint8 RGB, hue = AoLP,
+    brightness = DoLP (None: full), mid grey where either is undefined."""
+    if dolp is None:
+        dolp = np.where(np.isnan(aolp), np.nan, dolp_full)
+    img = aolp_dolp_colours(aolp, dolp, dolp_full)
+    img[~(np.isfinite(aolp) & np.isfinite(dolp))] = (
+        NO_VALUE_GREY  # no value: grey (DoLP 0 is black)
+    )
+    return img
+
+
 def aolp_image(
     aolp: np.ndarray,
     dolp: np.ndarray | None = None,
     marks: FusionMarks | None = None,
     dolp_full: float = AOLP_DOLP_FULL,
+    base: np.ndarray | None = None,
 ) -> np.ndarray:
     """AoLP image with its legend: hue = AoLP (-90..90 deg), brightness = DoLP (NaN mid grey).
 
@@ -302,6 +321,8 @@ def aolp_image(
         Fusion marks drawn over the image (``FusionMarks.apply``).
     dolp_full
         DoLP shown at full brightness (the key's top row).
+    base
+        ``aolp_colours(aolp, dolp, dolp_full)`` when already made (one image, several marks).
 
     Returns
     -------
@@ -316,11 +337,7 @@ def aolp_image(
     >>> image.shape[1:], image.dtype, image[0, 0].tolist()
     ((256, 3), dtype('uint8'), [128, 128, 128])
     """
-    if dolp is None:
-        dolp = np.where(np.isnan(aolp), np.nan, dolp_full)
-    img = aolp_dolp_colours(aolp, dolp, dolp_full)
-    undefined = ~(np.isfinite(aolp) & np.isfinite(dolp))
-    img[undefined] = NO_VALUE_GREY  # no value: grey (DoLP 0 is black)
+    img = aolp_colours(aolp, dolp, dolp_full) if base is None else base
     img = img if marks is None else marks.apply(img)
     lo, hi = AOLP_RANGE_DEG
     key = aolp_dolp_colours(

@@ -34,7 +34,7 @@ from ..io.provenance import provenance_attrs
 from ..io.reflectance import stored_sources
 from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
-from .images import FusionMarks, aolp_image, dolp_image, preview_image
+from .images import FusionMarks, aolp_colours, aolp_image, colour_map, dolp_image, preview_image
 from .polarimetry import dolp_aolp
 from .separation import SceneParts, add_to_stores, fused_parts, published_parts, separation_images
 from .settings import ProductSettings, load_matrix, make_recipe, resolve_settings
@@ -233,12 +233,16 @@ def write_images(
     no_value = [~np.isfinite(keep.xyz[k]).all(axis=0) for k in range(2)]
     dolp, aolp, defined = dolp_aolp(*keep.s012, min_s0=math.sqrt(len(CHANNELS)) * min_s0)
 
+    # coloured once, marked twice (FusionMarks.apply copies)
+    dolp_base = colour_map(dolp, 0.0, 1.0, "viridis")
+    aolp_base = aolp_colours(aolp, dolp)
+
     def marked(m: FusionMarks) -> dict[str, np.ndarray]:
         return {
             "sRGB": m.apply(srgb8[0], no_value[0]),
             "sRGB, unpolarized part": m.apply(srgb8[1], no_value[1]),
-            "DoLP (0..1)": dolp_image(dolp, m),
-            "AoLP (-90..90 deg)": aolp_image(aolp, dolp, m),
+            "DoLP (0..1)": dolp_image(dolp, m, base=dolp_base),
+            "AoLP (-90..90 deg)": aolp_image(aolp, dolp, m, base=aolp_base),
         }
 
     # the stand-alone images mark only `outside`; the montage also the low-confidence pixels
