@@ -312,8 +312,10 @@ def test_published_mode_writes_the_separation_products(tmp_path):
     assert np.median(err_d) < 0.3 * np.median(err_i)
     assert st["specular"].dims == ("camera", "y", "x")
     assert list(st["camera"].values) == ["bg", "y"]
-    assert list(xr.open_zarr(outputs["reflectance"])["source"].values) == ["I"]  # the default
-    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # U, D: M x stokes.zarr
+    # published mode's default stores no cube (storage.published_reflectance_sources: [])
+    assert "reflectance" not in xr.open_zarr(outputs["reflectance"]).data_vars
+    refl = open_reflectance(Path(outputs["reflectance"]).parent)  # I, U, D: M x stokes.zarr
+    assert not refl["stored"].values.any()
     assert list(refl["source"].values) == ["I", "U", "D"]
     r_d = refl.sel(source="D").transpose("y", "x", "wavelength").values
     np.testing.assert_allclose(r_d, diffuse @ m_s.T, rtol=1e-4, atol=1e-6)
