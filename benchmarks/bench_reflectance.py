@@ -31,6 +31,10 @@ texture), ``glossy`` (Beckmann roughness < 0.25), ``matte`` (the rest); the rig 
 (reported as 0 pixels).  At most ``--pixels`` random pixels per scene are kept; CIEDE2000 (D65,
 CIE 1931 2 deg, colour-science) on at most 3000 of them per scene and kind.
 
+Methods: ``pinv``, the old default (``wiener``, landed commit 7df9a29), the default and
+``bayes``, all fitted on the same train chart; the ``test`` chart's patch-mean RMSE and
+CIEDE2000 per method are printed too (goal: the default's CIEDE2000 < 1.2).
+
 Prints one table (mean per-pixel RMSE, mean CIEDE2000, share of pixels with RMSE <= 0.05) per
 scene, material kind, stage and method, the stage shares a-b, b-c, c-d, and writes
 benchmarks/out/reflectance.json.
@@ -208,6 +212,8 @@ def scene_pixels(rig, masters, params, name: str, e_white: np.ndarray, n_max: in
     out["target"] = r_true * shading
     out["shading"] = shading
     out["kind"] = kind[py, px]
+    out["depth_mm"] = depth[py, px]
+    out["specular_share"] = spec_share[py, px]
     return out
 
 
@@ -256,6 +262,13 @@ def main() -> None:
           + ", shot " + " ".join(f"{v:.2e}" for v in noise.shot))  # fmt: skip
     fitted = {m: fit_matrix(i_train, r_train, m, noise_model=noise) for m in methods}
     matrices = {m: f.values for m, f in fitted.items()}
+    test, r_test, _ = measure(rig, "test", 0, masters, args.window)
+    i_test = test[list(CHANNELS)].to_numpy().T
+    test_chart = {m: {"rmse": float(np.sqrt(np.mean((mat @ i_test - r_test) ** 2, axis=0)).mean()),
+                      "de2000": float(np.mean(de2000(r_test, mat @ i_test)))}
+                  for m, mat in matrices.items()}  # fmt: skip
+    print("test chart (patch means, same session): " + ", ".join(
+        f"{m} RMSE {v['rmse']:.4f} dE00 {v['de2000']:.3f}" for m, v in test_chart.items()))
     bias = calibrate_uncertainty(i_train, r_train, DEFAULT_METHOD)
     e_white = _white_irradiance(rig)
     scenes = {}
@@ -335,10 +348,11 @@ def main() -> None:
         "chain_a_rmse_mean": mean.loc[("a", DEFAULT_METHOD), "rmse"],
         "chain_a_rmse_worst_scene": max(per[(n, "a", DEFAULT_METHOD)] for n in scenes),
         "chain_a_de2000_mean": mean.loc[("a", DEFAULT_METHOD), "de2000"],
+        "test_chart_de2000": test_chart[DEFAULT_METHOD]["de2000"],
     }
     print("goals (default " + DEFAULT_METHOD + "): "
           + ", ".join(f"{k} {v:.3f}" for k, v in goals.items())
-          + "  [want <= 1.25, <= 1.5, <= 0.04, <= 0.06, <= 2.0]")  # fmt: skip
+          + "  [want <= 1.25, <= 1.5, <= 0.04, <= 0.06, <= 2.0, < 1.2]")  # fmt: skip
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps({
         "size": args.size, "scenes": list(scenes), "pixels_per_scene_max": args.pixels,
@@ -346,7 +360,7 @@ def main() -> None:
         "default_method": DEFAULT_METHOD, "old_default": OLD_DEFAULT,
         "channel_gain_c": gain.tolist(),
         "b_minus_c_variance": resid_var.tolist(), "noise_model_variance": model_var.tolist(),
-        "stage_shares_rmse": shares, "goals": goals,
+        "stage_shares_rmse": shares, "goals": goals, "test_chart": test_chart,
         "transfer_ratio_per_scene": ratio, "uncertainty_bias_per_energy": bias,
         "noise_model": noise.to_attrs(),
         "coverage": json.loads(pooled.reset_index().to_json(orient="records")),

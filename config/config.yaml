@@ -39,7 +39,7 @@ stereo:
   depth_range_mm: [350.0, 1000.0]
 
 spectral:
-  method: null             # null = project default; pinv | ridge | wiener
+  method: null             # null = project default (robust); pinv | ridge | wiener | robust | bayes
   intensity: half_sum      # half_sum = (I0+I45+I90+I135)/2 | i0_i90 = I0+I90
   window_px: 10
   patches: auto            # auto (patches.csv, else truth, else detect) | csv | truth | detect

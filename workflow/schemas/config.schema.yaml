@@ -88,7 +88,7 @@ properties:
     type: object
     default: {}
     properties:
-      method: {type: [string, "null"], enum: [pinv, ridge, wiener, null], default: null}
+      method: {type: [string, "null"], enum: [pinv, ridge, wiener, robust, bayes, null], default: null}
       intensity: {type: string, enum: [half_sum, i0_i90], default: half_sum}
       window_px: {type: integer, minimum: 1, maximum: 200, default: 10}
       patches: {type: string, enum: [auto, csv, truth, detect], default: auto}

@@ -19,7 +19,7 @@ normalised so a white patch reads ~1) of N chart patches -- and their reference 
     Markov (smooth-spectrum) prior, ``K_r = (1 - beta) R R^T / N + beta Q``; beta and the noise
     level sigma^2 are chosen by leave-one-out reflectance error on the training patches.
 
-Default (``DEFAULT_METHOD = "wiener"``), by measurement on the independent test charts of two
+The default before issue 13 (``wiener``), by measurement on the independent test charts of two
 sources (mean over patches; ``benchmarks/bench_spectral.py``: synthetic rig ``small``, 3
 sessions, sensor noise, EARI + flat-field, 10 px windows; and the independent sample session
 through the workflow, fused cubes):
@@ -38,6 +38,22 @@ model-limited, not noise-limited: pinv on noiseless captures is only 5.9 % bette
 linear M there is (least squares on the test chart itself) only 15.6 % better than pinv, so no
 estimator of a linear M trained on the ColorChecker can cut the test RMSE by 30 % on that rig;
 a degree-2 root-polynomial ridge regression reaches 3.5 % (bench "bounds" line).
+
+``robust`` (the default)
+    ``wiener`` made robust to a relative gain error between the two cameras: the flat field
+    normalises each camera by its own white frame, taken of one plane, so at scene depths off
+    that plane (and with any exposure drift between captures) the two cameras' channels carry
+    a common relative gain error that the chart (in the white plane) never shows, and a chart-
+    trained M, which reads spectral detail from the small differences between the BG39 and
+    GG475 channels, amplifies it.  ``M = K S^T (S K S^T + sigma^2 E + (g^2 / 4) D S K S^T D)^-1``
+    with S, K, sigma^2 as ``wiener`` chose them and ``D = diag(-1, -1, -1, +1, +1, +1)`` (the
+    first and second camera's channels): the expected intensity error of a relative gain
+    (second camera / first) with standard deviation ``g = gain_sigma`` (default
+    ``GAIN_SIGMA``).  Measured on the synthetic rig's scene pixels
+    (``benchmarks/bench_reflectance.py``): the flat-fielded y / bg ratio moves by
+    -1.7 % .. +1.6 % between the nearest and farthest scene surfaces about its value on the
+    chart plane; a 2 % relative gain error raises the training chart's own RMSE from 0.022
+    to 0.027 (``wiener``) and 0.033 (``pinv``).
 
 ``bayes``
     Wiener estimation with a prior of 190 natural reflectances independent of every chart
@@ -67,11 +83,17 @@ from ..core.errors import InputError
 from .noise import NoiseModel
 from .prior import natural_reflectances, second_moment
 
-METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener", "bayes")
+METHODS: tuple[str, ...] = ("pinv", "ridge", "wiener", "robust", "bayes")
 """Estimators selectable as ``spectral.method``."""
 
-DEFAULT_METHOD = "wiener"
-"""The project default (chosen by measurement on the synthetic rig, see the module docstring)."""
+DEFAULT_METHOD = "robust"
+"""The project default (chosen by measurement on the synthetic rig's scene pixels, see the
+module docstring; ``wiener`` before issue 13)."""
+
+GAIN_SIGMA = 0.02
+"""``robust``'s default standard deviation of the relative gain between the two cameras'
+flat-fielded intensities (fraction): the +-1.7 % the flat field of one white plane leaves
+between the cameras over the rig's scene depths (420-830 mm, white plane 600 mm), rounded up."""
 
 RIDGE_GRID = np.logspace(-8, 0, 49)
 """Ridge lambda candidates, relative to trace(I I^T) / K."""
@@ -231,6 +253,50 @@ def fit_wiener(
     )
 
 
+def camera_signs(k: int) -> np.ndarray:
+    """Signs (K,) of the relative camera gain: -1 for the first camera's channels, +1 for the
+    second's (K = 6: R_bg G_bg B_bg | R_y G_y B_y); zeros when K is odd (one camera: a gain
+    error only scales r and no M can undo it)."""
+    if k % 2:
+        return np.zeros(k)
+    return np.repeat([-1.0, 1.0], k // 2)
+
+
+def gain_covariance(s_mat: np.ndarray, k_r: np.ndarray, gain_sigma: float) -> np.ndarray:
+    """Expected intensity error covariance (K, K) of a relative camera gain with std
+    ``gain_sigma``: ``(g^2 / 4) D S K S^T D``, ``D = diag(camera_signs(K))``."""
+    d = camera_signs(s_mat.shape[0])
+    return (gain_sigma**2 / 4.0) * np.outer(d, d) * (s_mat @ k_r @ s_mat.T)
+
+
+def fit_robust(
+    i_arr: np.ndarray,
+    r_arr: np.ndarray,
+    gain_sigma: float | None = None,
+    beta: float | None = None,
+    noise: float | None = None,
+    **_: object,
+) -> Estimate:
+    """``wiener`` robust to a relative gain error between the cameras (module docstring).
+
+    S, the prior K and sigma^2 are ``fit_wiener``'s (beta and noise by its leave-one-out
+    unless given); ``gain_sigma`` (fraction, default ``GAIN_SIGMA``; 0 gives ``wiener``'s M)
+    adds ``gain_covariance`` to the noise term.
+    """
+    g = GAIN_SIGMA if gain_sigma is None else float(gain_sigma)
+    if not (np.isfinite(g) and 0.0 <= g < 1.0):
+        raise InputError(f"gain_sigma {g} is not a fraction in [0, 1)", fix="use e.g. 0.02")
+    base = fit_wiener(i_arr, r_arr, beta, noise)
+    beta, noise = float(base.params["beta"]), float(base.params["noise"])
+    s_mat, _ = fit_sensitivities(i_arr, r_arr)
+    train, smooth = _wiener_priors(r_arr)
+    k_r = (1 - beta) * train + beta * smooth
+    sk = s_mat @ k_r
+    gram = sk @ s_mat.T + noise * np.eye(s_mat.shape[0]) + gain_covariance(s_mat, k_r, g)
+    m = np.linalg.solve(gram, sk).T
+    return Estimate(m, "robust", {**base.params, "gain_sigma": g})
+
+
 def sensitivity_residual(i_arr: np.ndarray, r_arr: np.ndarray, s_mat: np.ndarray) -> np.ndarray:
     """Per-channel variance (K,) of the linear model's misfit ``I - S R`` on the training chart
     (the part of the intensities the fitted sensitivities do not explain), scaled by
@@ -330,6 +396,7 @@ FITTERS: dict[str, Callable[..., Estimate]] = {
     "pinv": fit_pinv,
     "ridge": fit_ridge,
     "wiener": fit_wiener,
+    "robust": fit_robust,
     "bayes": fit_bayes,
 }
 
@@ -350,7 +417,8 @@ def estimate(
 ) -> Estimate:
     """Fit M with ``method`` (plain arrays, see module docstring); returns an Estimate.
 
-    ``kwargs`` go to the method (``bayes``: ``noise_model``, ``prior``); others ignore them.
+    ``kwargs`` go to the method (``robust``: ``gain_sigma``; ``bayes``: ``noise_model``,
+    ``prior``); others ignore them.
 
     Parameters
     ----------
@@ -402,7 +470,8 @@ def fit_matrix(
     R_bg G_bg B_bg R_y G_y B_y for K = 6 (or the first K of ``channels``); ``reflectances``
     (36, N): reference reflectance 0..1 at 380..730 nm step 10; ``method``: one of METHODS,
     None = DEFAULT_METHOD.  Hyper-parameters are in ``M.attrs``.  Keyword arguments go to the
-    method: ``bayes`` takes ``noise_model`` (``spectral.noise.NoiseModel``, the session's
+    method: ``robust`` takes ``gain_sigma`` (the relative camera gain std, default
+    ``GAIN_SIGMA``); ``bayes`` takes ``noise_model`` (``spectral.noise.NoiseModel``, the session's
     per-pixel noise from its dark and white frames) and ``prior`` (36, P reflectances).
 
     Parameters
