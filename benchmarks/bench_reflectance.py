@@ -208,12 +208,85 @@ def scene_pixels(rig, masters, params, name: str, e_white: np.ndarray, n_max: in
     irr = s0_diff[g][py, px] / np.maximum(resp_g @ r_true, 1e-9)
     shading = irr / e_white[py, px]
     out["ideal"] = s0[:, py, px].astype(np.float64) / e_white[py, px]
+    out["ideal_diffuse"] = s0_diff[:, py, px].astype(np.float64) / e_white[py, px]
     out["r_true"] = r_true
     out["target"] = r_true * shading
     out["shading"] = shading
     out["kind"] = kind[py, px]
     out["depth_mm"] = depth[py, px]
     out["specular_share"] = spec_share[py, px]
+    return out
+
+
+DEPTH_BINS_MM = (0.0, 500.0, 600.0, 700.0, np.inf)
+SECOND_GAINS = (0.98, 1.02)
+
+
+def _rms_error(est: np.ndarray, target: np.ndarray) -> float:
+    """Mean over pixels of the RMS error over wavelengths."""
+    return float(np.sqrt(np.mean((est - target) ** 2, axis=0)).mean())
+
+
+def transfer_diagnostics(rig, scenes, gain, i_train, r_train, matrices) -> dict:
+    """Figures that locate the chart-to-scene transfer loss (printed and in the JSON).
+
+    * normalisation: the train chart's flat-fielded intensities over their ideal value
+      (``response @ r``: the chart lies in the white plane) per channel, against the scenes'
+      ``gain`` (b over ideal): equal = the chart and the scenes share exposure and white level;
+    * geometry: the scenes' log(y / bg) of b over ideal per depth bin, minus the chart's: the
+      relative camera gain that the flat field of one white plane leaves at other depths;
+    * sensitivity: each M's train-chart RMSE with the second camera's channels scaled by
+      ``SECOND_GAINS`` (1 = as measured);
+    * specular: the default M's mean RMSE of stage c with and without the specular light
+      (``ideal_diffuse``: the same render with every specular term off).
+    """
+    resp = np.concatenate([rig.cameras[c].response for c in CAMERAS])
+    chart_gain = np.median(i_train / (resp @ r_train), axis=1)
+    half = len(CHANNELS) // 2
+
+    def log_y_bg(ratio: np.ndarray) -> np.ndarray:
+        return np.log(ratio[half:].mean(axis=0) / ratio[:half].mean(axis=0))
+
+    chart_ly = float(log_y_bg(chart_gain[:, None])[0])
+    ratio = np.concatenate([s["b"] / s["ideal"] for s in scenes.values()], axis=1)
+    depth = np.concatenate([s["depth_mm"] for s in scenes.values()])
+    ly = log_y_bg(ratio)
+    by_depth = {}
+    for lo, hi in zip(DEPTH_BINS_MM[:-1], DEPTH_BINS_MM[1:], strict=True):
+        m = (depth >= lo) & (depth < hi)
+        if m.any():
+            by_depth[f"{lo:.0f}-{hi:.0f}"] = {"pixels": int(m.sum()),
+                                               "log_y_bg_minus_chart": float(np.median(ly[m]))
+                                               - chart_ly}  # fmt: skip
+    scale = np.ones((len(CHANNELS), 1))
+    sensitivity = {}
+    for method, mat in matrices.items():
+        row = {}
+        for g in (*SECOND_GAINS, 1.0):
+            scale[half:] = g
+            row[f"{g:g}"] = _rms_error(mat @ (i_train * scale), r_train)
+        sensitivity[method] = row
+    mat = matrices[DEFAULT_METHOD]
+    spec = {
+        key: float(np.mean([_rms_error(mat @ (s[src] * gain[:, None]), s["target"])
+                            for s in scenes.values()]))
+        for key, src in (("c", "ideal"), ("c_without_specular", "ideal_diffuse"))
+    }  # fmt: skip
+    out = {"chart_gain": chart_gain.tolist(), "scene_gain": gain.tolist(),
+           "log_y_bg_by_depth": by_depth, "chart_rmse_second_camera_gain": sensitivity,
+           "specular_default_rmse": spec}  # fmt: skip
+    print("normalisation: b / ideal per channel, train chart "
+          + " ".join(f"{v:.4f}" for v in chart_gain) + "; scenes "
+          + " ".join(f"{v:.4f}" for v in gain))  # fmt: skip
+    print("geometry: scenes' log(y/bg) of b / ideal minus the chart's, by depth (mm): "
+          + ", ".join(f"{k} {v['log_y_bg_minus_chart']:+.4f} ({v['pixels']} px)"
+                      for k, v in by_depth.items()))  # fmt: skip
+    print("sensitivity: train-chart RMSE with the second camera x "
+          + "/".join(f"{g:g}" for g in (*SECOND_GAINS, 1.0)) + ": "
+          + ", ".join(f"{m} " + "/".join(f"{v:.4f}" for v in r.values())
+                      for m, r in sensitivity.items()))  # fmt: skip
+    print(f"specular: {DEFAULT_METHOD} stage c RMSE {spec['c']:.4f}, without the specular "
+          f"light {spec['c_without_specular']:.4f}")  # fmt: skip
     return out
 
 
@@ -267,8 +340,12 @@ def main() -> None:
     test_chart = {m: {"rmse": float(np.sqrt(np.mean((mat @ i_test - r_test) ** 2, axis=0)).mean()),
                       "de2000": float(np.mean(de2000(r_test, mat @ i_test)))}
                   for m, mat in matrices.items()}  # fmt: skip
-    print("test chart (patch means, same session): " + ", ".join(
-        f"{m} RMSE {v['rmse']:.4f} dE00 {v['de2000']:.3f}" for m, v in test_chart.items()))
+    print(
+        "test chart (patch means, same session): "
+        + ", ".join(
+            f"{m} RMSE {v['rmse']:.4f} dE00 {v['de2000']:.3f}" for m, v in test_chart.items()
+        )
+    )
     bias = calibrate_uncertainty(i_train, r_train, DEFAULT_METHOD)
     e_white = _white_irradiance(rig)
     scenes = {}
@@ -282,6 +359,7 @@ def main() -> None:
     gain = np.median(i_b / i_id, axis=1)
     for s in scenes.values():
         s["c"] = s["ideal"] * gain[:, None]
+    diagnostics = transfer_diagnostics(rig, scenes, gain, i_train, r_train, matrices)
     # is b - c sensor noise? its per-channel variance against the session noise model's
     resid_var = np.var(i_b - i_id * gain[:, None], axis=1)
     model_var = noise.variance(np.median(i_b, axis=1))
@@ -361,6 +439,7 @@ def main() -> None:
         "channel_gain_c": gain.tolist(),
         "b_minus_c_variance": resid_var.tolist(), "noise_model_variance": model_var.tolist(),
         "stage_shares_rmse": shares, "goals": goals, "test_chart": test_chart,
+        "transfer_diagnostics": diagnostics,
         "transfer_ratio_per_scene": ratio, "uncertainty_bias_per_energy": bias,
         "noise_model": noise.to_attrs(),
         "coverage": json.loads(pooled.reset_index().to_json(orient="records")),
