@@ -192,7 +192,17 @@ def scene_pixels(rig, masters, params, name: str, e_white: np.ndarray, n_max: in
     ux, uy = np.clip(ux, 0, ww - 1), np.clip(uy, 0, hh - 1)
     va = fused["a"]["valid"].values[r0 - ra : r0 - ra + h, c0 - ca : c0 - ca + w]
     vb = fused["b"]["valid"].values[r0 - rb : r0 - rb + h, c0 - cb : c0 - cb + w]
+    # intensities present in all 24 channels of both stages (fuse leaves NaN where a
+    # camera does not see the pixel, e.g. label "outside", even where ``valid`` holds)
+    finite = np.ones_like(va)
+    for stage, (fr, fc) in (("a", (ra, ca)), ("b", (rb, cb))):
+        cube = fused[stage]["intensity"].values[:, :, r0 - fr : r0 - fr + h, c0 - fc : c0 - fc + w]
+        finite &= np.isfinite(cube).all(axis=(0, 1))
     keep = inside & va & vb & ok_raw[uy, ux] & diffuse_raw[uy, ux]
+    n_nan = int((keep & ~finite).sum())
+    if n_nan:
+        print(f"    {name}: {n_nan} otherwise scored pixels hold NaN intensities: not scored")
+    keep &= finite
     sel = np.flatnonzero(keep)
     if sel.size > n_max:
         sel = np.sort(rng.choice(sel, n_max, replace=False))
