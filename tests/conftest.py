@@ -50,3 +50,14 @@ def published_misc() -> Path:
     if not path.is_dir():
         pytest.skip(f"{path} is absent")
     return path
+
+
+@pytest.fixture(scope="session")
+def charts():
+    """Noiseless responses (K, N) and reflectances (36, N) of the ColorChecker (train) and the
+    TCS + VS spectra (test) on the simulated rig: (I_train, R_train, I_test, R_test)."""
+    from spectropol.spectral import simulate as sm
+
+    r_tr, _ = sm.reflectances("colorchecker")
+    r_te, _ = sm.reflectances("tcs_vs")
+    return sm.responses(r_tr), r_tr, sm.responses(r_te), r_te

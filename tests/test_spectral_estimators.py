@@ -21,14 +21,6 @@ from spectropol.spectral.estimators import (
 from spectropol.spectral.metrics import rmse
 
 
-@pytest.fixture(scope="module")
-def charts():
-    """Noiseless responses of the ColorChecker (train) and TCS+VS (test) spectra."""
-    r_tr, _ = sm.reflectances("colorchecker")
-    r_te, _ = sm.reflectances("tcs_vs")
-    return sm.responses(r_tr), r_tr, sm.responses(r_te), r_te
-
-
 def test_pinv_recovers_known_linear_map():
     rng = np.random.default_rng(3)
     intens = rng.uniform(0.05, 1.0, (6, 24))

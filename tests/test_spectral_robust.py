@@ -7,7 +7,6 @@ import pytest
 
 from spectropol.core.errors import InputError
 from spectropol.spectral import DEFAULT_METHOD, fit_matrix, reconstruct
-from spectropol.spectral import simulate as sm
 from spectropol.spectral.estimators import (
     GAIN_SIGMA,
     _markov_prior,
@@ -18,14 +17,6 @@ from spectropol.spectral.estimators import (
     gain_covariance,
 )
 from spectropol.spectral.metrics import rmse
-
-
-@pytest.fixture(scope="module")
-def charts():
-    """Noiseless responses of the ColorChecker (train) and TCS+VS (test) spectra."""
-    r_tr, _ = sm.reflectances("colorchecker")
-    r_te, _ = sm.reflectances("tcs_vs")
-    return sm.responses(r_tr), r_tr, sm.responses(r_te), r_te
 
 
 def _second_gain(intensities: np.ndarray, gain: float) -> np.ndarray:
