@@ -149,6 +149,25 @@ def test_preprocess_frame_records_source(tmp_path):
     assert out["valid"].dtype == bool
 
 
+def test_master_opened_lazily_from_its_store_corrects_alike(tmp_path):
+    """The preprocess rule opens the master lazily and the flat field reads it one band at a
+    time: the cube is the loaded master's, bit for bit."""
+    import tifffile
+
+    from spectropol.io import read_zarr, write_zarr
+
+    path = tmp_path / "scene.tif"
+    tifffile.imwrite(path, _frames(0.4, 1, 3, noise=20.0)[0])
+    master = _master()
+    want = preprocess_frame(path, master)
+    write_zarr(master, tmp_path / "m.zarr", chunks={"colour": 1, "angle": 1})
+    lazy = read_zarr(tmp_path / "m.zarr", load=False)
+    got = preprocess_frame(path, lazy)
+    np.testing.assert_array_equal(got["intensity"].values, want["intensity"].values)
+    np.testing.assert_array_equal(got["valid"].values, want["valid"].values)
+    assert np.isfinite(got["intensity"].values[:, :, got["valid"].values]).all()
+
+
 def test_sample_session_white_flattens(sample_session):
     """On the independent simulator's session, its own white frame flat-fields to flat."""
     from spectropol.io import read_raw_stack

@@ -11,8 +11,9 @@ from spectropol.preprocess.separation import add_separation, illuminant_from_mas
 
 job_setup(snakemake)  # noqa: F821
 sm = snakemake  # noqa: F821
+# lazily: the flat-field reads one band of the master at a time (flatfield.correct)
 master = read_zarr(
-    sm.input.master, ("dark", "dark_raw", "white", "valid", "white_mean", "dark_mean")
+    sm.input.master, ("dark", "dark_raw", "white", "valid", "white_mean", "dark_mean"), load=False
 )
 cube = preprocess_frame(sm.input.raw, master, sm.params.method, sm.params.layout)
 if sm.wildcards.kind == "scenes":  # diffuse/specular per camera, before fusion

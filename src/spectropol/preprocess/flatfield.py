@@ -36,9 +36,6 @@ from .demosaic import demosaic, layout_of
 
 log = logging.getLogger(__name__)
 
-ROW_BLOCK = 512
-"""Rows corrected per block (bounds the temporaries on 5-MP frames)."""
-
 
 def average_frames(frames: np.ndarray, path: str | None = None) -> np.ndarray:
     """Mean (H, W) float32 of a stack (N, H, W) of raw frames, in DN."""
@@ -330,16 +327,21 @@ def correct(cube: xr.DataArray, master: xr.Dataset) -> xr.Dataset:
             f"{dict(master['white'].sizes)}",
             fix="use the master of the same camera",
         )
-    scale = (master["white_mean"].values - master["dark_mean"].values).astype(np.float32)
-    rho, d, w = (_pixel_major(a) for a in (cube, master["dark"], master["white"]))
-    valid = master["valid"].values & np.isfinite(rho).all(axis=(2, 3))
-    out_cayx = np.empty((*rho.shape[2:], *rho.shape[:2]), dtype=np.float32)
-    out = np.moveaxis(out_cayx, (0, 1), (2, 3))  # (H, W, 3, 4) view of the band-major buffer
-    for r0 in range(0, rho.shape[0], ROW_BLOCK):
-        rows = slice(r0, r0 + ROW_BLOCK)
-        ok = valid[rows][..., None, None]
-        den = np.where(ok, w[rows] - d[rows], np.float32(1))
-        out[rows] = np.where(ok, scale * (rho[rows] - d[rows]) / den, np.float32(np.nan))
+    band_major = ("colour", "angle", "y", "x")
+    level = master["white_mean"] - master["dark_mean"]
+    scale = level.transpose("colour", "angle").values.astype(np.float32)
+    rho = cube.transpose(*band_major).values  # the demosaic's own (band-major) buffer
+    valid = master["valid"].values & np.isfinite(rho).all(axis=(0, 1))
+    dark, white = (master[v].transpose(*band_major) for v in ("dark", "white"))
+    out_cayx = np.empty(rho.shape, dtype=np.float32)
+    nan = np.float32(np.nan)
+    # one band at a time: a lazily opened master is read one chunk (band) at a time, so the
+    # job never holds the master's two 12-band cubes (issue 16)
+    for c in range(rho.shape[0]):
+        for a in range(rho.shape[1]):
+            d = dark[c, a].values
+            den = np.where(valid, white[c, a].values - d, np.float32(1))
+            out_cayx[c, a] = np.where(valid, scale[c, a] * (rho[c, a] - d) / den, nan)
     attrs = dict(cube.attrs)
     attrs["flatfield"] = "rho' = (mean(w) - mean(d)) (rho - d) / (w - d)"
     attrs["n_masked"] = int(valid.size - valid.sum())
