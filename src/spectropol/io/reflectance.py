@@ -39,6 +39,11 @@ SOURCE_DESCRIPTIONS: dict[str, str] = {
 DEFAULT_STORED_SOURCES: tuple[str, ...] = ("I",)
 """Sources stored as 36-band cubes by default (config ``storage.reflectance_sources``)."""
 
+DEFAULT_PUBLISHED_SOURCES: tuple[str, ...] = ()
+"""The same in published mode (config ``storage.published_reflectance_sources``): none, every
+source is M_s times the lossless Stokes on read (a stored r cube alone would be about the size
+of the input TIFFs)."""
+
 
 def stored_sources(value: Sequence[str] | None) -> tuple[str, ...]:
     """Config ``storage.reflectance_sources`` validated, in the order I, U, D.

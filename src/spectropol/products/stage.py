@@ -31,7 +31,7 @@ import numpy as np
 from ..core.constants import CHANNELS
 from ..io import atomic_path, write_png
 from ..io.provenance import provenance_attrs
-from ..io.reflectance import stored_sources
+from ..io.reflectance import DEFAULT_PUBLISHED_SOURCES, stored_sources
 from .colour import ColourRecipe
 from .compute import ReflectanceUncertainty, SceneArrays, Tile, iter_tiles
 from .images import FusionMarks, aolp_colours, aolp_image, colour_map, dolp_image, preview_image
@@ -308,12 +308,15 @@ def build_scene_products(
 
     settings = resolve_settings(products_cfg, source, spectral_intensity)
     storage = storage_cfg or {}
-    if source == "published":  # lossless inputs: a stored r cube would be the largest product
-        sources = stored_sources(storage.get("published_reflectance_sources", ()))
-    else:
-        sources = stored_sources(storage.get("reflectance_sources"))
     uncertainty = None
     if source == "published":
+        # lossless inputs: a stored r cube would be the largest product
+        published_sources = storage.get("published_reflectance_sources")
+        sources = (
+            DEFAULT_PUBLISHED_SOURCES
+            if published_sources is None
+            else stored_sources(published_sources)
+        )
         misc = published.read_misc(inputs["M_s"], inputs["norm_factors"], inputs["cmfs"])
         scene_src: TileSource = published.PublishedScene(
             inputs["bg"], inputs["y"], misc.norm_factors
@@ -322,6 +325,7 @@ def build_scene_products(
         attrs = provenance_attrs({"M_s.mat": inputs["M_s"]})
         parts = published_parts(scene_src)
     else:
+        sources = stored_sources(storage.get("reflectance_sources"))
         scene_src = FusedCube(inputs["cube"])
         matrix, recipe = load_matrix(inputs["matrix"]), make_recipe(settings)
         cube_attrs = scene_src.attrs
